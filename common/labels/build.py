@@ -1,0 +1,119 @@
+"""Shared pieces of the label readers: reading text files and turning timed tiers into an Utterance."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LabelFormatError, VsynthError
+from ..phones import SHORT_PAUSE, SILENCE, split_stress
+from .model import Interval, Utterance, to_frames
+
+PAUSE_LABELS = {"": SILENCE, "sil": SILENCE, "sp": SHORT_PAUSE, "spn": SILENCE, "pau": SILENCE,
+                "<eps>": SILENCE, "sil_s": SILENCE, "h#": SILENCE}
+"""Labels read as pauses in phone tiers (MFA writes ``""`` or ``spn``, HTS ``pau``)."""
+
+
+def read_text(path) -> str:
+    """The text of a label file; UTF-8 or UTF-16 (Praat writes both)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise LabelFormatError(f"cannot read file: {exc.strerror or exc}", str(path)) from None
+    try:
+        if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+            return raw.decode("utf-16")
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise LabelFormatError(f"not UTF-8 or UTF-16 text (byte {exc.start})", str(path), line) from None
+
+
+def phone_label(label: str, where: str, line: int | None) -> tuple[str, int | None]:
+    """A phone label from a file (``AH0``, ``ah``, ``sil``, ``""``) -> ``(phone, stress)``."""
+    key = label.strip().lower()
+    if key in PAUSE_LABELS:
+        return PAUSE_LABELS[key], None
+    try:
+        return split_stress(key)
+    except VsynthError as exc:
+        raise LabelFormatError(f"phone {label!r}: {exc}", where, line) from None
+
+
+def utterance_from_times(id: str, fps: float, phones, words, where: str, text: str = "",
+                         n_frames: int | None = None, extra_tiers: dict | None = None) -> Utterance:
+    """Build an :class:`Utterance` from timed tiers in seconds.
+
+    Parameters
+    ----------
+    phones : list of (start, end, label, line)
+        Contiguous phone intervals; pauses by :data:`PAUSE_LABELS`. A gap before the first phone or
+        between phones is read as silence.
+    words : list of (start, end, text, line)
+        Word intervals; each must start and end on phone boundaries (within 0.1 ms).
+    where : str
+        The file, for messages.
+    n_frames : int, optional
+        Force the last boundary to this frame (e.g. the video's length).
+    extra_tiers : dict, optional
+        ``"visemes"`` / ``"dvs"`` -> list of (start, end, label, line), covering the utterance.
+    """
+    if not phones:
+        raise LabelFormatError("no phone intervals", where)
+    filled = []
+    t = 0.0
+    for s, e, lab, line in phones:
+        if e < s:
+            raise LabelFormatError(f"interval ends ({e}) before it starts ({s})", where, line)
+        if s > t + 1e-6:
+            filled.append((t, s, "", line))
+        elif s < t - 1e-6:
+            raise LabelFormatError(f"phone {lab!r} starts at {s} s, before the previous one ends ({t} s)",
+                                   where, line)
+        if e - s > 1e-9:
+            filled.append((s, e, lab, line))
+        t = max(t, e)
+    merged = []
+    for s, e, lab, line in filled:
+        ph, st = phone_label(lab, where, line)
+        if merged and ph == SILENCE and merged[-1][2] == SILENCE:
+            merged[-1] = (merged[-1][0], e, SILENCE, None, merged[-1][4])
+            continue
+        merged.append((s, e, ph, st, line))
+    times = np.array([m[0] for m in merged] + [merged[-1][1]])
+    try:
+        frames = to_frames(times, fps, n_frames, what=f"{where}")
+    except VsynthError as exc:
+        raise LabelFormatError(str(exc).split(": ", 1)[-1], where) from None
+    phone_iv = [Interval(ph, int(frames[i]), int(frames[i + 1]), st) for i, (_, _, ph, st, _) in enumerate(merged)]
+    word_iv = []
+    for s, e, lab, line in words:
+        if not lab.strip() or lab.strip().lower() in PAUSE_LABELS:
+            continue
+        a, b = _boundary(times, s, where, line, lab), _boundary(times, e, where, line, lab)
+        if b <= a:
+            raise LabelFormatError(f"word {lab!r} spans no phone", where, line)
+        word_iv.append(Interval(lab.strip(), int(frames[a]), int(frames[b])))
+    tiers = {}
+    for name, ivs in (extra_tiers or {}).items():
+        if ivs:
+            edges = np.array([iv[0] for iv in ivs] + [ivs[-1][1]])
+            f = to_frames(edges, fps, phone_iv[-1].end, what=f"{where} tier {name}")
+            tiers[name] = tuple(Interval(iv[2], int(f[i]), int(f[i + 1])) for i, iv in enumerate(ivs))
+    try:
+        return Utterance.from_alignment(id, fps, word_iv, phone_iv, text=text, **tiers)
+    except LabelFormatError:
+        raise
+    except VsynthError as exc:
+        raise LabelFormatError(str(exc), where) from None
+
+
+def _boundary(times: np.ndarray, t: float, where: str, line, label) -> int:
+    k = int(np.searchsorted(times, t))
+    if k > 0 and (k == len(times) or abs(times[k - 1] - t) < abs(times[k] - t)):
+        k -= 1
+    if abs(times[k] - t) > 1e-4:
+        raise LabelFormatError(f"word {label!r} boundary at {t} s is not a phone boundary", where, line)
+    return k

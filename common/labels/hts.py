@@ -1,0 +1,435 @@
+"""HTS full-context labels and question files.
+
+One line per phone, ``start end label`` (100 ns units), the label in HTS's English layout::
+
+    p1^p2-p3+p4=p5@p6_p7/A:a1_a2_a3/B:b1-b2-b3@b4-b5&b6-b7#b8-b9$b10-b11!b12-b13;b14-b15|b16
+    /C:c1+c2+c3/D:d1_d2/E:e1+e2@e3+e4&e5+e6#e7+e8/F:f1_f2/G:g1_g2/H:h1=h2^h3=h4|h5/I:i1_i2/J:j1+j2-j3
+
+(one line in the file). Fields we emit (``x`` where a field does not apply, e.g. the current syllable of a
+pause; "previous"/"next" run over the whole utterance, across pauses and phrases):
+
+=====  ===================================================================================================
+p1-p5  the phones two before, one before, current, one after, two after (quinphone; ``sil``, ``sp``)
+p6 p7  position of the phone in its syllable, forward and backward (1-based)
+a1-a3  previous syllable: lexical stress (CMUdict digit 0/1/2), accent, number of phones
+b1-b3  current syllable: stress, accent, number of phones
+b4 b5  position of the syllable in its word, forward/backward
+b6 b7  position of the syllable in its phrase, forward/backward
+b8 b9  primary-stressed syllables in the phrase before / after the current one
+b10 11 accented syllables in the phrase before / after the current one
+b12 13 syllables from the previous / to the next primary-stressed syllable in the phrase (0: none)
+b14 15 syllables from the previous / to the next accented syllable in the phrase (0: none)
+b16    the syllable's vowel (``novowel`` if it has none)
+c1-c3  next syllable: stress, accent, number of phones
+d1 d2  previous word: guessed part of speech (:func:`guess_pos`), number of syllables
+e1 e2  current word: guessed part of speech, number of syllables
+e3 e4  position of the word in its phrase, forward/backward
+e5 e6  content words in the phrase before / after the current word
+e7 e8  words from the previous / to the next content word in the phrase (0: none)
+f1 f2  next word: part of speech, number of syllables
+g1 g2  previous phrase: syllables, words
+h1 h2  current phrase: syllables, words
+h3 h4  position of the phrase in the utterance, forward/backward
+h5     what ends the phrase: ``major`` or ``minor`` (where HTS puts a ToBI end tone, which vsynth does
+       not predict)
+i1 i2  next phrase: syllables, words
+j1-j3  the utterance: syllables, words, phrases
+=====  ===================================================================================================
+
+Accent is our stand-in for a pitch accent, Festival's default rule: the primary-stressed syllable of a
+content word. Reading labels back gives the phones, stress, syllables, words and phrases; HTS labels do not
+carry spelling, so words read back are named by their phones (``k_ao_r``).
+
+Question files hold ``QS "name" {pattern,...}`` lines; patterns are HTS globs (``*`` any run, ``?`` one
+character) matched against the whole label. :func:`question_file` writes the 57 acoustic-class questions
+and the phone identities for each quinphone position, and ``==``/``<=`` questions on the numeric fields.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LabelFormatError
+from ..phones import PAUSES, PHONES, QUESTIONS, VOWELS, is_vowel
+from .build import read_text, utterance_from_times
+from .model import Utterance
+
+UNITS_PER_SECOND = 10_000_000
+
+LAYOUT = (
+    ("p1", ""), ("p2", "^"), ("p3", "-"), ("p4", "+"), ("p5", "="), ("p6", "@"), ("p7", "_"),
+    ("a1", "/A:"), ("a2", "_"), ("a3", "_"),
+    ("b1", "/B:"), ("b2", "-"), ("b3", "-"), ("b4", "@"), ("b5", "-"), ("b6", "&"), ("b7", "-"),
+    ("b8", "#"), ("b9", "-"), ("b10", "$"), ("b11", "-"), ("b12", "!"), ("b13", "-"), ("b14", ";"),
+    ("b15", "-"), ("b16", "|"),
+    ("c1", "/C:"), ("c2", "+"), ("c3", "+"),
+    ("d1", "/D:"), ("d2", "_"),
+    ("e1", "/E:"), ("e2", "+"), ("e3", "@"), ("e4", "+"), ("e5", "&"), ("e6", "+"), ("e7", "#"), ("e8", "+"),
+    ("f1", "/F:"), ("f2", "_"),
+    ("g1", "/G:"), ("g2", "_"),
+    ("h1", "/H:"), ("h2", "="), ("h3", "^"), ("h4", "="), ("h5", "|"),
+    ("i1", "/I:"), ("i2", "_"),
+    ("j1", "/J:"), ("j2", "+"), ("j3", "-"),
+)
+FIELDS = tuple(name for name, _ in LAYOUT)
+_LABEL_RE = re.compile("^" + "".join(re.escape(pre) + r"([A-Za-z0-9]+)" for _, pre in LAYOUT) + "$")
+
+_GPOS = {
+    "det": "a an the this that these those some any no every each",
+    "in": "of in on at by for with from into onto upon about above across after against along among around "
+          "before behind below beneath beside between beyond during except inside near off out outside over "
+          "since through throughout till toward towards under underneath until up within without",
+    "to": "to",
+    "md": "can could may might must shall should will would",
+    "cc": "and but or nor yet so",
+    "wp": "who whom whose what which when where why how",
+    "pps": "i me my mine you your yours he him his she her hers it its we us our ours they them their theirs",
+    "aux": "am is are was were be been being have has had do does did",
+}
+_POS_OF = {w: pos for pos, words in _GPOS.items() for w in words.split()}
+
+
+def guess_pos(word: str) -> str:
+    """Festival-style guessed part of speech: a function-word class from a closed list, else ``content``."""
+    return _POS_OF.get(word.lower(), "content")
+
+
+def _q(value) -> str:
+    return "x" if value is None else str(value)
+
+
+def context_fields(utt: Utterance) -> list[dict[str, str]]:
+    """The full-context fields of every phone of ``utt`` (see the module docstring)."""
+    P, S, W = utt.phones, utt.syllables, utt.words
+    par = utt.parents
+    syl_of, word_of, phr_of = par["syllable"], par["word"], par["phrase"]
+    n_ph = len(P)
+    labels = [p.label for p in P]
+    # syllable-level tables
+    syl_word = np.array([word_of[_first_phone(utt, s)] for s in S], dtype=np.int64)
+    syl_phrase = np.array([phr_of[_first_phone(utt, s)] for s in S], dtype=np.int64)
+    syl_nph = np.zeros(len(S), dtype=np.int64)
+    np.add.at(syl_nph, syl_of[syl_of >= 0], 1)
+    pos_of_word = [guess_pos(w.label) for w in W]
+    syl_stress = np.array([s.stress or 0 for s in S], dtype=np.int64)
+    syl_accent = np.array([int(syl_stress[k] == 1 and pos_of_word[syl_word[k]] == "content")
+                           for k in range(len(S))], dtype=np.int64)
+    syl_vowel = [next((P[i].label for i in range(_first_phone(utt, s), n_ph)
+                       if P[i].start < s.end and is_vowel(P[i].label)), "novowel") for s in S]
+    word_nsyl = np.bincount(syl_word, minlength=len(W)) if len(S) else np.zeros(len(W), np.int64)
+    word_first_syl = np.searchsorted(syl_word, np.arange(len(W)))
+    word_phrase = np.array([phr_of[_first_phone(utt, w)] for w in W], dtype=np.int64)
+    phr_nsyl = np.bincount(syl_phrase, minlength=len(utt.phrases))
+    phr_nword = np.bincount(word_phrase, minlength=len(utt.phrases))
+    phr_first_syl = np.searchsorted(syl_phrase, np.arange(len(utt.phrases)))
+    phr_first_word = np.searchsorted(word_phrase, np.arange(len(utt.phrases)))
+    content = np.array([p == "content" for p in pos_of_word])
+
+    def syl_fields(k):
+        if k is None or k < 0 or k >= len(S):
+            return (None, None, None)
+        return (syl_stress[k], syl_accent[k], syl_nph[k])
+
+    def word_fields(k):
+        if k is None or k < 0 or k >= len(W):
+            return (None, None)
+        return (pos_of_word[k], word_nsyl[k])
+
+    def phrase_fields(k):
+        if k is None or k < 0 or k >= len(utt.phrases):
+            return (None, None)
+        return (phr_nsyl[k], phr_nword[k])
+
+    # the syllable / word / phrase before and after each pause
+    prev_syl = np.maximum.accumulate(np.where(syl_of >= 0, syl_of, -1))
+    out = []
+    for i in range(n_ph):
+        f: dict[str, object] = {}
+        for d, name in zip(range(-2, 3), ("p1", "p2", "p3", "p4", "p5")):
+            f[name] = labels[i + d] if 0 <= i + d < n_ph else None
+        s = int(syl_of[i])
+        if s >= 0:
+            first = _first_phone(utt, S[s])
+            f["p6"], f["p7"] = i - first + 1, first + syl_nph[s] - i
+            ps, ns = s - 1, s + 1
+            w, ph = int(syl_word[s]), int(syl_phrase[s])
+            pw, nw, pp, nph = w - 1, w + 1, ph - 1, ph + 1
+        else:
+            f["p6"] = f["p7"] = None
+            ps = int(prev_syl[i])
+            ns = ps + 1
+            pw = int(syl_word[ps]) if ps >= 0 else -1
+            nw = pw + 1
+            pp = int(syl_phrase[ps]) if ps >= 0 else -1
+            nph = pp + 1
+            w = ph = None
+        f["a1"], f["a2"], f["a3"] = syl_fields(ps)
+        f["b1"], f["b2"], f["b3"] = syl_fields(s if s >= 0 else None)
+        if s >= 0:
+            w0, p0 = word_first_syl[w], phr_first_syl[ph]
+            f["b4"], f["b5"] = s - w0 + 1, w0 + word_nsyl[w] - s
+            f["b6"], f["b7"] = s - p0 + 1, p0 + phr_nsyl[ph] - s
+            in_phr = slice(p0, p0 + phr_nsyl[ph])
+            st = syl_stress[in_phr] == 1
+            ac = syl_accent[in_phr] == 1
+            r = s - p0
+            f["b8"], f["b9"] = int(st[:r].sum()), int(st[r + 1:].sum())
+            f["b10"], f["b11"] = int(ac[:r].sum()), int(ac[r + 1:].sum())
+            f["b12"], f["b13"] = _dist_prev(st, r), _dist_next(st, r)
+            f["b14"], f["b15"] = _dist_prev(ac, r), _dist_next(ac, r)
+            f["b16"] = syl_vowel[s]
+        else:
+            for k in ("b4", "b5", "b6", "b7", "b8", "b9", "b10", "b11", "b12", "b13", "b14", "b15", "b16"):
+                f[k] = None
+        f["c1"], f["c2"], f["c3"] = syl_fields(ns)
+        f["d1"], f["d2"] = word_fields(pw)
+        if w is not None:
+            f["e1"], f["e2"] = word_fields(w)
+            q0 = phr_first_word[ph]
+            nwp = phr_nword[ph]
+            f["e3"], f["e4"] = w - q0 + 1, q0 + nwp - w
+            cw = content[q0:q0 + nwp]
+            r = w - q0
+            f["e5"], f["e6"] = int(cw[:r].sum()), int(cw[r + 1:].sum())
+            f["e7"], f["e8"] = _dist_prev(cw, r), _dist_next(cw, r)
+        else:
+            for k in ("e1", "e2", "e3", "e4", "e5", "e6", "e7", "e8"):
+                f[k] = None
+        f["f1"], f["f2"] = word_fields(nw)
+        f["g1"], f["g2"] = phrase_fields(pp)
+        if ph is not None:
+            f["h1"], f["h2"] = phrase_fields(ph)
+            f["h3"], f["h4"] = ph + 1, len(utt.phrases) - ph
+            f["h5"] = utt.phrases[ph].label
+        else:
+            for k in ("h1", "h2", "h3", "h4", "h5"):
+                f[k] = None
+        f["i1"], f["i2"] = phrase_fields(nph)
+        f["j1"], f["j2"], f["j3"] = len(S), len(W), len(utt.phrases)
+        out.append({k: _q(v) for k, v in f.items()})
+    return out
+
+
+def _first_phone(utt: Utterance, iv) -> int:
+    return int(utt.phone_at_frame[iv.start])
+
+
+def _dist_prev(flags: np.ndarray, r: int) -> int:
+    hits = np.flatnonzero(flags[:r])
+    return int(r - hits[-1]) if len(hits) else 0
+
+
+def _dist_next(flags: np.ndarray, r: int) -> int:
+    hits = np.flatnonzero(flags[r + 1:])
+    return int(hits[0] + 1) if len(hits) else 0
+
+
+def format_label(fields: dict[str, str]) -> str:
+    return "".join(pre + fields[name] for name, pre in LAYOUT)
+
+
+def parse_label(label: str, where: str = "<string>", line: int | None = None) -> dict[str, str]:
+    m = _LABEL_RE.match(label)
+    if not m:
+        raise LabelFormatError(f"not a full-context label in vsynth's HTS layout: {label[:80]!r}", where, line)
+    return dict(zip(FIELDS, m.groups()))
+
+
+def full_context_labels(utt: Utterance) -> list[str]:
+    return [format_label(f) for f in context_fields(utt)]
+
+
+def format_hts(utt: Utterance) -> str:
+    t = lambda f: round(f / utt.fps * UNITS_PER_SECOND)  # noqa: E731
+    return "".join(f"{t(p.start)} {t(p.end)} {lab}\n" for p, lab in zip(utt.phones, full_context_labels(utt)))
+
+
+def write_hts(utt: Utterance, path) -> None:
+    from .io import atomic_write_text
+
+    atomic_write_text(path, format_hts(utt))
+
+
+def parse_hts(text: str, fps: float, id: str, where: str = "<string>", n_frames: int | None = None) -> Utterance:
+    """Full-context labels -> :class:`Utterance` (words named by their phones)."""
+    phones, words = [], []
+    open_word = None
+    for lineno, line in enumerate(text.splitlines(), 1):
+        parts = line.split()
+        if not parts:
+            continue
+        if len(parts) != 3:
+            raise LabelFormatError(f"expected 'start end label', found {len(parts)} fields", where, lineno)
+        try:
+            a, b = int(parts[0]) / UNITS_PER_SECOND, int(parts[1]) / UNITS_PER_SECOND
+        except ValueError:
+            raise LabelFormatError("times must be integers in 100 ns units", where, lineno) from None
+        f = parse_label(parts[2], where, lineno)
+        ph = f["p3"]
+        if ph not in PHONES:
+            raise LabelFormatError(f"unknown phone {ph!r} in field p3", where, lineno)
+        stress = None
+        if is_vowel(ph):
+            if f["b1"] not in ("0", "1", "2"):
+                raise LabelFormatError(f"vowel {ph!r} has syllable stress {f['b1']!r}, expected 0, 1 or 2",
+                                       where, lineno)
+            stress = int(f["b1"])
+        phones.append((a, b, ph + (str(stress) if stress is not None else ""), lineno))
+        if ph in PAUSES:
+            if open_word is not None:
+                words.append(tuple(open_word))
+                open_word = None
+            continue
+        if f["p6"] == "1" and f["b4"] == "1":
+            if open_word is not None:
+                words.append(tuple(open_word))
+            open_word = [a, b, ph, lineno]
+        elif open_word is None:
+            raise LabelFormatError("phone does not start a word (p6 and b4 should be 1 after a pause)",
+                                   where, lineno)
+        else:
+            open_word[1] = b
+            open_word[2] += "_" + ph
+    if open_word is not None:
+        words.append(tuple(open_word))
+    if not phones:
+        raise LabelFormatError("no label lines", where)
+    return utterance_from_times(id, fps, phones, words, where, n_frames=n_frames)
+
+
+def load_hts(path, fps: float, id: str | None = None, n_frames: int | None = None) -> Utterance:
+    return parse_hts(read_text(path), fps, id or Path(path).stem, str(path), n_frames=n_frames)
+
+
+# --- question files -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Question:
+    """A named set of HTS glob patterns; :meth:`matches` is true if any matches the whole label."""
+
+    name: str
+    patterns: tuple[str, ...]
+
+    @property
+    def regex(self) -> re.Pattern:
+        cached = _REGEX_CACHE.get(self.patterns)
+        if cached is None:
+            alts = ["".join(".*" if c == "*" else "." if c == "?" else re.escape(c) for c in p)
+                    for p in self.patterns]
+            cached = re.compile("^(?:" + "|".join(alts) + ")$", re.DOTALL)
+            _REGEX_CACHE[self.patterns] = cached
+        return cached
+
+    def matches(self, label: str) -> bool:
+        return self.regex.match(label) is not None
+
+    def format(self) -> str:
+        return f'QS "{self.name}" {{{",".join(self.patterns)}}}'
+
+
+_REGEX_CACHE: dict[tuple[str, ...], re.Pattern] = {}
+
+POSITIONS = (("LL", "p1"), ("L", "p2"), ("C", "p3"), ("R", "p4"), ("RR", "p5"))
+
+
+def field_pattern(field: str, value: str) -> str:
+    """The glob that matches labels whose ``field`` equals ``value``."""
+    k = FIELDS.index(field)
+    pre = LAYOUT[k][1]
+    if k == 0:
+        return f"{value}{LAYOUT[1][1]}*"
+    if k == len(LAYOUT) - 1:
+        return f"*{pre}{value}"
+    return f"*{pre}{value}{LAYOUT[k + 1][1]}*"
+
+
+NUMERIC_QUESTIONS = (
+    ("Seg_Fw", "p6", 7), ("Seg_Bw", "p7", 7),
+    ("L-Syl_Stress", "a1", 2), ("L-Syl_Accent", "a2", 1), ("L-Syl_Num-Segs", "a3", 7),
+    ("C-Syl_Stress", "b1", 2), ("C-Syl_Accent", "b2", 1), ("C-Syl_Num-Segs", "b3", 7),
+    ("Pos_C-Syl_in_C-Word(Fw)", "b4", 7), ("Pos_C-Syl_in_C-Word(Bw)", "b5", 7),
+    ("Pos_C-Syl_in_C-Phrase(Fw)", "b6", 20), ("Pos_C-Syl_in_C-Phrase(Bw)", "b7", 20),
+    ("Num-StressedSyl_before_C-Syl_in_C-Phrase", "b8", 10),
+    ("Num-StressedSyl_after_C-Syl_in_C-Phrase", "b9", 10),
+    ("Num-AccentedSyl_before_C-Syl_in_C-Phrase", "b10", 10),
+    ("Num-AccentedSyl_after_C-Syl_in_C-Phrase", "b11", 10),
+    ("Num-Syl_from_prev-StressedSyl", "b12", 10), ("Num-Syl_from_next-StressedSyl", "b13", 10),
+    ("Num-Syl_from_prev-AccentedSyl", "b14", 10), ("Num-Syl_from_next-AccentedSyl", "b15", 10),
+    ("R-Syl_Stress", "c1", 2), ("R-Syl_Accent", "c2", 1), ("R-Syl_Num-Segs", "c3", 7),
+    ("L-Word_Num-Syls", "d2", 7), ("C-Word_Num-Syls", "e2", 7),
+    ("Pos_C-Word_in_C-Phrase(Fw)", "e3", 13), ("Pos_C-Word_in_C-Phrase(Bw)", "e4", 13),
+    ("Num-ContWord_before_C-Word_in_C-Phrase", "e5", 10), ("Num-ContWord_after_C-Word_in_C-Phrase", "e6", 10),
+    ("Num-Words_from_prev-ContWord", "e7", 6), ("Num-Words_from_next-ContWord", "e8", 6),
+    ("R-Word_Num-Syls", "f2", 7),
+    ("L-Phrase_Num-Syls", "g1", 20), ("L-Phrase_Num-Words", "g2", 13),
+    ("C-Phrase_Num-Syls", "h1", 20), ("C-Phrase_Num-Words", "h2", 13),
+    ("Pos_C-Phrase_in_Utterance(Fw)", "h3", 4), ("Pos_C-Phrase_in_Utterance(Bw)", "h4", 4),
+    ("R-Phrase_Num-Syls", "i1", 20), ("R-Phrase_Num-Words", "i2", 13),
+    ("Num-Syls_in_Utterance", "j1", 28), ("Num-Words_in_Utterance", "j2", 13),
+    ("Num-Phrases_in_Utterance", "j3", 4),
+)
+"""(name, field, largest value asked about); values from 0 (1 for positions) to it."""
+CATEGORICAL_QUESTIONS = (
+    ("C-Syl_Vowel", "b16", tuple(VOWELS) + ("novowel",)),
+    ("L-Word_GPOS", "d1", tuple(_GPOS) + ("content",)),
+    ("C-Word_GPOS", "e1", tuple(_GPOS) + ("content",)),
+    ("R-Word_GPOS", "f1", tuple(_GPOS) + ("content",)),
+    ("C-Phrase_End", "h5", ("major", "minor")),
+)
+_STARTS_AT_ONE = {"p6", "p7", "b4", "b5", "b6", "b7", "e3", "e4", "h3", "h4", "j1", "j2", "j3"}
+
+
+def questions() -> list[Question]:
+    """The question set vsynth writes (see the module docstring)."""
+    out: list[Question] = []
+    for pos, field in POSITIONS:
+        for name, members in QUESTIONS.items():
+            out.append(Question(f"{pos}-{name}", tuple(field_pattern(field, p) for p in sorted(members))))
+        for p in PHONES:
+            out.append(Question(f"{pos}-{p}", (field_pattern(field, p),)))
+    for name, field, top in NUMERIC_QUESTIONS:
+        lo = 1 if field in _STARTS_AT_ONE else 0
+        for v in range(lo, top + 1):
+            out.append(Question(f"{name}=={v}", (field_pattern(field, str(v)),)))
+        for v in range(lo, top):
+            out.append(Question(f"{name}<={v}", tuple(field_pattern(field, str(u)) for u in range(lo, v + 1))))
+    for name, field, values in CATEGORICAL_QUESTIONS:
+        for v in values:
+            out.append(Question(f"{name}=={v}", (field_pattern(field, v),)))
+    return out
+
+
+def question_file(qs: list[Question] | None = None) -> str:
+    return "".join(q.format() + "\n" for q in (qs if qs is not None else questions()))
+
+
+_QS_RE = re.compile(r'^\s*QS\s+"?([^"\s]+)"?\s*\{([^{}]*)\}\s*$')
+
+
+def parse_questions(text: str, where: str = "<string>") -> list[Question]:
+    """Read ``QS "name" {pat,...}`` lines; blank lines and ``#`` comments are skipped."""
+    out = []
+    seen = set()
+    for lineno, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        m = _QS_RE.match(line)
+        if not m:
+            raise LabelFormatError('expected QS "name" {pattern,...}', where, lineno)
+        name, body = m.groups()
+        pats = tuple(p.strip() for p in body.split(",") if p.strip())
+        if not pats:
+            raise LabelFormatError(f"question {name!r} has no patterns", where, lineno)
+        if name in seen:
+            raise LabelFormatError(f"question {name!r} is defined twice", where, lineno)
+        seen.add(name)
+        out.append(Question(name, pats))
+    return out
+
+
+def read_questions(path) -> list[Question]:
+    return parse_questions(read_text(path), str(path))

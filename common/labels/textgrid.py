@@ -1,0 +1,192 @@
+"""Praat TextGrid files (long and short text formats, UTF-8 or UTF-16), as the Montreal Forced Aligner
+writes them: a ``words`` and a ``phones`` interval tier, silence as empty intervals.
+
+Reading is token based, as Praat's own reader is: quoted strings, numbers and ``<exists>`` in order,
+with the ``name =`` keys and ``[n]`` indices of the long format skipped, so both layouts parse alike.
+We write the long format: tiers ``words`` (empty text in pauses), ``phones`` (CMUdict symbols with stress,
+``sil`` and ``sp`` for pauses) and, where the utterance has them, ``visemes`` and ``dvs``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import re
+from dataclasses import dataclass, field
+
+from ..errors import LabelFormatError
+from ..phones import is_vowel
+from .build import read_text, utterance_from_times
+from .model import Utterance
+
+_TOKEN = re.compile(r'"((?:[^"]|"")*)"|\[\s*\d*\s*\]|[A-Za-z_]+\s*\?|(<exists>|<absent>)'
+                    r'|(-?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)(?![\w.])')
+
+
+@dataclass
+class Tier:
+    """One tier: ``intervals`` holds ``(xmin, xmax, text, line)``; a point tier holds ``(t, t, mark, line)``."""
+
+    name: str
+    kind: str
+    xmin: float
+    xmax: float
+    intervals: list = field(default_factory=list)
+
+
+@dataclass
+class TextGrid:
+    xmin: float
+    xmax: float
+    tiers: list[Tier]
+
+    def tier(self, *names: str) -> Tier | None:
+        """The first tier whose name (case-insensitive) is one of ``names``."""
+        for n in names:
+            for t in self.tiers:
+                if t.name.lower() == n:
+                    return t
+        return None
+
+
+def parse_textgrid(text: str, where: str = "<string>") -> TextGrid:
+    """Parse TextGrid text; errors name ``where`` and the line."""
+    tokens: list[tuple[object, int]] = []
+    newlines = [m.start() for m in re.finditer("\n", text)]
+    for m in _TOKEN.finditer(text):
+        if m.group(1) is None and m.group(2) is None and m.group(3) is None:
+            continue  # a "[n]" index or a "tiers?" key
+        lineno = bisect.bisect_left(newlines, m.start()) + 1
+        if m.group(1) is not None:
+            tokens.append((m.group(1).replace('""', '"'), lineno))
+        elif m.group(2) is not None:
+            tokens.append((m.group(2), lineno))
+        else:
+            tokens.append((float(m.group(3)), lineno))
+    pos = 0
+
+    def take(kind, what):
+        nonlocal pos
+        if pos >= len(tokens):
+            last = tokens[-1][1] if tokens else 1
+            raise LabelFormatError(f"file ends early: expected {what}", where, last)
+        value, line = tokens[pos]
+        if kind is float and not isinstance(value, float):
+            raise LabelFormatError(f"expected {what} (a number), found {value!r}", where, line)
+        if kind is str and not isinstance(value, str):
+            raise LabelFormatError(f"expected {what} (a quoted string), found {value!r}", where, line)
+        pos += 1
+        return value, line
+
+    head, line = take(str, '"ooTextFile"')
+    if head != "ooTextFile":
+        raise LabelFormatError(f'not a TextGrid: expected File type = "ooTextFile", found {head!r}', where, line)
+    cls, line = take(str, '"TextGrid"')
+    if cls != "TextGrid":
+        raise LabelFormatError(f'not a TextGrid: object class is {cls!r}', where, line)
+    xmin, _ = take(float, "xmin")
+    xmax, _ = take(float, "xmax")
+    flag, line = take(str, "<exists>")
+    if flag == "<absent>":
+        return TextGrid(xmin, xmax, [])
+    if flag != "<exists>":
+        raise LabelFormatError(f"expected <exists>, found {flag!r}", where, line)
+    n_tiers, line = take(float, "the number of tiers")
+    if n_tiers != int(n_tiers) or n_tiers < 0:
+        raise LabelFormatError(f"number of tiers {n_tiers} is not a count", where, line)
+    tiers = []
+    for _ in range(int(n_tiers)):
+        kind, line = take(str, "tier class")
+        if kind not in ("IntervalTier", "TextTier"):
+            raise LabelFormatError(f"unknown tier class {kind!r}", where, line)
+        name, _ = take(str, "tier name")
+        t0, _ = take(float, "tier xmin")
+        t1, _ = take(float, "tier xmax")
+        n, line = take(float, "the number of intervals")
+        if n != int(n) or n < 0 or n > len(tokens):
+            raise LabelFormatError(f"interval count {n} is not a valid count", where, line)
+        tier = Tier(name, kind, t0, t1)
+        for _ in range(int(n)):
+            if kind == "IntervalTier":
+                a, line = take(float, "interval xmin")
+                b, _ = take(float, "interval xmax")
+                lab, _ = take(str, "interval text")
+                if b < a:
+                    raise LabelFormatError(f"interval ends ({b}) before it starts ({a})", where, line)
+                tier.intervals.append((a, b, lab, line))
+            else:
+                a, line = take(float, "point time")
+                lab, _ = take(str, "point mark")
+                tier.intervals.append((a, a, lab, line))
+        tiers.append(tier)
+    return TextGrid(xmin, xmax, tiers)
+
+
+def read_textgrid(path) -> TextGrid:
+    return parse_textgrid(read_text(path), str(path))
+
+
+def load_textgrid(path, fps: float, id: str | None = None, text: str = "",
+                  n_frames: int | None = None) -> Utterance:
+    """Read a TextGrid with ``words`` and ``phones`` tiers into an :class:`Utterance` at ``fps``."""
+    from pathlib import Path
+
+    tg = read_textgrid(path)
+    return textgrid_to_utterance(tg, fps, id or Path(path).stem, str(path), text=text, n_frames=n_frames)
+
+
+def textgrid_to_utterance(tg: TextGrid, fps: float, id: str, where: str, text: str = "",
+                          n_frames: int | None = None) -> Utterance:
+    phones = tg.tier("phones", "phone")
+    words = tg.tier("words", "word")
+    if phones is None or words is None:
+        raise LabelFormatError(f"needs tiers 'words' and 'phones', found {[t.name for t in tg.tiers]}", where)
+    extra = {}
+    for name in ("visemes", "dvs"):
+        t = tg.tier(name)
+        if t is not None:
+            extra[name] = t.intervals
+    if not text:
+        text = " ".join(iv[2].strip() for iv in words.intervals if iv[2].strip())
+    return utterance_from_times(id, fps, phones.intervals, words.intervals, where, text=text,
+                                n_frames=n_frames, extra_tiers=extra)
+
+
+def _q(s: str) -> str:
+    return '"' + s.replace('"', '""') + '"'
+
+
+def format_textgrid(utt: Utterance) -> str:
+    """The utterance as a long-format TextGrid."""
+    sec = lambda f: repr(f / utt.fps)  # noqa: E731 - exact round trip through repr
+    total = sec(utt.n_frames)
+    tiers = []
+    word_iv, t = [], 0
+    for w in utt.words:
+        if w.start > t:
+            word_iv.append((t, w.start, ""))
+        word_iv.append((w.start, w.end, w.label))
+        t = w.end
+    if t < utt.n_frames:
+        word_iv.append((t, utt.n_frames, ""))
+    tiers.append(("words", word_iv))
+    tiers.append(("phones", [(p.start, p.end, p.label.upper() + (str(p.stress) if is_vowel(p.label) else "")
+                              if p.label not in ("sil", "sp") else p.label) for p in utt.phones]))
+    for name in ("visemes", "dvs"):
+        tier = getattr(utt, name)
+        if tier is not None:
+            tiers.append((name, [(iv.start, iv.end, iv.label) for iv in tier]))
+    out = ['File type = "ooTextFile"', 'Object class = "TextGrid"', "", "xmin = 0", f"xmax = {total}",
+           "tiers? <exists>", f"size = {len(tiers)}", "item []:"]
+    for k, (name, ivs) in enumerate(tiers, 1):
+        out += [f"    item [{k}]:", '        class = "IntervalTier"', f"        name = {_q(name)}",
+                "        xmin = 0", f"        xmax = {total}", f"        intervals: size = {len(ivs)}"]
+        for j, (a, b, lab) in enumerate(ivs, 1):
+            out += [f"        intervals [{j}]:", f"            xmin = {sec(a)}", f"            xmax = {sec(b)}",
+                    f"            text = {_q(lab)}"]
+    return "\n".join(out) + "\n"
+
+
+def write_textgrid(utt: Utterance, path) -> None:
+    from .io import atomic_write_text
+
+    atomic_write_text(path, format_textgrid(utt))

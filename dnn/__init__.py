@@ -1,0 +1,1 @@
+"""DNN and LSTM mappers from linguistic features to AAM tracks; imports :mod:`common` only."""

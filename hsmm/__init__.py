@@ -1,0 +1,1 @@
+"""The HSMM baseline (five-state quinphone HSMM with decision-tree clustering); imports :mod:`common` only."""

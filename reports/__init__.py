@@ -1,0 +1,1 @@
+"""Top floor: the ``vsynth`` command line, the system registry, experiments and reports."""

@@ -1,0 +1,44 @@
+import random
+from pathlib import Path
+
+import pytest
+
+GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
+
+VOCAB = ("the a cat sat on mat quickly nobody knew why seven strange birds flew over london bridge "
+         "she looked at him and smiled people often say that rhythm matters most stretch your "
+         "arms towards the bright yellow window thousands gathered in extraordinary numbers").split()
+
+
+def random_text(rng: random.Random) -> str:
+    words = []
+    for _ in range(rng.randint(1, 14)):
+        words.append(rng.choice(VOCAB))
+        r = rng.random()
+        if r < 0.1:
+            words[-1] += ","
+        elif r < 0.15:
+            words[-1] += "."
+    return " ".join(words).capitalize() + rng.choice([".", "!", "?", ""])
+
+
+@pytest.fixture(scope="session")
+def generated_utterances():
+    """100 seeded utterances from the front end, at assorted frame rates and speaking rates."""
+    from common.durations import DurationModel
+    from common.frontend import FrontEnd
+
+    rng = random.Random(1234)
+    utts = []
+    for k in range(100):
+        fps = rng.choice([25.0, 29.97, 50.0, 100.0])
+        fe = FrontEnd(fps=fps, durations=DurationModel(rate=rng.uniform(0.7, 1.5)))
+        utts.append(fe(random_text(rng), id=f"gen{k:03d}"))
+    return utts
+
+
+@pytest.fixture(scope="session")
+def grid_dir():
+    if not (GRID / "align").is_dir():
+        pytest.skip(f"GRID s1 data not found at {GRID}")
+    return GRID
