@@ -77,6 +77,8 @@ def parse_textgrid(text: str, where: str = "<string>") -> TextGrid:
         pos += 1
         return value, line
 
+    if not tokens or tokens[0][0] != "ooTextFile":
+        raise LabelFormatError('not a TextGrid: expected File type = "ooTextFile" at the start', where, 1)
     head, line = take(str, '"ooTextFile"')
     if head != "ooTextFile":
         raise LabelFormatError(f'not a TextGrid: expected File type = "ooTextFile", found {head!r}', where, line)
