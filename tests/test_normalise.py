@@ -105,13 +105,15 @@ def test_number_words():
 @settings(max_examples=300, deadline=None)
 @given(st.text(max_size=200))
 def test_arbitrary_unicode_never_crashes(text):
+    """Through the whole front end: a timed utterance or a FrontendError, nothing else."""
+    from common.frontend import FrontEnd
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FrontendWarning)
         try:
-            phrases = normalise(text)
+            utt = FrontEnd()(text)
         except FrontendError:
             return
-    for p in phrases:
-        assert p.words
-        for w in p.words:
-            assert w.text and all(c.isascii() and (c.isalpha() or c == "'") for c in w.text)
+    assert utt.words and all(p.n_frames >= 1 for p in utt.phones)
+    for w in utt.words:
+        assert w.label and all(c.isascii() and (c.isalpha() or c == "'") for c in w.label)
