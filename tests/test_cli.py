@@ -33,3 +33,14 @@ def test_questions_file(tmp_path, capsys):
     out = tmp_path / "q.hed"
     assert main(["questions", "-o", str(out)]) == 0
     assert 'QS "C-Vowel" {' in out.read_text()
+
+
+def test_corpus_make_and_info(tmp_path, capsys):
+    out = tmp_path / "vs"
+    assert main(["corpus", "make", "builtin", str(out), "--n", "3", "--jobs", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "3 utterances" in text and "34 landmarks" in text and "mean phone duration" in text
+    assert main(["corpus", "info", str(out)]) == 0
+    assert "lip aperture" in capsys.readouterr().out
+    assert main(["corpus", "info", str(tmp_path / "missing")]) == 2
+    assert "not found" in capsys.readouterr().err

@@ -1,0 +1,108 @@
+"""Forced alignment of speech to a known word sequence with pocketsphinx.
+
+Why pocketsphinx: its PyPI wheel ships an English acoustic model, so phone-level alignment works offline with
+no model download; it aligns a 3 s clip in about 0.3 s on one core.
+
+The caller gives each word's pronunciation (vsynth's own: CMUdict with stress, letter names for spelled
+letters); each word is added to a fresh decoder's dictionary under a unique name, so the phones that come
+back are exactly the given ones, with times. A fresh decoder per utterance: reusing one across utterances
+has crashed in this setting.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import VsynthError
+
+RATE = 16000
+FRAME_S = 0.01  # pocketsphinx frames
+
+
+class AlignmentError(VsynthError):
+    """Speech that could not be aligned to its words."""
+
+
+@dataclass(frozen=True)
+class AlignedPhone:
+    phone: str
+    start: float
+    end: float
+
+
+@dataclass(frozen=True)
+class AlignedWordPhones:
+    word: str
+    start: float
+    end: float
+    phones: tuple[AlignedPhone, ...]
+
+
+def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: str = "audio") -> list[AlignedWordPhones]:
+    """Align 16 kHz mono int16 ``samples`` to ``words``.
+
+    Parameters
+    ----------
+    words : list of (word, phones)
+        Phones in vsynth's lower-case ARPAbet without stress.
+
+    Returns
+    -------
+    list of AlignedWordPhones
+        One per given word, in order, times in seconds.
+    """
+    from pocketsphinx import Decoder
+
+    x = np.asarray(samples)
+    if x.dtype != np.int16:
+        raise AlignmentError(f"{where}: expected int16 samples at {RATE} Hz")
+    if len(x) < RATE // 10:
+        raise AlignmentError(f"{where}: audio is {len(x) / RATE:.2f} s long; too short to align")
+    if np.abs(x.astype(np.int32)).max() < 30:
+        raise AlignmentError(f"{where}: audio is silent (peak amplitude {np.abs(x).max()})")
+    if not words:
+        raise AlignmentError(f"{where}: no words to align")
+    dec = Decoder(samprate=RATE, bestpath=False, loglevel="FATAL")
+    names = []
+    for k, (word, phones) in enumerate(words):
+        name = f"vsw{k}"
+        if not phones:
+            raise AlignmentError(f"{where}: word {word!r} has no phones")
+        dec.add_word(name, " ".join(p.upper() for p in phones), k == len(words) - 1)
+        names.append(name)
+    raw = x.tobytes()
+    try:
+        dec.set_align_text(" ".join(names))
+        dec.start_utt()
+        dec.process_raw(raw, full_utt=True)
+        dec.end_utt()
+        dec.set_alignment()
+        dec.start_utt()
+        dec.process_raw(raw, full_utt=True)
+        dec.end_utt()
+        alignment = dec.get_alignment()
+    except (RuntimeError, ValueError) as exc:
+        raise AlignmentError(f"{where}: pocketsphinx could not align the words ({exc})") from None
+    if alignment is None:
+        raise AlignmentError(f"{where}: pocketsphinx found no alignment of {len(words)} words; the transcript "
+                             f"may not match the audio")
+    out = []
+    k = 0
+    for seg in alignment:
+        if k == len(names) or seg.name != names[k]:
+            continue  # <sil> and fillers
+        phones = tuple(AlignedPhone(p.name.lower(), p.start * FRAME_S, (p.start + p.duration) * FRAME_S)
+                       for p in seg)
+        out.append(AlignedWordPhones(words[k][0], seg.start * FRAME_S, (seg.start + seg.duration) * FRAME_S,
+                                     phones))
+        k += 1
+    if len(out) != len(words):
+        raise AlignmentError(f"{where}: aligned {len(out)} of {len(words)} words; the transcript may not match "
+                             f"the audio")
+    for w, (_, phones) in zip(out, words):
+        if [p.phone for p in w.phones] != list(phones):
+            raise AlignmentError(f"{where}: aligner returned phones {[p.phone for p in w.phones]} for "
+                                 f"{w.word!r}, expected {phones}")
+    return out

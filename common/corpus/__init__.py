@@ -1,0 +1,29 @@
+"""Corpora: the on-disk format, the built-in virtual speaker, GRID and generic importers.
+
+>>> from common.corpus import load_corpus
+>>> corpus = load_corpus("builtin")          # generated and cached on first use
+>>> utt = corpus.utterance(corpus.split("train")[0])
+>>> corpus.landmarks(utt.id).shape           # (n_frames, 34, 2)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .store import Corpus, CorpusError, CorpusInfo, CorpusWriter, assign_splits
+
+
+def load_corpus(name_or_path) -> Corpus:
+    """``"builtin"`` (the cached virtual speaker, generated on first use) or a corpus directory."""
+    if str(name_or_path) == "builtin":
+        from .builtin import load_builtin
+
+        return load_builtin()
+    path = Path(name_or_path)
+    if not path.exists():
+        raise CorpusError(f"corpus {str(name_or_path)!r} not found: give 'builtin' or a corpus directory "
+                          f"(made by 'vsynth corpus make' or 'vsynth corpus import-grid')")
+    return Corpus(path)
+
+
+__all__ = ["Corpus", "CorpusError", "CorpusInfo", "CorpusWriter", "assign_splits", "load_corpus"]

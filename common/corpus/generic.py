@@ -1,0 +1,179 @@
+"""Import of a user's own recordings: videos + TextGrids + landmark files, into the corpus format.
+
+A source folder holds, per utterance ``ID``:
+
+- ``ID.mp4`` (or ``.mov``, ``.avi``, ``.mkv``): the video; every video must have the same frame rate;
+- ``ID.TextGrid``: ``words`` and ``phones`` tiers, e.g. from the Montreal Forced Aligner;
+- landmarks as ``ID.npy`` / ``ID.npz`` (an array ``(n_frames, n_points, 2)``; in an npz the array named
+  ``landmarks``, or the only one) or ``ID.csv`` (one row per frame: ``x0,y0,x1,y1,...``; a header line is
+  skipped); with ``track=True`` a video without landmarks is tracked by MediaPipe FaceMesh (the optional
+  extra ``pip install 'vsynth[track]'``), giving the 67 points of the GRID layout;
+- optionally ``ID.txt``, the transcript (else the TextGrid's words).
+
+Landmark groups are given as ``{"outer_lip": [0, 20], ...}`` (point index ranges); by default all points are
+one group ``"all"``. Short NaN runs in landmarks are interpolated as for GRID.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VsynthError
+from ..labels import load_textgrid
+from .grid import interpolate_gaps
+from .store import CorpusError, CorpusInfo, CorpusWriter
+
+VIDEO_EXTS = (".mp4", ".mov", ".avi", ".mkv")
+
+# MediaPipe FaceMesh indices of the 67 points of the GRID layout (outer lip 20, inner lip 20, jaw 21,
+# reference 6), as listed in shared/data/grid_s1/landmarks.json.
+MEDIAPIPE_67 = (61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291, 375, 321, 405, 314, 17, 84, 181, 91, 146,
+                78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308, 324, 318, 402, 317, 14, 87, 178, 88, 95,
+                234, 93, 132, 58, 172, 136, 150, 149, 176, 148, 152, 377, 400, 378, 379, 365, 397, 288, 361,
+                323, 454, 1, 4, 6, 168, 33, 263)
+MEDIAPIPE_GROUPS = {"outer_lip": [0, 20], "inner_lip": [20, 40], "jaw": [40, 61], "reference": [61, 67]}
+
+
+def read_landmark_file(path: Path, uid: str) -> np.ndarray:
+    """``(n_frames, n_points, 2)`` float32 from ``.npy``, ``.npz`` or ``.csv``."""
+    try:
+        if path.suffix == ".npy":
+            arr = np.load(path, allow_pickle=False)
+        elif path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as z:
+                key = "landmarks" if "landmarks" in z.files else (z.files[0] if len(z.files) == 1 else None)
+                if key is None:
+                    raise CorpusError(f"utterance {uid}: {path} holds {z.files}; name the array 'landmarks'")
+                arr = z[key]
+        else:
+            rows = []
+            with open(path, newline="") as f:
+                for lineno, row in enumerate(csv.reader(f), 1):
+                    if not row or (lineno == 1 and not _numeric(row[0])):
+                        continue
+                    try:
+                        rows.append([float(x) for x in row])
+                    except ValueError:
+                        raise CorpusError(f"{path}:{lineno}: utterance {uid}: landmark row has a value that "
+                                          f"is not a number") from None
+                    if len(rows[-1]) % 2 or len(rows[-1]) != len(rows[0]):
+                        raise CorpusError(f"{path}:{lineno}: utterance {uid}: expected {len(rows[0])} values "
+                                          f"(x,y pairs) per row, found {len(rows[-1])}")
+            if not rows:
+                raise CorpusError(f"utterance {uid}: {path} holds no landmark rows")
+            arr = np.array(rows).reshape(len(rows), -1, 2)
+    except CorpusError:
+        raise
+    except (OSError, ValueError, EOFError) as exc:
+        raise CorpusError(f"utterance {uid}: cannot read landmarks {path} ({exc}); the file is missing or "
+                          f"truncated") from None
+    arr = np.asarray(arr, dtype=np.float32)
+    if arr.ndim != 3 or arr.shape[2] != 2:
+        raise CorpusError(f"utterance {uid}: landmarks in {path} have shape {arr.shape}, expected "
+                          f"(n_frames, n_points, 2)")
+    return arr
+
+
+def _numeric(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def track_mediapipe(frames: np.ndarray) -> np.ndarray:
+    """67 GRID-layout landmarks per frame with MediaPipe FaceMesh (tracking mode); NaN where no face."""
+    try:
+        import mediapipe as mp
+    except ImportError:
+        raise CorpusError("landmark tracking needs MediaPipe: pip install 'vsynth[track]'") from None
+    h, w = frames.shape[1:3]
+    out = np.full((len(frames), len(MEDIAPIPE_67), 2), np.nan, dtype=np.float32)
+    with mp.solutions.face_mesh.FaceMesh(static_image_mode=False, max_num_faces=1) as mesh:
+        for i, frame in enumerate(frames):
+            rgb = frame if frame.ndim == 3 else np.repeat(frame[..., None], 3, axis=2)
+            res = mesh.process(np.ascontiguousarray(rgb))
+            if res.multi_face_landmarks:
+                lm = res.multi_face_landmarks[0].landmark
+                out[i] = [(lm[k].x * w, lm[k].y * h) for k in MEDIAPIPE_67]
+    return out
+
+
+def import_folder(src, out, name: str | None = None, groups: dict | None = None, skip_bad: bool = False,
+                  track: bool = False, max_gap: int = 5, licence: str = "", provenance: str = ""):
+    """Import ``src`` (see the module docstring) into a corpus at ``out``.
+
+    Returns the corpus and a report ``{"imported", "skipped": [{"id", "reason"}], "seconds"}``.
+    """
+    from ..video import read_video, video_info
+
+    src = Path(src)
+    if not src.is_dir():
+        raise CorpusError(f"{src}: source folder not found")
+    t0 = time.perf_counter()
+    ids = sorted({p.stem for p in src.iterdir() if p.suffix in VIDEO_EXTS + (".TextGrid",)})
+    if not ids:
+        raise CorpusError(f"{src}: no videos or TextGrids found")
+    skipped, writer, info, fps_seen = [], None, None, None
+    for uid in ids:
+        try:
+            video = next((src / f"{uid}{e}" for e in VIDEO_EXTS if (src / f"{uid}{e}").is_file()), None)
+            if video is None:
+                raise CorpusError(f"utterance {uid}: no video ({'/'.join(VIDEO_EXTS)}) beside {uid}.TextGrid; "
+                                  f"add it or remove the labels")
+            tg = src / f"{uid}.TextGrid"
+            if not tg.is_file():
+                raise CorpusError(f"utterance {uid}: labels {tg} are missing; align the audio (e.g. with the "
+                                  f"Montreal Forced Aligner) first")
+            vi = video_info(video)
+            if fps_seen is None:
+                fps_seen = vi["fps"]
+            elif abs(vi["fps"] - fps_seen) > 0.01:
+                raise CorpusError(f"utterance {uid}: video is {vi['fps']:g} fps but earlier videos are "
+                                  f"{fps_seen:g} fps; re-encode it to {fps_seen:g} fps")
+            lm_path = next((src / f"{uid}{e}" for e in (".npy", ".npz", ".csv") if (src / f"{uid}{e}").is_file()),
+                           None)
+            if lm_path is not None:
+                lm = read_landmark_file(lm_path, uid)
+            elif track:
+                lm = track_mediapipe(read_video(video, gray=False))
+                groups = groups or MEDIAPIPE_GROUPS
+            else:
+                raise CorpusError(f"utterance {uid}: no landmarks ({uid}.npy/.npz/.csv); add them or use --track")
+            if lm.shape[0] != vi["n_frames"]:
+                raise CorpusError(f"utterance {uid}: {lm.shape[0]} landmark frames but the video has "
+                                  f"{vi['n_frames']} frames")
+            lm = interpolate_gaps(lm, max_gap, uid)
+            text_file = src / f"{uid}.txt"
+            text = text_file.read_text().strip() if text_file.is_file() else ""
+            try:
+                utt = load_textgrid(tg, vi["fps"], id=uid, text=text, n_frames=vi["n_frames"])
+            except VsynthError as exc:
+                raise CorpusError(f"utterance {uid}: {exc} (labels may end after the video's "
+                                  f"{vi['n_frames']} frames)") from None
+            if writer is None:
+                info = CorpusInfo(name=name or src.name, fps=vi["fps"], n_points=lm.shape[1],
+                                  landmark_groups=groups or {"all": [0, lm.shape[1]]},
+                                  image_size=(vi["width"], vi["height"]), channels=3, audio="video",
+                                  provenance=provenance or f"imported by vsynth from {src}", licence=licence)
+                writer = CorpusWriter(out, info)
+            if lm.shape[1] != info.n_points:
+                raise CorpusError(f"utterance {uid}: {lm.shape[1]} landmarks per frame, earlier utterances have "
+                                  f"{info.n_points}")
+            if video.suffix == ".mp4":
+                writer.add(utt, lm, text or utt.text, video_src=video)
+            else:
+                writer.add(utt, lm, text or utt.text, frames=read_video(video, gray=False))
+        except VsynthError as exc:
+            if not skip_bad:
+                raise
+            skipped.append({"id": uid, "reason": str(exc)})
+    if writer is None:
+        raise CorpusError(f"{src}: every utterance was skipped: " + "; ".join(s["reason"] for s in skipped[:3]))
+    corpus = writer.finish()
+    return corpus, {"imported": len(corpus), "skipped": skipped, "seconds": round(time.perf_counter() - t0, 1)}

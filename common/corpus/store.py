@@ -1,0 +1,294 @@
+"""The on-disk corpus format, its writer and its loader.
+
+Layout::
+
+    CORPUS/
+      corpus.json            name, fps, landmark count and groups, image size, audio, provenance, licence
+      splits.json            {"train": [ids], "val": [ids], "test": [ids]}
+      utterances/ID/
+        transcript.txt       the words as spoken (one line)
+        labels.TextGrid      words and phones tiers (Praat long format), optional visemes / dvs tiers
+        landmarks.npy        float32 (n_frames, n_points, 2), pixels, x right, y down
+        video.mp4            H.264, n_frames frames at fps; audio inside it when corpus.json says
+                             "audio": "video", as audio.wav beside it when "wav", none when "none"
+
+``corpus.json`` keys: ``format`` ("vsynth-corpus"), ``format_version``, ``name``, ``fps``, ``n_points``,
+``landmark_groups`` (name -> [first, end) point index range), ``image_size`` ([width, height]),
+``channels`` (1 gray or 3 RGB), ``audio``, ``provenance``, ``licence``, and free-form ``stats``.
+
+Every utterance directory is written under a temporary name and renamed when complete, so an interrupted
+import or generation leaves only whole utterances (temporary ``.*.tmp`` directories are removed on the next
+run). ``corpus.json`` and ``splits.json`` are written last, through a rename.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import VsynthError
+from ..labels import Utterance, atomic_write_text, load_textgrid, write_textgrid
+
+FORMAT_VERSION = 1
+SPLITS = ("train", "val", "test")
+
+
+class CorpusError(VsynthError):
+    """A corpus (or one utterance of it) that is missing or inconsistent."""
+
+
+@dataclass
+class CorpusInfo:
+    name: str
+    fps: float
+    n_points: int
+    landmark_groups: dict
+    image_size: tuple[int, int]
+    channels: int = 1
+    audio: str = "none"
+    provenance: str = ""
+    licence: str = ""
+    stats: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {"format": "vsynth-corpus", "format_version": FORMAT_VERSION, "name": self.name, "fps": self.fps,
+                "n_points": self.n_points, "landmark_groups": self.landmark_groups,
+                "image_size": list(self.image_size), "channels": self.channels, "audio": self.audio,
+                "provenance": self.provenance, "licence": self.licence, "stats": self.stats}
+
+    @classmethod
+    def from_json(cls, data: dict, where: str) -> "CorpusInfo":
+        if data.get("format") != "vsynth-corpus":
+            raise CorpusError(f"{where}: not a vsynth corpus description (format = {data.get('format')!r})")
+        if data.get("format_version") != FORMAT_VERSION:
+            raise CorpusError(f"{where}: corpus format version {data.get('format_version')}, this vsynth reads "
+                              f"{FORMAT_VERSION}; re-import or regenerate the corpus")
+        try:
+            return cls(name=str(data["name"]), fps=float(data["fps"]), n_points=int(data["n_points"]),
+                       landmark_groups={k: list(v) for k, v in data["landmark_groups"].items()},
+                       image_size=tuple(int(x) for x in data["image_size"]), channels=int(data.get("channels", 1)),
+                       audio=str(data.get("audio", "none")), provenance=str(data.get("provenance", "")),
+                       licence=str(data.get("licence", "")), stats=dict(data.get("stats", {})))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CorpusError(f"{where}: corpus.json lacks or mangles a field ({exc})") from None
+
+
+def assign_splits(ids, seed: int = 0, fractions=(0.8, 0.1, 0.1)) -> dict[str, list[str]]:
+    """Deterministic train/val/test split by utterance id (a seeded hash order), 80:10:10 by default."""
+    ids = sorted(ids)
+    key = lambda u: hashlib.sha256(f"{seed}:{u}".encode()).hexdigest()  # noqa: E731
+    order = sorted(ids, key=key)
+    n = len(order)
+    n_val = int(round(fractions[1] * n))
+    n_test = int(round(fractions[2] * n))
+    n_train = n - n_val - n_test
+    return {"train": sorted(order[:n_train]), "val": sorted(order[n_train:n_train + n_val]),
+            "test": sorted(order[n_train + n_val:])}
+
+
+class CorpusWriter:
+    """Writes a corpus utterance by utterance (see the module docstring).
+
+    Parameters
+    ----------
+    root : path
+        The corpus directory; created if missing. Existing complete utterances are kept (``resume``).
+    info : CorpusInfo
+    """
+
+    def __init__(self, root, info: CorpusInfo):
+        self.root = Path(root)
+        self.info = info
+        (self.root / "utterances").mkdir(parents=True, exist_ok=True)
+        for stale in (self.root / "utterances").glob(".*.tmp"):
+            shutil.rmtree(stale, ignore_errors=True)
+
+    def has(self, uid: str) -> bool:
+        return (self.root / "utterances" / uid / "video.mp4").is_file()
+
+    def add(self, utt: Utterance, landmarks: np.ndarray, transcript: str, frames=None, video_src=None,
+            audio=None) -> None:
+        """Write one utterance atomically.
+
+        Parameters
+        ----------
+        frames : uint8 array (n, h, w[, 3]), optional
+            Encoded to ``video.mp4``; or give ``video_src``, an mp4 to copy.
+        audio : (samples, rate) or path, optional
+            Muxed into the video (``info.audio == "video"``) or written as ``audio.wav`` (``"wav"``).
+        """
+        from ..video import write_video, write_wav
+
+        uid = utt.id
+        lm = np.asarray(landmarks, dtype=np.float32)
+        if lm.shape != (utt.n_frames, self.info.n_points, 2):
+            raise CorpusError(f"utterance {uid}: landmarks have shape {lm.shape}, expected "
+                              f"({utt.n_frames}, {self.info.n_points}, 2) to match its labels")
+        if not np.all(np.isfinite(lm)):
+            raise CorpusError(f"utterance {uid}: landmarks contain NaN or inf; interpolate or drop the frames")
+        final = self.root / "utterances" / uid
+        tmp = Path(tempfile.mkdtemp(dir=self.root / "utterances", prefix=f".{uid}.", suffix=".tmp"))
+        try:
+            (tmp / "transcript.txt").write_text(transcript.strip() + "\n")
+            write_textgrid(utt, tmp / "labels.TextGrid")
+            np.save(tmp / "landmarks.npy", lm)
+            mux = audio if self.info.audio == "video" else None
+            if frames is not None:
+                write_video(tmp / "video.mp4", frames, self.info.fps, audio=mux)
+            elif video_src is not None:
+                shutil.copyfile(video_src, tmp / "video.mp4")
+            else:
+                raise CorpusError(f"utterance {uid}: no frames and no video to store")
+            if audio is not None and self.info.audio == "wav":
+                if isinstance(audio, (str, Path)):
+                    shutil.copyfile(audio, tmp / "audio.wav")
+                else:
+                    write_wav(tmp / "audio.wav", *audio)
+            os.chmod(tmp, 0o755)
+            if final.exists():
+                shutil.rmtree(final)
+            os.replace(tmp, final)
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+
+    def finish(self, splits: dict[str, list[str]] | None = None, seed: int = 0) -> "Corpus":
+        ids = sorted(p.name for p in (self.root / "utterances").iterdir()
+                     if p.is_dir() and not p.name.startswith("."))
+        if not ids:
+            raise CorpusError(f"{self.root}: no utterance was written")
+        splits = splits or assign_splits(ids, seed)
+        atomic_write_text(self.root / "splits.json", json.dumps(splits, indent=1) + "\n")
+        self.info.stats.setdefault("n_utterances", len(ids))
+        atomic_write_text(self.root / "corpus.json", json.dumps(self.info.to_json(), indent=1) + "\n")
+        return Corpus(self.root)
+
+
+class Corpus:
+    """A corpus on disk (see the module docstring); see :func:`load_corpus`.
+
+    Frames are decoded lazily, per utterance, and kept in a small in-memory cache (the last 64 clips);
+    labels and landmarks are read on first use and kept.
+    """
+
+    def __init__(self, root):
+        self.root = Path(root)
+        meta = self.root / "corpus.json"
+        if not meta.is_file():
+            raise CorpusError(f"{self.root}: not a corpus (no corpus.json); create one with 'vsynth corpus make' "
+                              f"or 'vsynth corpus import-grid'")
+        try:
+            self.info = CorpusInfo.from_json(json.loads(meta.read_text()), str(meta))
+            splits = json.loads((self.root / "splits.json").read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise CorpusError(f"{self.root}: cannot read corpus.json / splits.json ({exc})") from None
+        self.splits = {k: list(splits.get(k, [])) for k in SPLITS}
+        self.ids = sorted(u for k in SPLITS for u in self.splits[k])
+        self._utt: dict[str, Utterance] = {}
+        self._lm: dict[str, np.ndarray] = {}
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def __repr__(self) -> str:
+        return f"Corpus({self.info.name!r}, {len(self)} utterances, {self.root})"
+
+    def split(self, name: str) -> list[str]:
+        """Utterance ids of ``name`` (``train``, ``val``, ``test`` or ``all``)."""
+        if name == "all":
+            return list(self.ids)
+        if name not in self.splits:
+            raise CorpusError(f"unknown split {name!r}: expected one of {SPLITS + ('all',)}")
+        return list(self.splits[name])
+
+    def _dir(self, uid: str) -> Path:
+        d = self.root / "utterances" / uid
+        if not d.is_dir():
+            raise CorpusError(f"utterance {uid}: directory {d} is missing; re-import the corpus or drop the id "
+                              f"from splits.json")
+        return d
+
+    def utterance(self, uid: str) -> Utterance:
+        if uid not in self._utt:
+            d = self._dir(uid)
+            text = (d / "transcript.txt").read_text().strip() if (d / "transcript.txt").is_file() else ""
+            self._utt[uid] = load_textgrid(d / "labels.TextGrid", self.info.fps, id=uid, text=text)
+        return self._utt[uid]
+
+    def utterances(self, split: str = "all") -> list[Utterance]:
+        return [self.utterance(u) for u in self.split(split)]
+
+    def landmarks(self, uid: str) -> np.ndarray:
+        """Landmarks ``(n_frames, n_points, 2)``, checked against the labels."""
+        if uid not in self._lm:
+            path = self._dir(uid) / "landmarks.npy"
+            try:
+                lm = np.load(path, allow_pickle=False)
+            except (OSError, ValueError, EOFError) as exc:
+                raise CorpusError(f"utterance {uid}: cannot read {path} ({exc}); the file is missing or "
+                                  f"truncated, re-import this utterance") from None
+            n = self.utterance(uid).n_frames
+            if lm.ndim != 3 or lm.shape[1:] != (self.info.n_points, 2):
+                raise CorpusError(f"utterance {uid}: landmarks have shape {lm.shape}, expected "
+                                  f"(n_frames, {self.info.n_points}, 2)")
+            if lm.shape[0] != n:
+                raise CorpusError(f"utterance {uid}: labels cover {n} frames but the landmark track has "
+                                  f"{lm.shape[0]}; re-import this utterance")
+            self._lm[uid] = lm.astype(np.float32, copy=False)
+        return self._lm[uid]
+
+    def video_path(self, uid: str) -> Path:
+        p = self._dir(uid) / "video.mp4"
+        if not p.is_file():
+            raise CorpusError(f"utterance {uid}: video {p} is missing; re-import this utterance")
+        return p
+
+    def frames(self, uid: str) -> np.ndarray:
+        """Decoded frames, uint8 ``(n_frames, height, width)`` (gray) or ``(..., 3)``."""
+        path = self.video_path(uid)
+        st = path.stat()
+        frames = _decode(str(path), st.st_size, st.st_mtime_ns, self.info.channels == 1)
+        n = self.utterance(uid).n_frames
+        if len(frames) < n:
+            raise CorpusError(f"utterance {uid}: labels end at frame {n} but the video has {len(frames)} frames")
+        return frames[:n]
+
+    def audio(self, uid: str, rate: int = 16000) -> np.ndarray | None:
+        """Mono int16 audio at ``rate``, or None if the corpus has none."""
+        from ..video import read_audio
+
+        if self.info.audio == "none":
+            return None
+        d = self._dir(uid)
+        return read_audio(d / "audio.wav" if self.info.audio == "wav" else d / "video.mp4", rate)
+
+    def check(self, uid: str) -> None:
+        """Raise :class:`CorpusError` if the utterance's labels, landmarks and video disagree."""
+        from ..video import video_info
+
+        info = video_info(self.video_path(uid))
+        if abs(info["fps"] - self.info.fps) > 0.01:
+            raise CorpusError(f"utterance {uid}: video is {info['fps']:g} fps but the corpus is "
+                              f"{self.info.fps:g} fps; re-encode the video or fix corpus.json")
+        utt = self.utterance(uid)
+        self.landmarks(uid)
+        if info["n_frames"] < utt.n_frames:
+            raise CorpusError(f"utterance {uid}: labels end at frame {utt.n_frames} but the video has "
+                              f"{info['n_frames']} frames")
+
+
+@lru_cache(maxsize=64)
+def _decode(path: str, size: int, mtime: int, gray: bool) -> np.ndarray:
+    from ..video import read_video
+
+    frames = read_video(path, gray=gray)
+    frames.setflags(write=False)
+    return frames
