@@ -118,3 +118,17 @@ def test_generation_is_deterministic_and_resumable(tmp_path):
     c = generate(tmp_path / "c", n=4, seed=4, jobs=1)
     assert not np.array_equal(a.landmarks(a.ids[0]), c.landmarks(c.ids[0]))
     assert a.info.stats["diphones"] > 50
+
+
+def test_sentence_choice_does_not_depend_on_hash_seed():
+    import os
+    import subprocess
+    import sys
+
+    code = "from common.corpus.sentences import generate; print('|'.join(generate(80, 5)))"
+    outs = []
+    for hs in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=hs)
+        outs.append(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                   check=True).stdout)
+    assert outs[0] == outs[1] and outs[0].count("|") == 79

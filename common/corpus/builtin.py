@@ -27,7 +27,7 @@ from . import articulation, face
 from .store import Corpus, CorpusInfo, CorpusWriter
 
 FPS = 29.97
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 DEFAULT_N = 600
 LANDMARK_NOISE_PX = 0.3
 

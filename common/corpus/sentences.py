@@ -7,8 +7,8 @@ CMUdict, so the corpus never depends on letter-to-sound rules.
 
 Selection: a seeded pool of ``pool_factor * n`` candidate sentences is drawn from the grammar, then
 sentences are chosen greedily, each time the one that adds the most diphones (pairs of adjacent phones,
-pauses included) not yet covered, weighting a new diphone by 1 and a diphone seen fewer than three times by
-0.2, until ``n`` are chosen. :func:`diphone_coverage` reports the result.
+pauses included) not yet covered, weighting a new diphone by 5 and a diphone seen fewer than three times by
+1, until ``n`` are chosen. :func:`diphone_coverage` reports the result.
 """
 
 from __future__ import annotations
@@ -98,8 +98,8 @@ def generate(n: int, seed: int, pool_factor: int = 6, frontend=None) -> list[str
     dips = [_diphones_of(fe, s) for s in pool]
     counts: dict[tuple[str, str], int] = {}
 
-    def gain(i):
-        return sum(1.0 if counts.get(d, 0) == 0 else (0.2 if counts[d] < 3 else 0.0) for d in dips[i])
+    def gain(i):  # integers (new diphone 5, rare one 1), so that the sum does not depend on set order
+        return sum(5 if counts.get(d, 0) == 0 else (1 if counts[d] < 3 else 0) for d in dips[i])
 
     # lazy greedy: a sentence's gain can only fall as others are chosen, so a stale gain is an upper bound
     heap = [(-gain(i), i) for i in range(len(pool))]
@@ -108,7 +108,7 @@ def generate(n: int, seed: int, pool_factor: int = 6, frontend=None) -> list[str
     while heap and len(chosen) < n:
         neg, i = heapq.heappop(heap)
         g = gain(i)
-        if heap and g < -heap[0][0] - 1e-12:
+        if heap and (-g, i) > heap[0]:
             heapq.heappush(heap, (-g, i))
             continue
         chosen.append(i)
