@@ -157,6 +157,59 @@ def cmd_corpus_info(args) -> int:
     return 0
 
 
+def cmd_aam_build(args) -> int:
+    import resource
+    import time
+
+    from common.aam import AAM, corpus_clips
+    from common.corpus import load_corpus
+
+    corpus = load_corpus(args.corpus)
+    ids = corpus.split("train")
+    print(f"building the AAM from {len(ids)} training utterances of {corpus.info.name} ...", flush=True)
+    t0 = time.perf_counter()
+    aam = AAM(variance=args.variance, template_width=args.template_width).fit(
+        corpus_clips(corpus, ids), landmark_groups=corpus.info.landmark_groups, corpus_name=corpus.info.name)
+    aam.save(args.output)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"built in {time.perf_counter() - t0:.1f} s (peak memory {peak:.0f} MB); dimensions kept at "
+          f"{args.variance:.0%}: " + ", ".join(f"{k} {v}" for k, v in aam.dims_.items()))
+    print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_aam_eval(args) -> int:
+    from common.aam import AAM
+    from common.aam.evaluate import evaluate
+    from common.corpus import load_corpus
+
+    aam = AAM.load(args.model)
+    r = evaluate(aam, load_corpus(args.corpus), args.split, args.max_utterances, args.fit)
+    print(f"dimensions: " + ", ".join(f"{k} {v}" for k, v in r["dims"].items()))
+    print(f"{args.split}: {r['utterances']} utterances, {r['frames']} frames")
+    print(f"shape reconstruction RMS error {r['shape_rms_px']:.3f} px; appearance PSNR {r['appearance_psnr_db']:.2f} dB; "
+          f"projection {r['project_fps']:.0f} frames/s")
+    if "fit_rms_px" in r:
+        print(f"fitting without landmarks ({r['fit_frames']} frames, each from the previous fit): landmark RMS error "
+              f"{r['fit_rms_px']:.2f} px, {r['fit_fps']:.1f} frames/s")
+    return 0
+
+
+def cmd_aam_render(args) -> int:
+    from common.aam import AAM
+    from common.aam.evaluate import side_by_side
+    from common.corpus import load_corpus
+    from common.video import write_video
+
+    corpus = load_corpus(args.corpus)
+    aam = AAM.load(args.model)
+    frames = side_by_side(aam, corpus, args.utt)
+    audio = corpus.audio(args.utt)
+    write_video(args.output, frames, corpus.info.fps, audio=(audio, 16000) if audio is not None else None)
+    print(f"wrote {args.output} ({len(frames)} frames: original | reconstruction)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vsynth", description="Visual speech synthesis: text to lip motion.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -201,6 +254,27 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("path", help="corpus folder or 'builtin'")
     n.add_argument("--max-utterances", type=int, help="describe only the first N utterances")
     n.set_defaults(func=cmd_corpus_info)
+    a = sub.add_parser("aam", help="build, evaluate and render active appearance models")
+    asub = a.add_subparsers(dest="aam_command", required=True)
+    b = asub.add_parser("build", help="build an AAM from a corpus's training split")
+    b.add_argument("corpus", help="corpus folder or 'builtin'")
+    b.add_argument("-o", "--output", required=True, help="model file (.npz)")
+    b.add_argument("--variance", type=float, default=0.98, help="variance kept by each PCA (default 0.98)")
+    b.add_argument("--template-width", type=int, default=80, help="template width in pixels (default 80)")
+    b.set_defaults(func=cmd_aam_build)
+    e = asub.add_parser("eval", help="dimensions and reconstruction errors on a split")
+    e.add_argument("model")
+    e.add_argument("corpus")
+    e.add_argument("--split", default="test", choices=["train", "val", "test", "all"])
+    e.add_argument("--max-utterances", type=int)
+    e.add_argument("--fit", type=int, default=0, metavar="N", help="also fit N clips without landmarks")
+    e.set_defaults(func=cmd_aam_eval)
+    r = asub.add_parser("render", help="original | reconstruction video of one utterance")
+    r.add_argument("model")
+    r.add_argument("corpus")
+    r.add_argument("utt")
+    r.add_argument("-o", "--output", required=True)
+    r.set_defaults(func=cmd_aam_render)
     return p
 
 

@@ -42,3 +42,20 @@ def grid_dir():
     if not (GRID / "align").is_dir():
         pytest.skip(f"GRID s1 data not found at {GRID}")
     return GRID
+
+
+@pytest.fixture(scope="session")
+def small_corpus(tmp_path_factory):
+    """A 16-utterance virtual-speaker corpus (generated once per session)."""
+    from common.corpus.builtin import generate
+
+    return generate(tmp_path_factory.mktemp("vs16") / "vs16", n=16, seed=5, jobs=2)
+
+
+@pytest.fixture(scope="session")
+def small_aam(small_corpus):
+    from common.aam import AAM, corpus_clips
+
+    ids = small_corpus.split("train")
+    return AAM().fit(corpus_clips(small_corpus, ids), landmark_groups=small_corpus.info.landmark_groups,
+                     corpus_name="vs16")

@@ -44,3 +44,22 @@ def test_corpus_make_and_info(tmp_path, capsys):
     assert "lip aperture" in capsys.readouterr().out
     assert main(["corpus", "info", str(tmp_path / "missing")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_aam_build_eval_render(tmp_path, capsys, small_corpus):
+    model = tmp_path / "aam.npz"
+    assert main(["aam", "build", str(small_corpus.root), "-o", str(model)]) == 0
+    out = capsys.readouterr().out
+    assert "dimensions kept at 98%: shape" in out and model.is_file()
+    assert main(["aam", "eval", str(model), str(small_corpus.root), "--split", "train", "--max-utterances", "2",
+                 "--fit", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "shape reconstruction RMS error" in out and "fitting without landmarks" in out
+    video = tmp_path / "sbs.mp4"
+    uid = small_corpus.split("test")[0]
+    assert main(["aam", "render", str(model), str(small_corpus.root), uid, "-o", str(video)]) == 0
+    from common.video import video_info
+    assert video_info(video)["width"] == 256
+    model.write_bytes(b"junk")
+    assert main(["aam", "eval", str(model), str(small_corpus.root)]) == 2
+    assert "not a readable AAM file" in capsys.readouterr().err

@@ -175,7 +175,7 @@ class CorpusWriter:
 class Corpus:
     """A corpus on disk (see the module docstring); see :func:`load_corpus`.
 
-    Frames are decoded lazily, per utterance, and kept in a small in-memory cache (the last 64 clips);
+    Frames are decoded lazily, per utterance, and kept in a small in-memory cache (the last 16 clips);
     labels and landmarks are read on first use and kept.
     """
 
@@ -285,7 +285,7 @@ class Corpus:
                               f"{info['n_frames']} frames")
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=16)
 def _decode(path: str, size: int, mtime: int, gray: bool) -> np.ndarray:
     from ..video import read_video
 

@@ -1,0 +1,135 @@
+"""Piecewise-affine warps between a template shape and frames, over a Delaunay triangulation.
+
+The template is the mean shape in template pixel coordinates. Each template pixel inside the triangulated
+region has a triangle and barycentric coordinates, computed once; warping a frame to the template is then one
+matrix product (the pixel's source position is the barycentric mix of the frame's landmarks) and a bilinear
+lookup, vectorised over pixels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import Delaunay
+
+
+def _barycentric(tri_pts: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates ``(n, 3)`` of points ``(n, 2)`` in triangles ``(n, 3, 2)``."""
+    a, b, c = tri_pts[:, 0], tri_pts[:, 1], tri_pts[:, 2]
+    v0, v1, v2 = b - a, c - a, xy - a
+    d00 = (v0 * v0).sum(1)
+    d01 = (v0 * v1).sum(1)
+    d11 = (v1 * v1).sum(1)
+    d20 = (v2 * v0).sum(1)
+    d21 = (v2 * v1).sum(1)
+    den = d00 * d11 - d01 * d01
+    den = np.where(np.abs(den) < 1e-12, 1e-12, den)
+    v = (d11 * d20 - d01 * d21) / den
+    w = (d00 * d21 - d01 * d20) / den
+    return np.stack([1 - v - w, v, w], 1)
+
+
+def point_in_polygon(poly: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Even-odd rule for points ``(n, 2)`` against a polygon ``(m, 2)``."""
+    x, y = xy[:, 0], xy[:, 1]
+    inside = np.zeros(len(xy), dtype=bool)
+    m = len(poly)
+    for i in range(m):
+        (x1, y1), (x2, y2) = poly[i], poly[(i + 1) % m]
+        cross = ((y1 > y) != (y2 > y)) & (x < (x2 - x1) * (y - y1) / ((y2 - y1) + 1e-12) + x1)
+        inside ^= cross
+    return inside
+
+
+class Template:
+    """The template frame: mean shape, triangles, pixel grid and the two appearance regions.
+
+    Parameters
+    ----------
+    mean_shape : (P, 2)
+        In template pixel coordinates.
+    size : (width, height)
+        Template image size.
+    inner_lip : list of int
+        Indices of the inner-lip contour (in order) within the modelled points; triangles whose centroid
+        lies inside it form the inner-mouth region, the others the jaw-and-lips region.
+    """
+
+    def __init__(self, mean_shape: np.ndarray, size: tuple[int, int], inner_lip: list[int]):
+        self.mean_shape = np.asarray(mean_shape, dtype=np.float64)
+        self.size = (int(size[0]), int(size[1]))
+        delaunay = Delaunay(self.mean_shape)
+        self.triangles = delaunay.simplices.astype(np.int32)
+        w, h = self.size
+        yy, xx = np.mgrid[0:h, 0:w]
+        grid = np.stack([xx.ravel(), yy.ravel()], 1).astype(np.float64)
+        simplex = delaunay.find_simplex(grid)
+        keep = simplex >= 0
+        self.pixels = grid[keep]                                     # (n_pix, 2) x, y
+        self.pixel_index = (yy.ravel()[keep], xx.ravel()[keep])      # rows, cols into the template image
+        self.pixel_triangle = simplex[keep].astype(np.int32)
+        tri_pts = self.mean_shape[self.triangles[self.pixel_triangle]]
+        self.bary = _barycentric(tri_pts, self.pixels)               # (n_pix, 3)
+        centroids = self.mean_shape[self.triangles].mean(1)
+        inner = point_in_polygon(self.mean_shape[inner_lip], centroids) if inner_lip else np.zeros(len(centroids), bool)
+        self.triangle_is_mouth = inner
+        self.mouth = inner[self.pixel_triangle]                      # (n_pix,) bool
+
+    @property
+    def n_pixels(self) -> int:
+        return len(self.pixels)
+
+    def source_positions(self, shape: np.ndarray) -> np.ndarray:
+        """Where each template pixel comes from in a frame whose landmarks are ``shape`` ``(P, 2)``."""
+        tri = self.triangles[self.pixel_triangle]                    # (n_pix, 3)
+        return np.einsum("nk,nkd->nd", self.bary, shape[tri])
+
+    def sample(self, image: np.ndarray, shape: np.ndarray) -> np.ndarray:
+        """Warp a grayscale ``image`` (h, w) with landmarks ``shape`` to the template: ``(n_pix,)`` float32."""
+        return bilinear(image, self.source_positions(shape))
+
+    def to_image(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
+        """Template pixel values ``(n_pix,)`` as a template image ``(h, w)``."""
+        w, h = self.size
+        img = np.full((h, w), fill, dtype=np.float32)
+        img[self.pixel_index] = values
+        return img
+
+
+def bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Bilinear lookup of ``image`` (h, w) at points ``(n, 2)`` (x, y), clamped at the border."""
+    h, w = image.shape[:2]
+    x = np.clip(xy[:, 0], 0, w - 1.001)
+    y = np.clip(xy[:, 1], 0, h - 1.001)
+    x0 = x.astype(np.int64)
+    y0 = y.astype(np.int64)
+    fx, fy = x - x0, y - y0
+    img = image.astype(np.float32, copy=False)
+    top = img[y0, x0] * (1 - fx) + img[y0, x0 + 1] * fx
+    bot = img[y0 + 1, x0] * (1 - fx) + img[y0 + 1, x0 + 1] * fx
+    return (top * (1 - fy) + bot * fy).astype(np.float32)
+
+
+def warp_template_to_shape(template: Template, values: np.ndarray, shape: np.ndarray, size: tuple[int, int],
+                           background: float) -> np.ndarray:
+    """Render template pixel values onto an image of ``size`` (w, h) whose landmarks are ``shape`` (the
+    inverse warp: each output pixel inside a triangle of ``shape`` takes the template value at the same
+    barycentric position of the mean shape's triangle)."""
+    w, h = size
+    out = np.full((h, w), background, dtype=np.float32)
+    timg = template.to_image(values, fill=background)
+    for k, tri in enumerate(template.triangles):
+        pts = shape[tri]
+        x0, y0 = np.floor(pts.min(0)).astype(int)
+        x1, y1 = np.ceil(pts.max(0)).astype(int)
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w - 1), min(y1, h - 1)
+        if x1 < x0 or y1 < y0:
+            continue
+        yy, xx = np.mgrid[y0:y1 + 1, x0:x1 + 1]
+        xy = np.stack([xx.ravel(), yy.ravel()], 1).astype(np.float64)
+        bary = _barycentric(np.broadcast_to(pts, (len(xy), 3, 2)), xy)
+        inside = (bary >= -1e-6).all(1)
+        if not inside.any():
+            continue
+        src = bary[inside] @ template.mean_shape[tri]
+        out[yy.ravel()[inside], xx.ravel()[inside]] = bilinear(timg, src)
+    return out
