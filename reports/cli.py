@@ -173,7 +173,7 @@ def cmd_aam_build(args) -> int:
     aam.save(args.output)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"built in {time.perf_counter() - t0:.1f} s (peak memory {peak:.0f} MB); dimensions kept at "
-          f"{args.variance:.0%}: " + ", ".join(f"{k} {v}" for k, v in aam.dims_.items()))
+          f"{args.variance:.0%}: " + ", ".join(f"{k} {aam.dims_[k]}" for k in ("shape", "mouth", "jaw", "combined")))
     print(f"wrote {args.output}")
     return 0
 
@@ -185,7 +185,7 @@ def cmd_aam_eval(args) -> int:
 
     aam = AAM.load(args.model)
     r = evaluate(aam, load_corpus(args.corpus), args.split, args.max_utterances, args.fit)
-    print(f"dimensions: " + ", ".join(f"{k} {v}" for k, v in r["dims"].items()))
+    print("dimensions: " + ", ".join(f"{k} {r['dims'][k]}" for k in ("shape", "mouth", "jaw", "combined")))
     print(f"{args.split}: {r['utterances']} utterances, {r['frames']} frames")
     print(f"shape reconstruction RMS error {r['shape_rms_px']:.3f} px; appearance PSNR {r['appearance_psnr_db']:.2f} dB; "
           f"projection {r['project_fps']:.0f} frames/s")
