@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import ModelFileError, VsynthError
-from .phones import PHONEMES, split_stress
+from .phones import PHONEMES
 
 LETTERS = "abcdefghijklmnopqrstuvwxyz'"
 _PAD = len(LETTERS)  # index of the padding symbol outside the word
@@ -410,8 +410,3 @@ def default_model() -> LetterToSound:
     model = train(pairs)
     model.save(path)
     return model
-
-
-def symbols_to_phones(symbols: list[str]) -> list[tuple[str, int | None]]:
-    """CMUdict symbols -> ``(phone, stress)`` pairs."""
-    return [split_stress(s) for s in symbols]

@@ -86,6 +86,18 @@ def test_shape_tracks_follow_the_mouth(small_aam, small_corpus):
     assert np.corrcoef(lip_aperture(full, groups), lip_aperture(lm, groups))[0, 1] > 0.95
 
 
+def test_inverse_transform_and_shape_params(small_aam, small_corpus):
+    uid = small_corpus.split("train")[0]
+    lm = small_corpus.landmarks(uid)
+    v = small_aam.project(small_corpus.frames(uid), lm)
+    shapes = small_aam.inverse_transform([v])[0]
+    assert shapes.shape == (len(v), len(small_aam.modelled_), 2)
+    # landmarks alone give the shape parameters that the combined vector reconstructs
+    b = small_aam.shape_params(lm)
+    rec = (shapes.reshape(len(v), -1) - small_aam.shape_mean_) @ small_aam.shape_components_.T
+    assert np.corrcoef(b[:, 0], rec[:, 0])[0, 1] > 0.95
+
+
 def test_save_load_round_trip(small_aam, small_corpus, tmp_path):
     path = tmp_path / "aam.npz"
     small_aam.save(path)

@@ -159,6 +159,12 @@ def test_grid_align_parse_and_errors():
         parse_grid_align("\n\n", "g.align")
 
 
+def test_grid_align_round_trip():
+    from common.labels.grid import format_grid_align
+    text = "0 23750 sil\n23750 29500 bin\n29500 34000 blue\n34000 35500 sp\n35500 41000 f\n"
+    assert format_grid_align(parse_grid_align(text)) == text
+
+
 def test_all_grid_alignments_load(grid_dir):
     files = sorted((grid_dir / "align").glob("*.align"))
     assert len(files) == 800

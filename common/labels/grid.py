@@ -7,8 +7,6 @@ tells which words of its grammar are letters.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-
 from ..errors import LabelFormatError
 from .build import read_text
 
@@ -71,7 +69,3 @@ def format_grid_align(words: list[AlignedWord]) -> str:
 def transcript(words: list[AlignedWord]) -> str:
     """The spoken words without pauses, e.g. ``"bin blue at f two now"``."""
     return " ".join(w.word for w in words if not w.is_pause)
-
-
-def grid_id(path) -> str:
-    return Path(path).stem
