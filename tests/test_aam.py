@@ -139,6 +139,18 @@ def test_bad_input_errors(small_aam, small_corpus):
         small_aam.check_corpus(other)
 
 
+def test_track_to_video_and_sklearn_params(small_aam, small_corpus, tmp_path):
+    from sklearn.base import clone
+
+    from common.video import read_video
+    uid = small_corpus.split("train")[0]
+    v = small_aam.project(small_corpus.frames(uid), small_corpus.landmarks(uid))
+    small_aam.write_video(v, tmp_path / "t.mp4", 29.97, scale=2.0)
+    assert read_video(tmp_path / "t.mp4").shape[0] == len(v)
+    fresh = clone(small_aam)
+    assert fresh.get_params() == {"template_width": 80, "variance": 0.98} and not hasattr(fresh, "dims_")
+
+
 def test_not_fitted():
     from sklearn.exceptions import NotFittedError
 

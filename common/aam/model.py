@@ -34,6 +34,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from ..errors import ModelFileError, VsynthError
 from . import procrustes as pr
@@ -72,7 +73,7 @@ def _gray(frame: np.ndarray) -> np.ndarray:
     return frame
 
 
-class AAM:
+class AAM(BaseEstimator):
     """Active appearance model of the lower face (see the module docstring).
 
     Parameters
@@ -311,6 +312,13 @@ class AAM:
             img = warp_template_to_shape(self.template_, app[i], shapes[i] * scale, size, bg)
             out[i] = np.clip(img + 0.5, 0, 255).astype(np.uint8)
         return out
+
+    def write_video(self, vectors, path, fps: float, scale: float = 2.0, audio=None):
+        """Render an AAM track ``(n_frames, n_components)`` to an mp4 (with optional audio, as
+        :func:`common.video.write_video` takes it)."""
+        from ..video import write_video
+
+        return write_video(path, self.render(vectors, scale=scale), fps, audio=audio)
 
     def reconstruct_appearance(self, frames, landmarks):
         """Warped appearance of frames and its reconstruction from the AAM vector, ``(n, n_pix)`` each."""
