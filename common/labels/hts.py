@@ -102,6 +102,51 @@ def _q(value) -> str:
     return "x" if value is None else str(value)
 
 
+POSITIONAL_FIELDS = ("p6", "p7", "b1", "b3", "b4", "b5", "b6", "b7", "e2", "e3", "e4", "h1", "h2", "h3", "h4",
+                     "j1", "j2", "j3")
+"""The numeric position and count fields that :func:`positional_fields` computes."""
+
+
+def positional_fields(utt: Utterance) -> dict[str, np.ndarray]:
+    """Vectorised numeric fields of :data:`POSITIONAL_FIELDS` per phone, ``(n_phones,)`` int arrays with -1
+    where the field is ``x`` (pauses). :func:`context_fields` takes these fields from here."""
+    par = utt.parents
+    syl_of, word_of, phr_of = par["syllable"], par["word"], par["phrase"]
+    n_ph = len(utt.phones)
+    first_of = lambda ivs: utt.phone_at_frame[np.array([iv.start for iv in ivs], dtype=np.int64)]  # noqa: E731
+    syl_first = first_of(utt.syllables) if utt.syllables else np.zeros(0, np.int64)
+    syl_nph = np.bincount(syl_of[syl_of >= 0], minlength=len(utt.syllables))
+    syl_word, syl_phrase = word_of[syl_first], phr_of[syl_first]
+    syl_stress = np.array([s.stress or 0 for s in utt.syllables], dtype=np.int64)
+    word_nsyl = np.bincount(syl_word, minlength=len(utt.words))
+    word_first_syl = np.searchsorted(syl_word, np.arange(len(utt.words)))
+    word_phrase = phr_of[first_of(utt.words)] if utt.words else np.zeros(0, np.int64)
+    phr_nsyl = np.bincount(syl_phrase, minlength=len(utt.phrases))
+    phr_nword = np.bincount(word_phrase, minlength=len(utt.phrases))
+    phr_first_syl = np.searchsorted(syl_phrase, np.arange(len(utt.phrases)))
+    phr_first_word = np.searchsorted(word_phrase, np.arange(len(utt.phrases)))
+    i = np.arange(n_ph)
+    sp = syl_of >= 0
+    s, w, ph = np.maximum(syl_of, 0), np.maximum(word_of, 0), np.maximum(phr_of, 0)
+    out = {
+        "p6": i - syl_first[s] + 1 if len(syl_first) else i * 0, "p7": syl_first[s] + syl_nph[s] - i if len(syl_first) else i * 0,
+        "b1": syl_stress[s] if len(syl_stress) else i * 0, "b3": syl_nph[s] if len(syl_nph) else i * 0,
+    }
+    if len(utt.syllables):
+        ws, ps_ = word_first_syl[syl_word[s]], phr_first_syl[syl_phrase[s]]
+        out.update({"b4": s - ws + 1, "b5": ws + word_nsyl[syl_word[s]] - s,
+                    "b6": s - ps_ + 1, "b7": ps_ + phr_nsyl[syl_phrase[s]] - s,
+                    "e2": word_nsyl[w], "e3": w - phr_first_word[ph] + 1,
+                    "e4": phr_first_word[ph] + phr_nword[ph] - w,
+                    "h1": phr_nsyl[ph], "h2": phr_nword[ph], "h3": ph + 1, "h4": len(utt.phrases) - ph})
+    else:
+        out.update({k: i * 0 for k in ("b4", "b5", "b6", "b7", "e2", "e3", "e4", "h1", "h2", "h3", "h4")})
+    out = {k: np.where(sp, v, -1).astype(np.int64) for k, v in out.items()}
+    out.update({"j1": np.full(n_ph, len(utt.syllables)), "j2": np.full(n_ph, len(utt.words)),
+                "j3": np.full(n_ph, len(utt.phrases))})
+    return out
+
+
 def context_fields(utt: Utterance) -> list[dict[str, str]]:
     """The full-context fields of every phone of ``utt`` (see the module docstring)."""
     P, S, W = utt.phones, utt.syllables, utt.words
@@ -146,6 +191,7 @@ def context_fields(utt: Utterance) -> list[dict[str, str]]:
 
     # the syllable / word / phrase before and after each pause
     prev_syl = np.maximum.accumulate(np.where(syl_of >= 0, syl_of, -1))
+    positional = positional_fields(utt)
     out = []
     for i in range(n_ph):
         f: dict[str, object] = {}
@@ -153,13 +199,10 @@ def context_fields(utt: Utterance) -> list[dict[str, str]]:
             f[name] = labels[i + d] if 0 <= i + d < n_ph else None
         s = int(syl_of[i])
         if s >= 0:
-            first = _first_phone(utt, S[s])
-            f["p6"], f["p7"] = i - first + 1, first + syl_nph[s] - i
             ps, ns = s - 1, s + 1
             w, ph = int(syl_word[s]), int(syl_phrase[s])
             pw, nw, pp, nph = w - 1, w + 1, ph - 1, ph + 1
         else:
-            f["p6"] = f["p7"] = None
             ps = int(prev_syl[i])
             ns = ps + 1
             pw = int(syl_word[ps]) if ps >= 0 else -1
@@ -168,11 +211,9 @@ def context_fields(utt: Utterance) -> list[dict[str, str]]:
             nph = pp + 1
             w = ph = None
         f["a1"], f["a2"], f["a3"] = syl_fields(ps)
-        f["b1"], f["b2"], f["b3"] = syl_fields(s if s >= 0 else None)
+        f["b2"] = syl_accent[s] if s >= 0 else None
         if s >= 0:
-            w0, p0 = word_first_syl[w], phr_first_syl[ph]
-            f["b4"], f["b5"] = s - w0 + 1, w0 + word_nsyl[w] - s
-            f["b6"], f["b7"] = s - p0 + 1, p0 + phr_nsyl[ph] - s
+            p0 = phr_first_syl[ph]
             in_phr = slice(p0, p0 + phr_nsyl[ph])
             st = syl_stress[in_phr] == 1
             ac = syl_accent[in_phr] == 1
@@ -183,34 +224,29 @@ def context_fields(utt: Utterance) -> list[dict[str, str]]:
             f["b14"], f["b15"] = _dist_prev(ac, r), _dist_next(ac, r)
             f["b16"] = syl_vowel[s]
         else:
-            for k in ("b4", "b5", "b6", "b7", "b8", "b9", "b10", "b11", "b12", "b13", "b14", "b15", "b16"):
+            for k in ("b8", "b9", "b10", "b11", "b12", "b13", "b14", "b15", "b16"):
                 f[k] = None
         f["c1"], f["c2"], f["c3"] = syl_fields(ns)
         f["d1"], f["d2"] = word_fields(pw)
         if w is not None:
-            f["e1"], f["e2"] = word_fields(w)
+            f["e1"] = pos_of_word[w]
             q0 = phr_first_word[ph]
             nwp = phr_nword[ph]
-            f["e3"], f["e4"] = w - q0 + 1, q0 + nwp - w
             cw = content[q0:q0 + nwp]
             r = w - q0
             f["e5"], f["e6"] = int(cw[:r].sum()), int(cw[r + 1:].sum())
             f["e7"], f["e8"] = _dist_prev(cw, r), _dist_next(cw, r)
         else:
-            for k in ("e1", "e2", "e3", "e4", "e5", "e6", "e7", "e8"):
+            for k in ("e1", "e5", "e6", "e7", "e8"):
                 f[k] = None
         f["f1"], f["f2"] = word_fields(nw)
         f["g1"], f["g2"] = phrase_fields(pp)
-        if ph is not None:
-            f["h1"], f["h2"] = phrase_fields(ph)
-            f["h3"], f["h4"] = ph + 1, len(utt.phrases) - ph
-            f["h5"] = utt.phrases[ph].label
-        else:
-            for k in ("h1", "h2", "h3", "h4", "h5"):
-                f[k] = None
+        f["h5"] = utt.phrases[ph].label if ph is not None else None
         f["i1"], f["i2"] = phrase_fields(nph)
-        f["j1"], f["j2"], f["j3"] = len(S), len(W), len(utt.phrases)
-        out.append({k: _q(v) for k, v in f.items()})
+        for k in POSITIONAL_FIELDS:
+            v = positional[k][i]
+            f[k] = None if v < 0 else int(v)
+        out.append({k: _q(f[k]) for k in FIELDS})
     return out
 
 

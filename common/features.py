@@ -1,0 +1,322 @@
+"""Linguistic features per frame (the paper's Table 1) as a scikit-learn transformer, and windowing.
+
+For each unit type in ``units`` (``ph`` phonemes, ``sv`` static visemes, ``dv`` dynamic visemes, or
+``ph+sv`` / ``ph+dv`` for both), every frame ``t`` gets these groups:
+
+``context``   the unit labels of the ``context`` (M, odd) frames centred on ``t``: M one-hot blocks over the
+              unit inventory (frames beyond the utterance repeat its edge frame);
+``position``  position of ``t`` in its unit: start, middle or end (one-hot; a one-frame unit is "start");
+``duration``  frames in the unit;
+``span``      forward span: frames of the unit after ``t``;
+``acoustic``  the 57 acoustic-class questions of the current phoneme (``ph`` only; 0/1);
+``segment``   the quin-unit (two units before, the unit, two after: 5 one-hot blocks, with an extra
+              "none" symbol beyond the utterance; for phonemes the quinphone) and, for viseme units, the
+              number of phonemes the unit spans;
+
+and, once, ``prosodic``: the numeric HTS context of the frame's phone (position of the phone in its
+syllable, syllable stress and size, syllable position in the word and phrase, word length and position in
+the phrase, phrase size and position in the utterance, utterance size: fields p6 p7 b1 b3 b4 b5 b6 b7 e2 e3
+e4 h1 h2 h3 h4 j1 j2 j3 of :mod:`common.labels.hts`, 0 in pauses).
+
+``groups`` picks groups; :data:`SYSTEMS` names the cumulative sets A-G used to reproduce the paper's Table 2
+(our reading: A context; B + position; C + duration; D + span; E + acoustic; F + segment; G + prosodic, the
+whole of Table 1).
+
+``framing="wide"`` uses an M-frame context block; ``framing="concatenated"`` builds narrow vectors (context
+of one frame) and concatenates those of the M frames centred on ``t`` (the paper's Eq. 6).
+
+Representation: :class:`FeatureSequence` keeps each one-hot block as one column index per frame (already
+offset into the one-hot part of the dense vector) and the numeric features as float32; ``toarray()`` gives
+the dense matrix. Numeric features that are not 0/1 are standardised with means and deviations fitted on
+the training utterances.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin
+
+from .errors import VsynthError
+from .labels.hts import POSITIONAL_FIELDS, positional_fields
+from .phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
+
+UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
+GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "prosodic")
+SYSTEMS = {name: GROUPS[: k + 1] for k, name in enumerate("ABCDEFG")}
+PROSODIC_FIELDS = POSITIONAL_FIELDS
+_ACOUSTIC = np.array([[p in members for members in QUESTIONS.values()] for p in PHONES], dtype=np.float32)
+
+
+@dataclass
+class FeatureSequence:
+    """Features of one utterance: one-hot blocks as column indices plus numeric columns.
+
+    Attributes
+    ----------
+    indices : int32 (n_frames, n_blocks)
+        Column of the 1 in each one-hot block, offset into ``[0, n_onehot)``.
+    numeric : float32 (n_frames, n_numeric)
+    n_onehot : int
+    """
+
+    indices: np.ndarray
+    numeric: np.ndarray
+    n_onehot: int
+
+    def __len__(self) -> int:
+        return len(self.numeric)
+
+    @property
+    def n_features(self) -> int:
+        return self.n_onehot + self.numeric.shape[1]
+
+    def toarray(self) -> np.ndarray:
+        """The dense ``(n_frames, n_onehot + n_numeric)`` float32 matrix."""
+        out = np.zeros((len(self), self.n_features), dtype=np.float32)
+        rows = np.repeat(np.arange(len(self)), self.indices.shape[1])
+        out[rows, self.indices.ravel()] = 1.0
+        out[:, self.n_onehot:] = self.numeric
+        return out
+
+
+def _tier(utt, kind: str, viseme_map):
+    """Intervals ``(labels, starts, ends)`` of a unit type over the whole utterance."""
+    if kind == "ph":
+        ivs = utt.phones
+        return [p.label for p in ivs], np.array([p.start for p in ivs]), np.array([p.end for p in ivs])
+    if kind == "sv":
+        if utt.visemes is not None:
+            ivs = utt.visemes
+            return [v.label for v in ivs], np.array([v.start for v in ivs]), np.array([v.end for v in ivs])
+        labels, starts, ends = [], [], []
+        for p in utt.phones:
+            v = viseme_map(p.label)
+            if labels and labels[-1] == v:
+                ends[-1] = p.end
+            else:
+                labels.append(v)
+                starts.append(p.start)
+                ends.append(p.end)
+        return labels, np.array(starts), np.array(ends)
+    if utt.dvs is None:
+        raise VsynthError(f"utterance {utt.id} has no dynamic-viseme tier: label it with a fitted dynamic "
+                          f"viseme inventory before asking for 'dv' units")
+    ivs = utt.dvs
+    return [d.label for d in ivs], np.array([d.start for d in ivs]), np.array([d.end for d in ivs])
+
+
+class LinguisticFeatures(TransformerMixin, BaseEstimator):
+    """Utterances -> per-frame linguistic features (see the module docstring).
+
+    Parameters
+    ----------
+    units : {"ph", "sv", "dv", "ph+sv", "ph+dv"}
+    context : int
+        M, odd: frames of unit context (``wide``) or of concatenated narrow vectors (``concatenated``).
+    framing : {"wide", "concatenated"}
+    groups : tuple of str or None
+        Feature groups (:data:`GROUPS`); None means all. ``SYSTEMS["C"]`` etc. give Table 2's systems.
+    viseme_map : VisemeMap or None
+        Static viseme map (default: the 24-class map of :mod:`common.phones`).
+    normalise : bool
+        Standardise the non-binary numeric features with statistics of the training utterances.
+
+    Attributes
+    ----------
+    inventories_ : dict
+        Unit type -> tuple of unit labels.
+    n_features_ : int
+        Width of the dense feature vector.
+    """
+
+    def __init__(self, units: str = "ph", context: int = 11, framing: str = "wide", groups=None,
+                 viseme_map=None, normalise: bool = True):
+        self.units = units
+        self.context = context
+        self.framing = framing
+        self.groups = groups
+        self.viseme_map = viseme_map
+        self.normalise = normalise
+
+    # --- validation -----------------------------------------------------------------------------------
+    def _check_params(self):
+        if self.units not in UNITS:
+            raise VsynthError(f"units must be one of {UNITS}, got {self.units!r}")
+        if not isinstance(self.context, (int, np.integer)) or self.context < 1 or self.context % 2 == 0:
+            raise VsynthError(f"context must be a positive odd number of frames, got {self.context!r}")
+        if self.framing not in ("wide", "concatenated"):
+            raise VsynthError(f"framing must be 'wide' or 'concatenated', got {self.framing!r}")
+        groups = tuple(GROUPS if self.groups is None else self.groups)
+        unknown = [g for g in groups if g not in GROUPS]
+        if unknown:
+            raise VsynthError(f"unknown feature groups {unknown}; choose from {GROUPS}")
+        return groups
+
+    @property
+    def _kinds(self):
+        return tuple(self.units.split("+"))
+
+    # --- fit / transform --------------------------------------------------------------------------------
+    def fit(self, X, y=None):
+        groups = self._check_params()
+        vmap = self.viseme_map or DEFAULT_VISEME_MAP
+        self.inventories_ = {}
+        for kind in self._kinds:
+            if kind == "ph":
+                self.inventories_[kind] = PHONES
+            elif kind == "sv":
+                self.inventories_[kind] = vmap.visemes
+            else:
+                labels = sorted({lab for u in X for lab in _tier(u, "dv", vmap)[0]})
+                self.inventories_[kind] = tuple(labels)
+        self.groups_ = groups
+        raw = [self._raw(u) for u in X]
+        num = np.concatenate([r[1] for r in raw]) if raw else np.zeros((0, 0), np.float32)
+        binary = np.all((num == 0) | (num == 1), axis=0) if len(num) else np.zeros(0, bool)
+        self.scale_mask_ = ~binary if self.normalise else np.zeros(num.shape[1], bool)
+        self.mean_ = np.where(self.scale_mask_, num.mean(0), 0.0).astype(np.float32) if len(num) else num[:0]
+        sd = num.std(0) if len(num) else np.zeros(0)
+        self.std_ = np.where(self.scale_mask_ & (sd > 1e-8), sd, 1.0).astype(np.float32)
+        self.n_onehot_ = raw[0][2] if raw else 0
+        self.n_features_ = self.n_onehot_ * self._copies() + num.shape[1] * self._copies() if raw else 0
+        return self
+
+    def _copies(self) -> int:
+        return self.context if self.framing == "concatenated" else 1
+
+    def transform(self, X) -> list[FeatureSequence]:
+        if not hasattr(self, "inventories_"):
+            from sklearn.exceptions import NotFittedError
+
+            raise NotFittedError("LinguisticFeatures is not fitted: call fit() first")
+        out = []
+        for u in X:
+            idx, num, n_onehot = self._raw(u)
+            num = (num - self.mean_) / self.std_
+            if self.framing == "concatenated":
+                idx, num, n_onehot = _concatenate(idx, num.astype(np.float32), n_onehot, self.context)
+            out.append(FeatureSequence(idx.astype(np.int32), num.astype(np.float32), n_onehot))
+        return out
+
+    # --- the features of one utterance ------------------------------------------------------------------
+    def _raw(self, utt):
+        vmap = self.viseme_map or DEFAULT_VISEME_MAP
+        g = self.groups_
+        n = utt.n_frames
+        t = np.arange(n)
+        M = self.context if self.framing == "wide" else 1
+        half = M // 2
+        blocks, sizes, nums = [], [], []
+        phone_idx = utt.phone_at_frame
+        for kind in self._kinds:
+            inv = self.inventories_[kind]
+            lookup = {lab: i for i, lab in enumerate(inv)}
+            labels, starts, ends = _tier(utt, kind, vmap)
+            try:
+                ids = np.array([lookup[lab] for lab in labels], dtype=np.int64)
+            except KeyError as exc:
+                raise VsynthError(f"utterance {utt.id}: {kind} unit {exc.args[0]!r} is not in the inventory "
+                                  f"the features were fitted on") from None
+            fi = np.searchsorted(starts, t, side="right") - 1
+            if "context" in g:
+                for d in range(-half, half + 1):
+                    blocks.append(ids[fi[np.clip(t + d, 0, n - 1)]])
+                    sizes.append(len(inv))
+            if "position" in g:
+                first, last = t == starts[fi], t == ends[fi] - 1
+                blocks.append(np.where(first, 0, np.where(last, 2, 1)))
+                sizes.append(3)
+            if "duration" in g:
+                nums.append((ends - starts)[fi][:, None].astype(np.float32))
+            if "span" in g:
+                nums.append((ends[fi] - 1 - t)[:, None].astype(np.float32))
+            if "acoustic" in g and kind == "ph":
+                nums.append(_ACOUSTIC[np.array([PHONE_INDEX[p.label] for p in utt.phones])[phone_idx]])
+            if "segment" in g:
+                padded = np.concatenate([[len(inv)] * 2, ids, [len(inv)] * 2])
+                for d in range(5):
+                    blocks.append(padded[fi + d])
+                    sizes.append(len(inv) + 1)
+                if kind != "ph":
+                    pstarts = np.array([p.start for p in utt.phones])
+                    pends = np.array([p.end for p in utt.phones])
+                    count = (np.searchsorted(pstarts, ends, side="left") -
+                             np.searchsorted(pends, starts, side="right"))
+                    nums.append(count[fi][:, None].astype(np.float32))
+        if "prosodic" in g:
+            fields = positional_fields(utt)
+            table = np.stack([np.maximum(fields[k], 0) for k in PROSODIC_FIELDS], 1).astype(np.float32)
+            nums.append(table[phone_idx])
+        offsets = np.concatenate([[0], np.cumsum(sizes)])[:-1]
+        idx = (np.stack(blocks, 1) + offsets) if blocks else np.zeros((n, 0), np.int64)
+        num = np.concatenate(nums, 1) if nums else np.zeros((n, 0), np.float32)
+        return idx, num, int(np.sum(sizes)) if sizes else 0
+
+    def feature_names(self) -> list[str]:
+        """Names of the dense columns of the *narrow/wide* vector (before concatenated framing)."""
+        names, nums = [], []
+        g = self.groups_
+        M = self.context if self.framing == "wide" else 1
+        for kind in self._kinds:
+            inv = self.inventories_[kind]
+            if "context" in g:
+                names += [f"{kind}[{d:+d}]={lab}" for d in range(-(M // 2), M // 2 + 1) for lab in inv]
+            if "position" in g:
+                names += [f"{kind}_position={p}" for p in ("start", "middle", "end")]
+            if "duration" in g:
+                nums.append(f"{kind}_frames")
+            if "span" in g:
+                nums.append(f"{kind}_forward_span")
+            if "acoustic" in g and kind == "ph":
+                nums += [f"C-{q}" for q in QUESTIONS]
+            if "segment" in g:
+                names += [f"{kind}_quin[{d - 2:+d}]={lab}" for d in range(5) for lab in inv + ("none",)]
+                if kind != "ph":
+                    nums.append(f"{kind}_phones_in_unit")
+        if "prosodic" in g:
+            nums += list(PROSODIC_FIELDS)
+        return names + nums
+
+
+def _concatenate(idx, num, n_onehot, K):
+    """Eq. 6: the narrow vectors of the K frames centred on each frame, side by side."""
+    n = len(idx)
+    half = K // 2
+    parts_i, parts_n = [], []
+    for k, d in enumerate(range(-half, half + 1)):
+        src = np.clip(np.arange(n) + d, 0, n - 1)
+        parts_i.append(idx[src] + k * n_onehot)
+        parts_n.append(num[src])
+    return np.concatenate(parts_i, 1), np.concatenate(parts_n, 1), n_onehot * K
+
+
+# --- windows for the sequence models -------------------------------------------------------------------
+
+def make_windows(X: np.ndarray, K: int, L: int):
+    """Input windows ``(n_windows, K, d)`` and the first output frame of each, for a sequence ``(n, d)``.
+
+    Window ``w`` covers input frames ``s_w .. s_w + K - 1`` (clipped at the edges) and predicts the L frames
+    starting at ``s_w + (K - L) // 2``; windows advance one frame, so each frame is predicted by L windows
+    (fewer at the edges), and :func:`overlap_average` averages them.
+    """
+    n = len(X)
+    out_first = np.arange(-(L - 1), n)
+    starts = out_first - (K - L) // 2
+    src = np.clip(starts[:, None] + np.arange(K)[None, :], 0, n - 1)
+    return X[src], out_first
+
+
+def overlap_average(outputs: np.ndarray, out_first: np.ndarray, n_frames: int) -> np.ndarray:
+    """Average overlapping window outputs ``(n_windows, L, D)`` into one track ``(n_frames, D)``."""
+    n_w, L, D = outputs.shape
+    frames = out_first[:, None] + np.arange(L)[None, :]
+    keep = (frames >= 0) & (frames < n_frames)
+    acc = np.zeros((n_frames, D))
+    cnt = np.zeros(n_frames)
+    np.add.at(acc, frames[keep], outputs[keep])
+    np.add.at(cnt, frames[keep], 1)
+    if np.any(cnt == 0):
+        raise VsynthError("some frames are covered by no window")
+    return (acc / cnt[:, None]).astype(outputs.dtype)
