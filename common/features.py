@@ -41,6 +41,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from .errors import VsynthError
 from .labels.hts import POSITIONAL_FIELDS, positional_fields
 from .phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
+from .visemes import static_viseme_tier
 
 UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
 GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "prosodic")
@@ -87,19 +88,8 @@ def _tier(utt, kind: str, viseme_map):
         ivs = utt.phones
         return [p.label for p in ivs], np.array([p.start for p in ivs]), np.array([p.end for p in ivs])
     if kind == "sv":
-        if utt.visemes is not None:
-            ivs = utt.visemes
-            return [v.label for v in ivs], np.array([v.start for v in ivs]), np.array([v.end for v in ivs])
-        labels, starts, ends = [], [], []
-        for p in utt.phones:
-            v = viseme_map(p.label)
-            if labels and labels[-1] == v:
-                ends[-1] = p.end
-            else:
-                labels.append(v)
-                starts.append(p.start)
-                ends.append(p.end)
-        return labels, np.array(starts), np.array(ends)
+        ivs = utt.visemes if utt.visemes is not None else static_viseme_tier(utt, viseme_map)
+        return [v.label for v in ivs], np.array([v.start for v in ivs]), np.array([v.end for v in ivs])
     if utt.dvs is None:
         raise VsynthError(f"utterance {utt.id} has no dynamic-viseme tier: label it with a fitted dynamic "
                           f"viseme inventory before asking for 'dv' units")

@@ -210,6 +210,63 @@ def cmd_aam_render(args) -> int:
     return 0
 
 
+def _aam_tracks(aam, corpus, ids):
+    from common.aam import corpus_clips
+
+    return aam.transform(corpus_clips(corpus, ids))
+
+
+def cmd_dv_fit(args) -> int:
+    import time
+
+    from common.aam import AAM
+    from common.corpus import load_corpus
+    from common.visemes import DynamicVisemes
+
+    corpus = load_corpus(args.corpus)
+    aam = AAM.load(args.aam)
+    aam.check_corpus(corpus)
+    ids = corpus.split("train")
+    t0 = time.perf_counter()
+    tracks = _aam_tracks(aam, corpus, ids)
+    inv = DynamicVisemes(n_classes=args.classes).fit(tracks)
+    inv.save(args.output)
+    print(f"clustered {len(inv.train_vectors_)} gestures of {len(ids)} training utterances into {args.classes} "
+          f"dynamic visemes in {time.perf_counter() - t0:.1f} s; wrote {args.output}")
+    return 0
+
+
+def cmd_dv_stats(args) -> int:
+    from common.aam import AAM
+    from common.corpus import load_corpus
+    from common.visemes import DynamicVisemes, noise_stability, resynthesis_corr, stats
+
+    corpus = load_corpus(args.corpus)
+    inv = DynamicVisemes.load(args.model)
+    aam = AAM.load(args.aam)
+    aam.check_corpus(corpus)
+    ids = corpus.split(args.split)
+    tracks = _aam_tracks(aam, corpus, ids)
+    s = stats(inv, corpus.utterances(args.split), tracks)
+    print(f"{args.split}: {s['gestures']} gestures; mean DV {s['mean_dv_ms']:.0f} ms against mean phone "
+          f"{s['mean_phone_ms']:.0f} ms (paper: 183 / 84); {s['phones_per_dv']:.2f} phones per DV; "
+          f"{s['classes_for_90pct']} of {inv.n_classes} classes hold 90% of gestures ({s['classes_used']} used)")
+    print(f"leave-one-out relabelling of training gestures (V={inv.n_classes}): "
+          f"{inv.leave_one_out_agreement():.3f} agree with their own class")
+    print(f"resynthesis from class means: Corr {resynthesis_corr(inv, tracks):.3f} (first 5 AAM dimensions)")
+    if args.sweep:
+        train_tracks = _aam_tracks(aam, corpus, corpus.split("train"))
+        for V in (int(v) for v in args.sweep.split(",")):
+            other = DynamicVisemes(**{**inv.get_params(), "n_classes": V}).fit(train_tracks)
+            print(f"  V={V:4d}: leave-one-out agreement {other.leave_one_out_agreement():.3f}, resynthesis Corr "
+                  f"{resynthesis_corr(other, tracks):.3f}")
+    if args.noise:
+        val = corpus.split("val")[: args.noise_utterances]
+        print(f"stability: {noise_stability(inv, aam, corpus, val, args.noise):.3f} of the frames of {len(val)} "
+              f"validation clips keep their DV label under {args.noise} px landmark noise")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vsynth", description="Visual speech synthesis: text to lip motion.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -275,6 +332,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("utt")
     r.add_argument("-o", "--output", required=True)
     r.set_defaults(func=cmd_aam_render)
+    d = sub.add_parser("dv", help="fit and describe dynamic-viseme inventories")
+    dsub = d.add_subparsers(dest="dv_command", required=True)
+    f = dsub.add_parser("fit", help="segment the training AAM tracks into gestures and cluster them")
+    f.add_argument("corpus")
+    f.add_argument("aam", help="AAM model of that corpus")
+    f.add_argument("-o", "--output", required=True)
+    f.add_argument("--classes", type=int, default=160, help="V, the number of dynamic visemes (default 160)")
+    f.set_defaults(func=cmd_dv_fit)
+    s_ = dsub.add_parser("stats", help="gesture statistics, separability, resynthesis, stability")
+    s_.add_argument("model")
+    s_.add_argument("corpus")
+    s_.add_argument("--aam", required=True)
+    s_.add_argument("--split", default="train", choices=["train", "val", "test", "all"])
+    s_.add_argument("--sweep", help="refit with these V values, e.g. 20,40,80,160,200")
+    s_.add_argument("--noise", type=float, default=0.0, help="landmark noise (px) for the stability check")
+    s_.add_argument("--noise-utterances", type=int, default=20)
+    s_.set_defaults(func=cmd_dv_stats)
     return p
 
 

@@ -63,3 +63,15 @@ def test_aam_build_eval_render(tmp_path, capsys, small_corpus):
     model.write_bytes(b"junk")
     assert main(["aam", "eval", str(model), str(small_corpus.root)]) == 2
     assert "not a readable AAM file" in capsys.readouterr().err
+
+
+def test_dv_fit_and_stats(tmp_path, capsys, small_corpus, small_aam):
+    aam = tmp_path / "aam.npz"
+    small_aam.save(aam)
+    dv = tmp_path / "dv.npz"
+    assert main(["dv", "fit", str(small_corpus.root), str(aam), "-o", str(dv), "--classes", "12"]) == 0
+    assert "into 12 dynamic visemes" in capsys.readouterr().out
+    assert main(["dv", "stats", str(dv), str(small_corpus.root), "--aam", str(aam), "--sweep", "4,8",
+                 "--noise", "0.5", "--noise-utterances", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "mean DV" in out and "leave-one-out" in out and "V=   8" in out and "stability:" in out

@@ -1,0 +1,375 @@
+"""Dynamic visemes (Taylor, Mahler, Theobald and Matthews 2012): segmentation, clustering, labelling; and
+static visemes from phones.
+
+Segmentation (:func:`segment`)
+    Each of the first ``n_coef`` AAM coefficients (default 3, the dominant articulatory modes) is smoothed
+    with a Gaussian of ``sigma`` frames and differentiated twice. Smoothing removes tracking jitter that
+    would make the acceleration change sign every frame; the default 2.0 (67 ms at 29.97 fps) is the value
+    whose mean gesture on the built-in corpus (170 ms, 2.4 phones) comes nearest the paper's 183 ms
+    (sigma 1.0: 127 ms; 1.5: 148 ms). A frame is a gesture boundary where the
+    acceleration of at least ``min_votes`` of those coefficients (default 2, a majority) changes sign within
+    ``tolerance`` frames of it (default 1). Candidates are taken best-supported first (most votes, then the
+    earlier frame), skipping any closer than ``min_length`` frames (default 3, 100 ms at 29.97 fps) to a
+    boundary already taken or to the track's ends, so no gesture is shorter than ``min_length``. Gestures
+    are contiguous, non-overlapping and cover the track.
+
+Representation
+    A gesture is its first ``n_dims`` AAM coefficients (default 8) resampled to ``resample`` points (default
+    10) by linear interpolation, plus its duration in frames times ``duration_weight``: one vector, compared
+    by Euclidean distance, as the paper does. ``distance="dtw"`` instead re-ranks the 20 Euclidean
+    nearest neighbours by dynamic time warping of the raw (unresampled) gestures when labelling.
+
+Clustering (:meth:`DynamicVisemes.fit`)
+    k-means (k-means++ seeding, 4 restarts) into ``n_classes`` classes (default 160, the paper's V) over all
+    training gestures. Why k-means: its cost is linear in the number of gestures, so it clusters every
+    gesture of a corpus (tens of thousands) in seconds, where the graph-based clustering believed to be used
+    by Taylor et al. needs the full pairwise-distance graph (quadratic in memory); with Euclidean distance on
+    fixed-length vectors it minimises exactly the within-class spread that resynthesis from class means
+    suffers. Classes are numbered by size (``dv000`` the most frequent).
+
+Labelling (:meth:`DynamicVisemes.label`)
+    Each segment of a new track takes the class of its nearest training gesture, giving a ``dvs`` tier whose
+    boundaries are the track's own, independent of the phone boundaries. The same call labels a synthesised
+    track (predicted dynamic visemes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+import zlib
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from sklearn.base import BaseEstimator
+
+from .errors import ModelFileError, VsynthError
+from .labels import Interval
+
+FORMAT_VERSION = 1
+
+
+def static_viseme_tier(utt, viseme_map) -> tuple[Interval, ...]:
+    """Static visemes of an utterance's phones, consecutive equal visemes merged into one interval."""
+    out: list[Interval] = []
+    for p in utt.phones:
+        v = viseme_map(p.label)
+        if out and out[-1].label == v:
+            out[-1] = Interval(v, out[-1].start, p.end)
+        else:
+            out.append(Interval(v, p.start, p.end))
+    return tuple(out)
+
+
+def segment(track: np.ndarray, n_coef: int = 3, sigma: float = 2.0, min_votes: int = 2, tolerance: int = 1,
+            min_length: int = 3) -> np.ndarray:
+    """Gesture boundaries of an AAM track ``(n_frames, n_dims)``: frame indices ``[0, b1, ..., n_frames]``."""
+    x = np.asarray(track, dtype=np.float64)
+    n = len(x)
+    if x.ndim != 2 or x.shape[1] < n_coef:
+        raise VsynthError(f"track must be (n_frames, >= {n_coef}), got {x.shape}")
+    if not np.isfinite(x).all():
+        raise VsynthError(f"track has NaN or inf at frame {int(np.flatnonzero(~np.isfinite(x).all(1))[0])}")
+    if n < 2 * min_length:
+        return np.array([0, n])
+    sm = gaussian_filter1d(x[:, :n_coef], sigma, axis=0, mode="nearest") if sigma > 0 else x[:, :n_coef]
+    acc = np.diff(sm, 2, axis=0)                        # acceleration at frames 1..n-2
+    sign = np.sign(acc)
+    # an acceleration of exactly 0 takes the sign before it, so that a crossing through 0 still counts
+    last = np.maximum.accumulate(np.where(sign != 0, np.arange(len(sign))[:, None], 0), axis=0)
+    sign = np.take_along_axis(sign, last, axis=0)
+    change = np.zeros((n, n_coef), dtype=bool)
+    change[2:n - 1] = (sign[1:] * sign[:-1]) < 0        # sign flips between frames t-1 and t
+    if tolerance:
+        spread = change.copy()
+        for d in range(1, tolerance + 1):
+            spread[d:] |= change[:-d]
+            spread[:-d] |= change[d:]
+        change = spread
+    votes = change.sum(1)
+    # boundaries: the best-supported candidate frames first, none closer than min_length to another or to
+    # the ends (non-maximum suppression); ties go to the earlier frame
+    cand = np.flatnonzero(votes >= min(min_votes, n_coef))
+    order = cand[np.lexsort((cand, -votes[cand]))]
+    taken = np.zeros(n + 1, dtype=bool)
+    taken[0] = taken[n] = True
+    picked = []
+    for b in order:
+        lo, hi = max(0, b - min_length + 1), min(n, b + min_length - 1)
+        if not taken[lo:hi + 1].any():
+            taken[b] = True
+            picked.append(int(b))
+    return np.array([0] + sorted(picked) + [n])
+
+
+def _resample(seg: np.ndarray, R: int) -> np.ndarray:
+    n = len(seg)
+    if n == 1:
+        return np.repeat(seg, R, axis=0)
+    src = np.linspace(0, n - 1, R)
+    i0 = np.floor(src).astype(int)
+    i1 = np.minimum(i0 + 1, n - 1)
+    f = (src - i0)[:, None]
+    return seg[i0] * (1 - f) + seg[i1] * f
+
+
+def _dtw(a: np.ndarray, b: np.ndarray) -> float:
+    n, m = len(a), len(b)
+    cost = np.sqrt(((a[:, None] - b[None]) ** 2).sum(-1))
+    D = np.full((n + 1, m + 1), np.inf)
+    D[0, 0] = 0
+    for i in range(1, n + 1):
+        for j in range(1, m + 1):
+            D[i, j] = cost[i - 1, j - 1] + min(D[i - 1, j], D[i, j - 1], D[i - 1, j - 1])
+    return float(D[n, m] / (n + m))
+
+
+class DynamicVisemes(BaseEstimator):
+    """A dynamic-viseme inventory (see the module docstring).
+
+    Parameters
+    ----------
+    n_classes : int
+        V, the number of dynamic visemes (the paper: 160).
+    n_coef, sigma, min_votes, tolerance, min_length :
+        Segmentation (:func:`segment`).
+    n_dims : int
+        AAM coefficients that describe a gesture.
+    resample : int
+        Points per resampled gesture.
+    duration_weight : float
+        Weight of the duration (frames) in the gesture vector.
+    distance : {"euclidean", "dtw"}
+        Distance for labelling.
+    random_state : int
+
+    Attributes
+    ----------
+    classes_ : list of str
+    centroids_ : (V, resample * n_dims + 1)
+    train_vectors_, train_labels_ : the training gestures and their classes (for nearest-neighbour labels)
+    """
+
+    def __init__(self, n_classes: int = 160, n_coef: int = 3, sigma: float = 2.0, min_votes: int = 2,
+                 tolerance: int = 1, min_length: int = 3, n_dims: int = 8, resample: int = 10,
+                 duration_weight: float = 1.0, distance: str = "euclidean", random_state: int = 0):
+        self.n_classes = n_classes
+        self.n_coef = n_coef
+        self.sigma = sigma
+        self.min_votes = min_votes
+        self.tolerance = tolerance
+        self.min_length = min_length
+        self.n_dims = n_dims
+        self.resample = resample
+        self.duration_weight = duration_weight
+        self.distance = distance
+        self.random_state = random_state
+
+    # --- gestures ----------------------------------------------------------------------------------------
+    def segment(self, track) -> np.ndarray:
+        return segment(track, self.n_coef, self.sigma, self.min_votes, self.tolerance, self.min_length)
+
+    def _vectors(self, track, bounds) -> np.ndarray:
+        x = np.asarray(track, dtype=np.float64)[:, : self.n_dims]
+        out = []
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            v = _resample(x[a:b], self.resample).ravel()
+            out.append(np.concatenate([v, [self.duration_weight * (b - a)]]))
+        return np.array(out)
+
+    # --- fitting -------------------------------------------------------------------------------------------
+    def fit(self, X, y=None):
+        """Cluster the gestures of training AAM tracks ``X`` (list of ``(n_frames, n_dims)``)."""
+        from sklearn.cluster import KMeans
+
+        if self.distance not in ("euclidean", "dtw"):
+            raise VsynthError(f"distance must be 'euclidean' or 'dtw', got {self.distance!r}")
+        tracks = [np.asarray(t, dtype=np.float64) for t in X]
+        if not tracks:
+            raise VsynthError("no training tracks")
+        if tracks[0].shape[1] < max(self.n_dims, self.n_coef):
+            raise VsynthError(f"tracks have {tracks[0].shape[1]} dimensions; n_dims={self.n_dims} and "
+                              f"n_coef={self.n_coef} need at least {max(self.n_dims, self.n_coef)}")
+        vecs, segs = [], []
+        for k, t in enumerate(tracks):
+            b = self.segment(t)
+            vecs.append(self._vectors(t, b))
+            segs += [(k, int(a), int(c)) for a, c in zip(b[:-1], b[1:])]
+        V = np.concatenate(vecs)
+        if len(V) < self.n_classes:
+            raise VsynthError(f"only {len(V)} gestures in the training tracks, fewer than n_classes="
+                              f"{self.n_classes}; use fewer classes or more data")
+        km = KMeans(self.n_classes, n_init=4, random_state=self.random_state).fit(V)
+        sizes = np.bincount(km.labels_, minlength=self.n_classes)
+        order = np.argsort(-sizes, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        self.centroids_ = km.cluster_centers_[order]
+        self.train_vectors_ = V.astype(np.float32)
+        self.train_labels_ = rank[km.labels_].astype(np.int32)
+        self.classes_ = [f"dv{k:03d}" for k in range(self.n_classes)]
+        self.train_segments_ = np.array(segs, dtype=np.int64)
+        self._nn = None
+        if self.distance == "dtw":
+            self._train_raw = [tracks[k][a:c, : self.n_dims] for k, a, c in segs]
+        return self
+
+    def _require(self):
+        if not hasattr(self, "centroids_"):
+            from sklearn.exceptions import NotFittedError
+
+            raise NotFittedError("the dynamic-viseme inventory is not fitted: call fit() or load()")
+
+    def _neighbours(self):
+        if getattr(self, "_nn", None) is None:
+            from sklearn.neighbors import NearestNeighbors
+
+            self._nn = NearestNeighbors(n_neighbors=min(20, len(self.train_vectors_))).fit(self.train_vectors_)
+        return self._nn
+
+    # --- labelling ------------------------------------------------------------------------------------------
+    def classify(self, track, bounds=None) -> tuple[np.ndarray, np.ndarray]:
+        """Segment boundaries and the class index of each segment (nearest training gesture)."""
+        self._require()
+        t = np.asarray(track, dtype=np.float64)
+        b = self.segment(t) if bounds is None else np.asarray(bounds)
+        v = self._vectors(t, b)
+        nn = self._neighbours()
+        if self.distance == "dtw" and hasattr(self, "_train_raw"):
+            _, idx = nn.kneighbors(v)
+            labels = []
+            for k, (a, c) in enumerate(zip(b[:-1], b[1:])):
+                seg = t[a:c, : self.n_dims]
+                best = min(idx[k], key=lambda j: _dtw(seg, self._train_raw[j]))
+                labels.append(self.train_labels_[best])
+            return b, np.array(labels, dtype=np.int32)
+        _, idx = nn.kneighbors(v, n_neighbors=1)
+        return b, self.train_labels_[idx[:, 0]]
+
+    def label(self, utt, track):
+        """The utterance with a ``dvs`` tier from ``track`` (reference or synthesised AAM)."""
+        if len(track) != utt.n_frames:
+            raise VsynthError(f"utterance {utt.id}: track has {len(track)} frames, labels {utt.n_frames}")
+        b, labels = self.classify(track)
+        tier = [Interval(self.classes_[c], int(a), int(e)) for c, a, e in zip(labels, b[:-1], b[1:])]
+        return utt.with_tier("dvs", tier)
+
+    def resynthesise(self, track) -> np.ndarray:
+        """Each segment replaced by its class mean, time-warped to the segment's length, ``(n, n_dims)``."""
+        b, labels = self.classify(track)
+        out = np.empty((len(track), self.n_dims))
+        R = self.resample
+        for c, a, e in zip(labels, b[:-1], b[1:]):
+            mean = self.centroids_[c][:-1].reshape(R, self.n_dims)
+            out[a:e] = _resample(mean, e - a)
+        return out
+
+    def leave_one_out_agreement(self) -> float:
+        """Fraction of training gestures whose nearest *other* training gesture is in the same class."""
+        self._require()
+        _, idx = self._neighbours().kneighbors(self.train_vectors_, n_neighbors=2)
+        own = np.arange(len(idx))
+        other = np.where(idx[:, 0] == own, idx[:, 1], idx[:, 0])
+        return float(np.mean(self.train_labels_[other] == self.train_labels_))
+
+    # --- persistence -------------------------------------------------------------------------------------
+    def save(self, path) -> None:
+        self._require()
+        cfg = json.dumps({"format": "vsynth-dv", "format_version": FORMAT_VERSION, **self.get_params()},
+                         sort_keys=True)
+        arrays = {"centroids": self.centroids_, "train_vectors": self.train_vectors_,
+                  "train_labels": self.train_labels_, "train_segments": self.train_segments_}
+        digest = _digest(cfg, arrays)
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
+        os.close(fd)
+        try:
+            np.savez(tmp, config=np.array(cfg), checksum=np.array(digest), **arrays)
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+    @classmethod
+    def load(cls, path) -> "DynamicVisemes":
+        path = Path(path)
+        try:
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+                cfg_text, digest = str(z["config"]), str(z["checksum"])
+                arrays = {k: z[k] for k in z.files if k not in ("config", "checksum")}
+        except FileNotFoundError:
+            raise ModelFileError(f"{path}: dynamic-viseme file not found; fit one with 'vsynth dv fit'") from None
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            raise ModelFileError(f"{path}: not a readable dynamic-viseme file ({exc}); refit it") from None
+        if _digest(cfg_text, arrays) != digest:
+            raise ModelFileError(f"{path}: dynamic-viseme file is corrupt (checksum mismatch); refit it")
+        cfg = json.loads(cfg_text)
+        if cfg.pop("format", None) != "vsynth-dv" or cfg.pop("format_version", None) != FORMAT_VERSION:
+            raise ModelFileError(f"{path}: not a vsynth-dv v{FORMAT_VERSION} file")
+        m = cls(**cfg)
+        m.centroids_ = arrays["centroids"]
+        m.train_vectors_ = arrays["train_vectors"]
+        m.train_labels_ = arrays["train_labels"]
+        m.train_segments_ = arrays["train_segments"]
+        m.classes_ = [f"dv{k:03d}" for k in range(m.n_classes)]
+        m._nn = None
+        return m
+
+
+def _digest(cfg: str, arrays: dict) -> str:
+    h = hashlib.sha256(cfg.encode())
+    for k in sorted(arrays):
+        h.update(k.encode())
+        h.update(np.ascontiguousarray(arrays[k]).tobytes())
+    return h.hexdigest()
+
+
+def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
+    """Gesture counts and durations, phones spanned per DV, and class usage (see ``vsynth dv stats``)."""
+    n_seg, dv_frames, spans, phone_ms, usage = 0, [], [], [], np.zeros(inventory.n_classes, int)
+    fps = utterances[0].fps if utterances else 29.97
+    for utt, tr in zip(utterances, tracks):
+        b, labels = inventory.classify(tr)
+        n_seg += len(labels)
+        dv_frames += list(np.diff(b))
+        usage += np.bincount(labels, minlength=inventory.n_classes)
+        pstarts = np.array([p.start for p in utt.phones])
+        pends = np.array([p.end for p in utt.phones])
+        spans += list(np.searchsorted(pstarts, b[1:], side="left") - np.searchsorted(pends, b[:-1], side="right"))
+        phone_ms += [p.n_frames / utt.fps * 1000 for p in utt.phones if p.label not in ("sil", "sp")]
+    share = np.sort(usage)[::-1].cumsum() / max(usage.sum(), 1)
+    return {"gestures": n_seg, "mean_dv_ms": float(np.mean(dv_frames) / fps * 1000),
+            "mean_phone_ms": float(np.mean(phone_ms)), "phones_per_dv": float(np.mean(spans)),
+            "classes_for_90pct": int(np.searchsorted(share, 0.9) + 1), "classes_used": int((usage > 0).sum())}
+
+
+def resynthesis_corr(inventory: DynamicVisemes, tracks, dims: int = 5) -> float:
+    """Mean Corr (first ``dims`` AAM dimensions) between tracks and their resynthesis from class means."""
+    from .metrics import corr
+
+    return float(np.mean([corr(np.asarray(t)[:, : inventory.n_dims], inventory.resynthesise(t), dims) for t in tracks]))
+
+
+def frame_labels(inventory: DynamicVisemes, track) -> np.ndarray:
+    """The class index of every frame of a track."""
+    b, labels = inventory.classify(track)
+    return np.repeat(labels, np.diff(b))
+
+
+def noise_stability(inventory: DynamicVisemes, aam, corpus, ids, noise_px: float = 0.5, seed: int = 0) -> float:
+    """Fraction of frames whose reference DV label is unchanged when the landmarks get N(0, noise_px) noise."""
+    rng = np.random.default_rng(seed)
+    same, total = 0, 0
+    for uid in ids:
+        frames, lm = corpus.frames(uid), corpus.landmarks(uid)
+        clean = frame_labels(inventory, aam.project(frames, lm))
+        noisy = frame_labels(inventory, aam.project(frames, lm + rng.normal(0, noise_px, lm.shape)))
+        same += int((clean == noisy).sum())
+        total += len(clean)
+    return same / total
