@@ -1,0 +1,452 @@
+"""scikit-learn estimators around the torch mappers: ``DNNRegressor`` and ``LSTMRegressor``.
+
+Contract: ``fit(X, y)`` with X a list of per-utterance :class:`~common.features.FeatureSequence` (the output
+of :class:`~common.features.LinguisticFeatures`) and y a list of AAM tracks ``(n_frames, n_dims)``;
+``predict(X)`` returns a list of tracks. So ``Pipeline([("features", LinguisticFeatures(...)),
+("model", DNNRegressor(...))])`` maps utterances to tracks and works with ``GridSearchCV``.
+
+Training: inputs are read as one-hot indices plus numeric columns (see :class:`dnn.modules.IndexedLinear`);
+outputs are standardised with the training tracks' mean and deviation; a ``validation_fraction`` of the
+training utterances (whole utterances) is held out for early stopping after ``patience`` epochs without
+improvement, and the best epoch's weights are kept; ``loss_curve_`` and ``validation_curve_`` hold the
+per-epoch losses. Every ``checkpoint_every`` epochs the state (weights, optimiser, epoch, curves, random
+states) is written to ``checkpoint_dir`` through a temporary file; a fit that finds a checkpoint of the same
+configuration and data resumes from it. ``precision="bf16"`` runs the forward pass under bf16 autocast (this
+CPU has bf16 matrix units); ``"fp32"`` is exact. ``random_state`` seeds a forked torch RNG inside ``fit``, so
+the same seed gives the same weights on the CPU, and the global RNG is left as it was.
+
+Presets (:data:`PRESETS`): ``paper`` is the paper's settings, ``fast`` is sized for the built-in corpus on 2
+cores.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from sklearn.base import BaseEstimator, RegressorMixin
+
+from common.errors import ModelFileError, VsynthError
+from common.features import make_windows, overlap_average
+
+from .modules import EncoderDecoder, FeedForward, ManyToOneLSTM
+
+PRESETS = {
+    "dnn": {
+        "paper": dict(hidden=3000, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=0.3, momentum=0.9,
+                      batch_size=128, max_epochs=150, patience=10),
+        "fast": dict(hidden=512, n_layers=3, dropout=0.2, optimizer="adam", learning_rate=1e-3, momentum=0.9,
+                     batch_size=256, max_epochs=40, patience=4),
+    },
+    "many_to_one": {
+        "paper": dict(hidden=256, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=3e-5, momentum=0.9,
+                      batch_size=128, max_epochs=150, patience=10),
+        "fast": dict(hidden=128, n_layers=2, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
+                     batch_size=256, max_epochs=25, patience=4),
+    },
+    "encoder_decoder": {
+        "paper": dict(hidden=256, n_layers=3, context=768, dropout=0.5, optimizer="sgd", learning_rate=3e-5,
+                      momentum=0.9, batch_size=128, max_epochs=150, patience=10),
+        "fast": dict(hidden=96, n_layers=1, context=192, dropout=0.1, optimizer="adam", learning_rate=2e-3,
+                     momentum=0.9, batch_size=256, max_epochs=25, patience=4),
+    },
+}
+FORMAT_VERSION = 1
+
+
+def _stack(X, kind: str):
+    idx = np.concatenate([x.indices for x in X]).astype(np.int64)
+    num = np.concatenate([x.numeric for x in X]).astype(np.float32)
+    return idx, num
+
+
+class _Mapper(RegressorMixin, BaseEstimator):
+    """Shared training loop; subclasses build the module and the (input, target) examples."""
+
+    kind = "dnn"
+
+    # --- examples -------------------------------------------------------------------------------------
+    def _examples(self, X, Y=None):
+        """Per utterance: inputs and, if Y, targets, plus what is needed to assemble predictions."""
+        raise NotImplementedError
+
+    def _check_xy(self, X, y):
+        X, y = list(X), list(y)
+        if len(X) != len(y) or not X:
+            raise VsynthError(f"need one track per utterance: {len(X)} feature sequences, {len(y)} tracks")
+        for k, (a, b) in enumerate(zip(X, y)):
+            if not hasattr(a, "indices"):
+                raise VsynthError(f"utterance {k}: inputs must be FeatureSequence objects from "
+                                  f"LinguisticFeatures, got {type(a).__name__}")
+            if len(a) != len(b):
+                raise VsynthError(f"utterance {k}: {len(a)} feature frames but the track has {len(b)}")
+        return X, [np.asarray(b, dtype=np.float32) for b in y]
+
+    def _hyper(self):
+        preset = PRESETS[self.kind].get(self.preset)
+        if preset is None:
+            raise VsynthError(f"preset must be one of {sorted(PRESETS[self.kind])}, got {self.preset!r}")
+        h = dict(preset)
+        for k in h:
+            v = getattr(self, k, None)
+            if v is not None:
+                h[k] = v
+        return h
+
+    def _optimizer(self, params, h):
+        if h["optimizer"] == "sgd":
+            return torch.optim.SGD(params, lr=h["learning_rate"], momentum=h["momentum"])
+        if h["optimizer"] == "adam":
+            try:
+                return torch.optim.Adam(params, lr=h["learning_rate"], fused=True)
+            except (RuntimeError, TypeError):
+                return torch.optim.Adam(params, lr=h["learning_rate"])
+        raise VsynthError(f"optimizer must be 'sgd' or 'adam', got {h['optimizer']!r}")
+
+    # --- fit ---------------------------------------------------------------------------------------------
+    def fit(self, X, y):
+        X, y = self._check_xy(X, y)
+        h = self._hyper()
+        if self.precision not in ("fp32", "bf16"):
+            raise VsynthError(f"precision must be 'fp32' or 'bf16', got {self.precision!r}")
+        Y = np.concatenate(y)
+        self.y_mean_, self.y_std_ = Y.mean(0), np.maximum(Y.std(0), 1e-6)
+        self.n_dims_ = Y.shape[1]
+        self.n_onehot_, self.n_numeric_ = X[0].n_onehot, X[0].numeric.shape[1]
+        rng = np.random.default_rng(self.random_state)
+        order = rng.permutation(len(X))
+        n_val = int(round(self.validation_fraction * len(X))) if len(X) > 2 else 0
+        val, train = order[:n_val], order[n_val:]
+        yn = [(t - self.y_mean_) / self.y_std_ for t in y]
+        tr = self._examples([X[i] for i in train], [yn[i] for i in train])
+        va = self._examples([X[i] for i in val], [yn[i] for i in val]) if n_val else None
+        key = self._config_key(X, y, h)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(int(rng.integers(2**31)))
+            self.module_ = self._build(h)
+            opt = self._optimizer(self.module_.parameters(), h)
+            start, best, best_state, self.loss_curve_, self.validation_curve_ = 0, np.inf, None, [], []
+            bad = 0
+            ck = self._load_checkpoint(key, opt)
+            if ck is not None:
+                start, best, bad, best_state = ck
+            t0 = time.perf_counter()
+            for epoch in range(start, h["max_epochs"]):
+                self.module_.train()
+                perm = torch.randperm(len(tr[0]))
+                total = 0.0
+                for b0 in range(0, len(perm), h["batch_size"]):
+                    sel = perm[b0:b0 + h["batch_size"]]
+                    loss = self._loss(tr, sel)
+                    opt.zero_grad(set_to_none=True)
+                    loss.backward()
+                    opt.step()
+                    total += float(loss.detach()) * len(sel)
+                self.loss_curve_.append(total / len(perm))
+                if va is not None:
+                    v = self._evaluate(va)
+                    self.validation_curve_.append(v)
+                    if v < best - 1e-5:
+                        best, bad = v, 0
+                        best_state = {k: t.detach().clone() for k, t in self.module_.state_dict().items()}
+                    else:
+                        bad += 1
+                if self.checkpoint_dir and (epoch + 1) % self.checkpoint_every == 0:
+                    self._save_checkpoint(key, opt, epoch + 1, best, bad, best_state)
+                if va is not None and bad >= h["patience"]:
+                    break
+            if best_state is not None:
+                self.module_.load_state_dict(best_state)
+            self.n_epochs_ = len(self.loss_curve_)
+            self.fit_seconds_ = time.perf_counter() - t0
+        self.module_.eval()
+        return self
+
+    def _autocast(self):
+        return torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.precision == "bf16")
+
+    def _loss(self, data, sel):
+        idx, num, tgt = data
+        with self._autocast():
+            out = self.module_(idx[sel], num[sel])
+        return torch.nn.functional.mse_loss(out.float(), tgt[sel])
+
+    @torch.no_grad()
+    def _evaluate(self, data):
+        self.module_.eval()
+        idx, num, tgt = data
+        total = 0.0
+        for b0 in range(0, len(idx), 4096):
+            with self._autocast():
+                out = self.module_(idx[b0:b0 + 4096], num[b0:b0 + 4096])
+            total += float(torch.nn.functional.mse_loss(out.float(), tgt[b0:b0 + 4096], reduction="sum"))
+        return total / tgt.numel()
+
+    # --- predict ------------------------------------------------------------------------------------------
+    def _require(self):
+        if not hasattr(self, "module_"):
+            from sklearn.exceptions import NotFittedError
+
+            raise NotFittedError(f"this {type(self).__name__} is not fitted: call fit() or load()")
+
+    @torch.no_grad()
+    def predict(self, X):
+        self._require()
+        self.module_.eval()
+        out = []
+        for x in X:
+            if x.n_onehot != self.n_onehot_ or x.numeric.shape[1] != self.n_numeric_:
+                raise VsynthError(f"features have {x.n_onehot} one-hot and {x.numeric.shape[1]} numeric columns; "
+                                  f"the model was trained on {self.n_onehot_} and {self.n_numeric_} (other "
+                                  f"feature settings?)")
+            idx, num, assemble = self._inputs(x)
+            parts = []
+            for b0 in range(0, len(idx), 2048):
+                with self._autocast():
+                    parts.append(self.module_(idx[b0:b0 + 2048], num[b0:b0 + 2048]).float())
+            pred = assemble(torch.cat(parts).numpy())
+            out.append((pred * self.y_std_ + self.y_mean_).astype(np.float32))
+        return out
+
+    def score(self, X, y, sample_weight=None):
+        from common.metrics import evaluate
+
+        return evaluate(list(y), self.predict(X))["corr_mean"]
+
+    # --- persistence -----------------------------------------------------------------------------------------
+    def _config_key(self, X, y, h) -> str:
+        hsh = hashlib.sha256(json.dumps({"params": self.get_params(), "h": h}, sort_keys=True, default=str).encode())
+        for a, b in zip(X, y):
+            hsh.update(np.ascontiguousarray(a.indices[:50]).tobytes())
+            hsh.update(np.ascontiguousarray(b[:50]).tobytes())
+            hsh.update(str(len(a)).encode())
+        return hsh.hexdigest()[:20]
+
+    def _ck_paths(self, key):
+        d = Path(self.checkpoint_dir)
+        return d / f"checkpoint-{key}.pt"
+
+    def _save_checkpoint(self, key, opt, epoch, best, bad, best_state):
+        path = self._ck_paths(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        state = {"epoch": epoch, "best": best, "bad": bad, "model": self.module_.state_dict(),
+                 "optimizer": opt.state_dict(), "best_state": best_state, "loss_curve": self.loss_curve_,
+                 "validation_curve": self.validation_curve_, "torch_rng": torch.get_rng_state()}
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        os.close(fd)
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+
+    def _load_checkpoint(self, key, opt):
+        if not self.checkpoint_dir:
+            return None
+        path = self._ck_paths(key)
+        if not path.is_file():
+            return None
+        try:
+            state = torch.load(path, weights_only=True)
+        except Exception as exc:  # a torn or foreign file: start afresh, say so
+            import warnings
+
+            from common.errors import VsynthWarning
+
+            warnings.warn(f"{path}: unreadable checkpoint ({exc}); training from the start", VsynthWarning)
+            return None
+        self.module_.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        self.loss_curve_ = list(state["loss_curve"])
+        self.validation_curve_ = list(state["validation_curve"])
+        torch.set_rng_state(state["torch_rng"])
+        return state["epoch"], state["best"], state["bad"], state["best_state"]
+
+    def save(self, path) -> None:
+        """``path.safetensors`` (weights and normalisers) and ``path.json`` (configuration)."""
+        from safetensors.torch import save_file
+
+        self._require()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tensors = {f"module.{k}": v.contiguous() for k, v in self.module_.state_dict().items()}
+        tensors["y_mean"] = torch.from_numpy(np.asarray(self.y_mean_, dtype=np.float32))
+        tensors["y_std"] = torch.from_numpy(np.asarray(self.y_std_, dtype=np.float32))
+        cfg = {"format": "vsynth-mapper", "format_version": FORMAT_VERSION, "class": type(self).__name__,
+               "params": self.get_params(), "hyper": self._hyper(), "n_dims": self.n_dims_,
+               "n_onehot": self.n_onehot_, "n_numeric": self.n_numeric_, "loss_curve": self.loss_curve_,
+               "validation_curve": self.validation_curve_}
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        os.close(fd)
+        save_file(tensors, tmp)
+        os.replace(tmp, path.with_suffix(".safetensors"))
+        Path(path.with_suffix(".json")).write_text(json.dumps(cfg, indent=1, default=str) + "\n")
+
+    @classmethod
+    def load(cls, path):
+        from safetensors import SafetensorError
+        from safetensors.torch import load_file
+
+        path = Path(path)
+        try:
+            cfg = json.loads(path.with_suffix(".json").read_text())
+            tensors = load_file(str(path.with_suffix(".safetensors")))
+        except FileNotFoundError as exc:
+            raise ModelFileError(f"{path}: model file missing ({exc.filename}); train the model first") from None
+        except (OSError, ValueError, SafetensorError) as exc:
+            raise ModelFileError(f"{path}: cannot read the model ({exc}); it may be truncated, retrain it") from None
+        if cfg.get("format") != "vsynth-mapper" or cfg.get("class") not in _CLASSES:
+            raise ModelFileError(f"{path}: not a vsynth DNN/LSTM model")
+        m = _CLASSES[cfg["class"]](**cfg["params"])
+        m.n_dims_, m.n_onehot_, m.n_numeric_ = cfg["n_dims"], cfg["n_onehot"], cfg["n_numeric"]
+        m.loss_curve_, m.validation_curve_ = cfg["loss_curve"], cfg["validation_curve"]
+        m.y_mean_, m.y_std_ = tensors.pop("y_mean").numpy(), tensors.pop("y_std").numpy()
+        m.module_ = m._build(cfg["hyper"])
+        try:
+            m.module_.load_state_dict({k[len("module."):]: v for k, v in tensors.items()})
+        except RuntimeError as exc:
+            raise ModelFileError(f"{path}: weights do not fit the configuration ({exc})") from None
+        m.module_.eval()
+        return m
+
+
+class DNNRegressor(_Mapper):
+    """Feedforward DNN from a frame's features to ``n_output_frames`` (L) AAM frames centred on it;
+    overlapping predictions are averaged (see the module docstring for training).
+
+    Parameters
+    ----------
+    preset : {"fast", "paper"}
+    n_output_frames : int
+        L (odd).
+    hidden, n_layers, dropout, optimizer, learning_rate, momentum, batch_size, max_epochs, patience :
+        Override the preset where not None.
+    validation_fraction : float
+    precision : {"fp32", "bf16"}
+    checkpoint_dir : str or None
+    checkpoint_every : int
+    random_state : int
+    """
+
+    kind = "dnn"
+
+    def __init__(self, preset="fast", n_output_frames=3, hidden=None, n_layers=None, dropout=None, optimizer=None,
+                 learning_rate=None, momentum=None, batch_size=None, max_epochs=None, patience=None,
+                 validation_fraction=0.1, precision="fp32", checkpoint_dir=None, checkpoint_every=5,
+                 random_state=0):
+        self.preset = preset
+        self.n_output_frames = n_output_frames
+        self.hidden = hidden
+        self.n_layers = n_layers
+        self.dropout = dropout
+        self.optimizer = optimizer
+        self.learning_rate = learning_rate
+        self.momentum = momentum
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.patience = patience
+        self.validation_fraction = validation_fraction
+        self.precision = precision
+        self.checkpoint_dir = checkpoint_dir
+        self.checkpoint_every = checkpoint_every
+        self.random_state = random_state
+
+    def _build(self, h):
+        return FeedForward(self.n_onehot_, self.n_numeric_, h["hidden"], h["n_layers"],
+                           self.n_output_frames * self.n_dims_, h["dropout"])
+
+    def _targets(self, y):
+        L = self.n_output_frames
+        n = len(y)
+        src = np.clip(np.arange(n)[:, None] + np.arange(L)[None, :] - L // 2, 0, n - 1)
+        return y[src].reshape(n, -1)
+
+    def _examples(self, X, Y=None):
+        idx, num = _stack(X, self.kind)
+        tgt = np.concatenate([self._targets(t) for t in Y]) if Y is not None else None
+        return (torch.from_numpy(idx), torch.from_numpy(num), torch.from_numpy(tgt.astype(np.float32)))
+
+    def _inputs(self, x):
+        n, L, D = len(x), self.n_output_frames, self.n_dims_
+
+        def assemble(out):
+            first = np.arange(n) - L // 2
+            return overlap_average(out.reshape(n, L, D), first, n)
+        return torch.from_numpy(x.indices.astype(np.int64)), torch.from_numpy(x.numeric), assemble
+
+
+class LSTMRegressor(_Mapper):
+    """LSTM mappers over windows of K frames that emit L frames, windows advanced one frame at a time and
+    overlapping outputs averaged: ``architecture="encoder_decoder"`` (bidirectional encoder, context layer,
+    unidirectional decoder; the paper's many-to-many model) or ``"many_to_one"``.
+
+    Parameters as :class:`DNNRegressor`, plus ``architecture``, ``window`` (K, default 17) and ``context``
+    (the context layer's size; encoder-decoder only).
+    """
+
+    def __init__(self, architecture="encoder_decoder", preset="fast", window=17, n_output_frames=3, hidden=None,
+                 n_layers=None, context=None, dropout=None, optimizer=None, learning_rate=None, momentum=None,
+                 batch_size=None, max_epochs=None, patience=None, validation_fraction=0.1, precision="fp32",
+                 checkpoint_dir=None, checkpoint_every=5, random_state=0):
+        self.architecture = architecture
+        self.preset = preset
+        self.window = window
+        self.n_output_frames = n_output_frames
+        self.hidden = hidden
+        self.n_layers = n_layers
+        self.context = context
+        self.dropout = dropout
+        self.optimizer = optimizer
+        self.learning_rate = learning_rate
+        self.momentum = momentum
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.patience = patience
+        self.validation_fraction = validation_fraction
+        self.precision = precision
+        self.checkpoint_dir = checkpoint_dir
+        self.checkpoint_every = checkpoint_every
+        self.random_state = random_state
+
+    @property
+    def kind(self):
+        if self.architecture not in ("encoder_decoder", "many_to_one"):
+            raise VsynthError(f"architecture must be 'encoder_decoder' or 'many_to_one', got {self.architecture!r}")
+        return self.architecture
+
+    def _build(self, h):
+        if self.architecture == "many_to_one":
+            return ManyToOneLSTM(self.n_onehot_, self.n_numeric_, h["hidden"], h["n_layers"], self.n_output_frames,
+                                 self.n_dims_, h["dropout"])
+        return EncoderDecoder(self.n_onehot_, self.n_numeric_, h["hidden"], h["n_layers"], h["context"],
+                              self.n_output_frames, self.n_dims_, h["dropout"])
+
+    def _examples(self, X, Y=None):
+        ids, nums, tgts = [], [], []
+        K, L = self.window, self.n_output_frames
+        for k, x in enumerate(X):
+            wi, first = make_windows(x.indices.astype(np.int64), K, L)
+            wn, _ = make_windows(x.numeric, K, L)
+            ids.append(wi)
+            nums.append(wn)
+            if Y is not None:
+                y = Y[k]
+                src = np.clip(first[:, None] + np.arange(L)[None, :], 0, len(y) - 1)
+                tgts.append(y[src])
+        out = (torch.from_numpy(np.concatenate(ids)), torch.from_numpy(np.concatenate(nums)))
+        return out + ((torch.from_numpy(np.concatenate(tgts).astype(np.float32)),) if Y is not None else ())
+
+    def _inputs(self, x):
+        K, L = self.window, self.n_output_frames
+        wi, first = make_windows(x.indices.astype(np.int64), K, L)
+        wn, _ = make_windows(x.numeric, K, L)
+
+        def assemble(out):
+            return overlap_average(out, first, len(x))
+        return torch.from_numpy(wi), torch.from_numpy(wn), assemble
+
+
+_CLASSES = {"DNNRegressor": DNNRegressor, "LSTMRegressor": LSTMRegressor}

@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+import torch
+from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+from sklearn.pipeline import Pipeline
+
+from common.errors import ModelFileError, VsynthError
+from common.features import LinguisticFeatures
+from dnn import DNNRegressor, LSTMRegressor
+from dnn.modules import IndexedLinear
+
+TINY = dict(hidden=16, n_layers=1, max_epochs=3, batch_size=64)
+
+
+@pytest.fixture(scope="module")
+def data(small_corpus, small_aam):
+    from common.aam import corpus_clips
+    ids = small_corpus.split("train")
+    X = small_corpus.utterances("train")
+    y = [t[:, :6] for t in small_aam.transform(corpus_clips(small_corpus, ids))]
+    return X, y
+
+
+def test_indexed_linear_equals_dense_linear():
+    torch.manual_seed(0)
+    for n_onehot in (30, 3000):  # both code paths
+        lin = IndexedLinear(n_onehot, 4, 5)
+        idx = torch.stack([torch.randint(0, n_onehot // 3, (8,)), torch.randint(n_onehot // 3, n_onehot, (8,))], 1)
+        num = torch.randn(8, 4)
+        dense = torch.zeros(8, n_onehot + 4)
+        dense[torch.arange(8)[:, None], idx] = 1
+        dense[:, n_onehot:] = num
+        expect = dense @ lin.dense_weight().T + lin.numeric.bias
+        assert torch.allclose(lin(idx, num), expect, atol=1e-5)
+
+
+def test_dnn_fits_and_predicts(data):
+    X, y = data
+    pipe = Pipeline([("features", LinguisticFeatures(context=5)), ("model", DNNRegressor(**TINY))])
+    pipe.fit(X, y)
+    pred = pipe.predict(X[:2])
+    assert [p.shape for p in pred] == [t.shape for t in y[:2]]
+    model = pipe.named_steps["model"]
+    assert len(model.loss_curve_) == model.n_epochs_ and model.loss_curve_[-1] < model.loss_curve_[0]
+
+
+@pytest.mark.parametrize("arch", ["encoder_decoder", "many_to_one"])
+def test_lstm_architectures(data, arch):
+    X, y = data
+    f = LinguisticFeatures(context=1).fit(X)
+    m = LSTMRegressor(architecture=arch, window=5, context=8, **TINY).fit(f.transform(X), y)
+    pred = m.predict(f.transform(X[:1]))[0]
+    assert pred.shape == y[0].shape and np.isfinite(pred).all()
+
+
+def test_same_seed_same_weights_and_global_rng_untouched(data):
+    X, y = data
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    torch.manual_seed(123)
+    before = torch.rand(1)
+    torch.manual_seed(123)
+    a = DNNRegressor(random_state=7, **TINY).fit(F, y)
+    after = torch.rand(1)
+    b = DNNRegressor(random_state=7, **TINY).fit(F, y)
+    c = DNNRegressor(random_state=8, **TINY).fit(F, y)
+    assert torch.equal(before, after)
+    sa, sb, sc = (m.module_.state_dict() for m in (a, b, c))
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert not all(torch.equal(sa[k], sc[k]) for k in sa)
+
+
+def test_save_load(data, tmp_path):
+    X, y = data
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    m = LSTMRegressor(window=5, context=8, **TINY).fit(F, y)
+    m.save(tmp_path / "m")
+    again = LSTMRegressor.load(tmp_path / "m")
+    assert np.array_equal(again.predict(F[:1])[0], m.predict(F[:1])[0])
+    assert again.get_params() == m.get_params()
+    (tmp_path / "m.safetensors").write_bytes((tmp_path / "m.safetensors").read_bytes()[:100])
+    with pytest.raises(ModelFileError, match="cannot read the model"):
+        LSTMRegressor.load(tmp_path / "m")
+    with pytest.raises(ModelFileError, match="model file missing"):
+        DNNRegressor.load(tmp_path / "nothing")
+
+
+def test_killed_training_resumes_from_checkpoint(data, tmp_path, monkeypatch):
+    X, y = data
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    params = dict(TINY, max_epochs=4, patience=100, checkpoint_every=1)
+    full = DNNRegressor(**params, checkpoint_dir=str(tmp_path / "a")).fit(F, y)
+    # kill a second run during its third epoch's validation: checkpoints exist up to epoch 2
+    real = DNNRegressor._evaluate
+    calls = {"n": 0}
+
+    def dying(self, data):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(self, data)
+    monkeypatch.setattr(DNNRegressor, "_evaluate", dying)
+    with pytest.raises(KeyboardInterrupt):
+        DNNRegressor(**params, checkpoint_dir=str(tmp_path / "b")).fit(F, y)
+    monkeypatch.setattr(DNNRegressor, "_evaluate", real)
+    state = torch.load(next((tmp_path / "b").glob("checkpoint-*.pt")), weights_only=True)
+    assert state["epoch"] == 2
+    resumed = DNNRegressor(**params, checkpoint_dir=str(tmp_path / "b")).fit(F, y)
+    assert np.allclose(resumed.loss_curve_, full.loss_curve_)
+    assert all(torch.allclose(resumed.module_.state_dict()[k], full.module_.state_dict()[k])
+               for k in full.module_.state_dict())
+
+
+def test_sklearn_contract(data):
+    X, y = data
+    m = DNNRegressor(hidden=8)
+    assert clone(m).get_params()["hidden"] == 8
+    with pytest.raises(NotFittedError):
+        m.predict([])
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    with pytest.raises(VsynthError, match="need one track per utterance"):
+        DNNRegressor(**TINY).fit(F, y[:-1])
+    with pytest.raises(VsynthError, match="preset must be one of"):
+        DNNRegressor(preset="huge").fit(F, y)
+    fitted = DNNRegressor(**TINY).fit(F, y)
+    other = LinguisticFeatures(context=5).fit(X).transform(X[:1])
+    with pytest.raises(VsynthError, match="other feature settings"):
+        fitted.predict(other)
+
+
+def test_bf16_autocast_runs(data):
+    X, y = data
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    m = DNNRegressor(precision="bf16", **TINY).fit(F, y)
+    assert np.isfinite(m.predict(F[:1])[0]).all()
