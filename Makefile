@@ -18,6 +18,9 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(VENV)/bin/vsynth frontend "Steve collects rare and novel coins."
+	mkdir -p out
+	$(VENV)/bin/vsynth say "Steve collects rare and novel coins." -o out/demo.mp4 --export out/demo.csv
+	@echo "demo: the talking lower face is in out/demo.mp4 (AAM track in out/demo.csv)"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -84,7 +84,8 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: 
         dec.end_utt()
         alignment = dec.get_alignment()
     except (RuntimeError, ValueError) as exc:
-        raise AlignmentError(f"{where}: pocketsphinx could not align the words ({exc})") from None
+        raise AlignmentError(f"{where}: pocketsphinx could not align the words ({exc}); does the transcript "
+                             f"match the audio?") from None
     if alignment is None:
         raise AlignmentError(f"{where}: pocketsphinx found no alignment of {len(words)} words; the transcript "
                              f"may not match the audio")

@@ -244,6 +244,37 @@ class LinguisticFeatures(TransformerMixin, BaseEstimator):
         num = np.concatenate(nums, 1) if nums else np.zeros((n, 0), np.float32)
         return idx, num, int(np.sum(sizes)) if sizes else 0
 
+    # --- persistence (plain arrays and JSON, no pickle) -----------------------------------------------
+    def state(self) -> tuple[dict, dict]:
+        """``(config, arrays)`` describing the fitted transformer, for :meth:`from_state`."""
+        if not hasattr(self, "inventories_"):
+            from sklearn.exceptions import NotFittedError
+
+            raise NotFittedError("LinguisticFeatures is not fitted")
+        if self.viseme_map is not None:
+            vm = dict(self.viseme_map.mapping)
+        else:
+            vm = None
+        cfg = {"units": self.units, "context": self.context, "framing": self.framing,
+               "groups": list(self.groups_), "normalise": self.normalise, "viseme_map": vm,
+               "inventories": {k: list(v) for k, v in self.inventories_.items()},
+               "n_onehot": self.n_onehot_, "n_features": self.n_features_}
+        return cfg, {"mean": self.mean_, "std": self.std_, "scale_mask": self.scale_mask_}
+
+    @classmethod
+    def from_state(cls, cfg: dict, arrays: dict) -> "LinguisticFeatures":
+        from .phones import VisemeMap
+
+        f = cls(units=cfg["units"], context=cfg["context"], framing=cfg["framing"], groups=tuple(cfg["groups"]),
+                viseme_map=VisemeMap(cfg["viseme_map"]) if cfg["viseme_map"] else None,
+                normalise=cfg["normalise"])
+        f.groups_ = tuple(cfg["groups"])
+        f.inventories_ = {k: tuple(v) for k, v in cfg["inventories"].items()}
+        f.n_onehot_, f.n_features_ = cfg["n_onehot"], cfg["n_features"]
+        f.mean_, f.std_ = np.asarray(arrays["mean"]), np.asarray(arrays["std"])
+        f.scale_mask_ = np.asarray(arrays["scale_mask"])
+        return f
+
     def feature_names(self) -> list[str]:
         """Names of the dense columns of the *narrow/wide* vector (before concatenated framing)."""
         names, nums = [], []

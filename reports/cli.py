@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 import warnings
+from pathlib import Path
 
 from common.errors import VsynthError
 
@@ -267,6 +268,80 @@ def cmd_dv_stats(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    from common.corpus import load_corpus
+    from reports.pipeline import train
+
+    train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output)
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from common.corpus import load_corpus
+    from common.metrics import format_row
+    from reports.pipeline import TrainedSystem
+
+    system = TrainedSystem(args.model)
+    res = system.evaluate(load_corpus(args.corpus), args.split)
+    print(f"{system.info['system']} ({system.info['preset']}) on {args.corpus} {args.split} "
+          f"({len(res['ids'])} utterances): {format_row(res)}")
+    return 0
+
+
+def cmd_say(args) -> int:
+    from common.video import read_audio
+    from reports.pipeline import TrainedSystem, default_model_dir, espeak_audio, train, utterance_from_audio
+
+    model_dir = args.model
+    if model_dir is None:
+        model_dir = default_model_dir()
+        if not (model_dir / "system.json").is_file():
+            from common.corpus import load_corpus
+
+            print("no --model given: training the default fast DNN_PH on the built-in corpus (once) ...",
+                  flush=True)
+            train("DNN_PH", load_corpus("builtin"), preset="fast", out=model_dir)
+    system = TrainedSystem(model_dir)
+    utt, audio, timing = None, None, "the duration model (silent video)"
+    if args.audio:
+        if not args.text:
+            raise VsynthError("--audio needs --text, the transcript of the recording")
+        samples = read_audio(args.audio)
+        utt, timing = utterance_from_audio(samples, args.text, system.fps, id="audio")
+        audio = (samples, 16000)
+    else:
+        text = args.text_arg or args.text
+        if not text:
+            raise VsynthError('give the text to say: vsynth say "some text" -o out.mp4')
+        samples = None if args.silent else espeak_audio(text)
+        if samples is not None:
+            utt, timing = utterance_from_audio(samples, text, system.fps, id="say", fallback=True)
+            audio = (samples, 16000)
+    result = system.say(args.text_arg or args.text, args.output, audio=audio, utterance=utt)
+    print(f"wrote {args.output}: {result['frames']} frames ({result['seconds_of_speech']:.2f} s) with "
+          f"{system.info['system']}, timing from {timing}; real-time factor {result['real_time_factor']:.2f}")
+    if args.export:
+        _export(args.export, result, system)
+    return 0
+
+
+def _export(path, result, system) -> None:
+    import numpy as np
+
+    from common.labels import atomic_write_text
+
+    track = result["track"]
+    if str(path).endswith(".csv"):
+        head = "frame,time," + ",".join(f"aam{k}" for k in range(track.shape[1]))
+        rows = [f"{i},{i / system.fps:.4f}," + ",".join(f"{v:.5g}" for v in row) for i, row in enumerate(track)]
+        atomic_write_text(path, head + "\n" + "\n".join(rows) + "\n")
+    else:
+        shapes = system.aam.inverse_transform([track])[0]
+        atomic_write_text(path, json.dumps({"fps": system.fps, "units": "template pixels",
+                                            "landmarks": np.round(shapes, 3).tolist()}) + "\n")
+    print(f"exported {path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vsynth", description="Visual speech synthesis: text to lip motion.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -349,6 +424,26 @@ def build_parser() -> argparse.ArgumentParser:
     s_.add_argument("--noise", type=float, default=0.0, help="landmark noise (px) for the stability check")
     s_.add_argument("--noise-utterances", type=int, default=20)
     s_.set_defaults(func=cmd_dv_stats)
+    t = sub.add_parser("train", help="train a system (DNN_PH, LSTM_PH, LSTM_PH_M2O) on a corpus")
+    t.add_argument("system")
+    t.add_argument("--corpus", default="builtin")
+    t.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    t.add_argument("-o", "--output", required=True, help="model folder")
+    t.set_defaults(func=cmd_train)
+    ev = sub.add_parser("evaluate", help="Corr / NRMSE / GV of a trained system on a corpus split")
+    ev.add_argument("model")
+    ev.add_argument("--corpus", default="builtin")
+    ev.add_argument("--split", default="test", choices=["train", "val", "test", "all"])
+    ev.set_defaults(func=cmd_evaluate)
+    sy = sub.add_parser("say", help="text (or audio + transcript) -> talking lower face mp4")
+    sy.add_argument("text_arg", nargs="?", metavar="TEXT")
+    sy.add_argument("-o", "--output", required=True)
+    sy.add_argument("--model", type=Path, help="trained system folder (default: fast DNN_PH on builtin)")
+    sy.add_argument("--audio", help="a recording to lip-sync (needs --text)")
+    sy.add_argument("--text", help="the transcript of --audio (or the text to say)")
+    sy.add_argument("--silent", action="store_true", help="do not synthesise speech even if espeak-ng is installed")
+    sy.add_argument("--export", help="also write the AAM track (.csv) or landmarks (.json)")
+    sy.set_defaults(func=cmd_say)
     return p
 
 

@@ -1,0 +1,81 @@
+import json
+
+import numpy as np
+import pytest
+
+from common.errors import ModelFileError, VsynthError
+from reports.cli import main
+from reports.pipeline import TrainedSystem, train, utterance_from_audio
+
+TINY = dict(hidden=16, n_layers=1, max_epochs=2, batch_size=128)
+
+
+@pytest.fixture(scope="module")
+def trained(small_corpus, tmp_path_factory):
+    import os
+    cache = tmp_path_factory.mktemp("cache")
+    old = os.environ.get("VSYNTH_CACHE")
+    os.environ["VSYNTH_CACHE"] = str(cache)
+    try:
+        out = train("DNN_PH", small_corpus, "fast", tmp_path_factory.mktemp("m") / "dnn", log=lambda *a: None,
+                    **TINY)
+    finally:
+        if old is None:
+            os.environ.pop("VSYNTH_CACHE")
+        else:
+            os.environ["VSYNTH_CACHE"] = old
+    return out
+
+
+def test_train_evaluate_say(trained, small_corpus, tmp_path):
+    system = TrainedSystem(trained)
+    assert system.info["system"] == "DNN_PH" and system.info["epochs"] == 2
+    res = system.evaluate(small_corpus, "test", log=lambda *a: None)
+    assert len(res["ids"]) == len(small_corpus.split("test")) and np.isfinite(res["corr_mean"])
+    out = tmp_path / "say.mp4"
+    r = system.say("Bob saw five thin moons.", out)
+    from common.video import video_info
+    assert video_info(out)["n_frames"] == r["frames"] and r["real_time_factor"] > 0
+
+
+def test_cli_say_and_export(trained, tmp_path, capsys):
+    out = tmp_path / "s.mp4"
+    assert main(["say", "Hello there.", "-o", str(out), "--model", str(trained), "--silent",
+                 "--export", str(tmp_path / "t.csv")]) == 0
+    assert "timing from the duration model" in capsys.readouterr().out
+    lines = (tmp_path / "t.csv").read_text().splitlines()
+    assert lines[0].startswith("frame,time,aam0") and len(lines) > 10
+    assert main(["say", "Hello.", "-o", str(out), "--model", str(trained), "--silent",
+                 "--export", str(tmp_path / "l.json")]) == 0
+    data = json.loads((tmp_path / "l.json").read_text())
+    assert len(data["landmarks"][0]) == 34
+    assert main(["say", "", "-o", str(out), "--model", str(trained), "--silent"]) == 2
+    assert "give the text to say" in capsys.readouterr().err
+    assert main(["say", "?!", "-o", str(out), "--model", str(trained), "--silent"]) == 2
+    assert "no speakable words" in capsys.readouterr().err
+
+
+def test_model_dir_errors(trained, tmp_path):
+    with pytest.raises(ModelFileError, match="not a trained system .*missing system.json"):
+        TrainedSystem(tmp_path)
+    import shutil
+    broken = tmp_path / "b"
+    shutil.copytree(trained, broken)
+    cfg = json.loads((broken / "features.json").read_text())
+    cfg["context"] = 5
+    cfg["n_onehot"] = 1
+    (broken / "features.json").write_text(json.dumps(cfg))
+    with pytest.raises(ModelFileError, match="other feature settings"):
+        TrainedSystem(broken)
+
+
+def test_audio_path_on_grid(trained, grid_dir, tmp_path):
+    from common.video import read_audio
+    samples = read_audio(grid_dir / "video" / "bbaf2n.mp4")
+    utt, how = utterance_from_audio(samples, "bin blue at f two now", 29.97)
+    assert how == "forced alignment" and [w.label for w in utt.words] == "bin blue at f two now".split()
+    assert abs(utt.words[0].start / 29.97 - 0.92) < 0.05
+    with pytest.raises(VsynthError, match="does the transcript match the audio"):
+        utterance_from_audio(samples, "seven strange birds flew over london bridge", 29.97)
+    with pytest.raises(VsynthError, match="silent"):
+        utterance_from_audio(np.zeros(16000, np.int16), "hello", 29.97)
