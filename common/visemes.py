@@ -35,12 +35,6 @@ Labelling (:meth:`DynamicVisemes.label`)
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import tempfile
-import zipfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +42,7 @@ from scipy.ndimage import gaussian_filter1d
 from sklearn.base import BaseEstimator
 
 from .errors import ModelFileError, VsynthError
+from .npzfile import load_checked, save_checked
 from .labels import Interval
 
 FORMAT_VERSION = 1
@@ -279,37 +274,14 @@ class DynamicVisemes(BaseEstimator):
     # --- persistence -------------------------------------------------------------------------------------
     def save(self, path) -> None:
         self._require()
-        cfg = json.dumps({"format": "vsynth-dv", "format_version": FORMAT_VERSION, **self.get_params()},
-                         sort_keys=True)
-        arrays = {"centroids": self.centroids_, "train_vectors": self.train_vectors_,
-                  "train_labels": self.train_labels_, "train_segments": self.train_segments_}
-        digest = _digest(cfg, arrays)
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
-        os.close(fd)
-        try:
-            np.savez(tmp, config=np.array(cfg), checksum=np.array(digest), **arrays)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        save_checked(path, {"format": "vsynth-dv", "format_version": FORMAT_VERSION, **self.get_params()},
+                     {"centroids": self.centroids_, "train_vectors": self.train_vectors_,
+                      "train_labels": self.train_labels_, "train_segments": self.train_segments_})
 
     @classmethod
     def load(cls, path) -> "DynamicVisemes":
         path = Path(path)
-        try:
-            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-                cfg_text, digest = str(z["config"]), str(z["checksum"])
-                arrays = {k: z[k] for k in z.files if k not in ("config", "checksum")}
-        except FileNotFoundError:
-            raise ModelFileError(f"{path}: dynamic-viseme file not found; fit one with 'vsynth dv fit'") from None
-        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-            raise ModelFileError(f"{path}: not a readable dynamic-viseme file ({exc}); refit it") from None
-        if _digest(cfg_text, arrays) != digest:
-            raise ModelFileError(f"{path}: dynamic-viseme file is corrupt (checksum mismatch); refit it")
-        cfg = json.loads(cfg_text)
+        cfg, arrays = load_checked(path, "dynamic-viseme", "fit one with 'vsynth dv fit'")
         if cfg.pop("format", None) != "vsynth-dv" or cfg.pop("format_version", None) != FORMAT_VERSION:
             raise ModelFileError(f"{path}: not a vsynth-dv v{FORMAT_VERSION} file")
         m = cls(**cfg)
@@ -320,14 +292,6 @@ class DynamicVisemes(BaseEstimator):
         m.classes_ = [f"dv{k:03d}" for k in range(m.n_classes)]
         m._nn = None
         return m
-
-
-def _digest(cfg: str, arrays: dict) -> str:
-    h = hashlib.sha256(cfg.encode())
-    for k in sorted(arrays):
-        h.update(k.encode())
-        h.update(np.ascontiguousarray(arrays[k]).tobytes())
-    return h.hexdigest()
 
 
 def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from common.aam import AAM, AAMError, corpus_clips
+from common.aam import AAM, AAMError
 from common.aam import procrustes as pr
 from common.aam.evaluate import evaluate, side_by_side
 from common.aam.fitting import AAMFitter

@@ -7,7 +7,7 @@ from common.errors import VsynthError
 from common.features import SYSTEMS, LinguisticFeatures, make_windows, overlap_average
 from common.framewise import FramewiseRidge
 from common.labels import Interval, Utterance, full_context_labels, questions
-from common.phones import PHONES, QUESTIONS
+from common.phones import QUESTIONS
 
 
 def she_looked():

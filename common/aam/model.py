@@ -25,18 +25,13 @@ any size (:meth:`AAM.render`). The model is saved as one ``.npz`` of arrays plus
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import tempfile
-import zipfile
-import zlib
 from pathlib import Path
 
 import numpy as np
 from sklearn.base import BaseEstimator
 
 from ..errors import ModelFileError, VsynthError
+from ..npzfile import load_checked, save_checked
 from . import procrustes as pr
 from .warp import Template, warp_template_to_shape
 
@@ -353,36 +348,12 @@ class AAM(BaseEstimator):
     def save(self, path) -> None:
         """One ``.npz``: arrays plus ``config`` (JSON) and a checksum of both."""
         self._require_fitted()
-        arrays = {k: np.asarray(v) for k, v in self._arrays().items()}
-        cfg = json.dumps(self.config(), sort_keys=True)
-        digest = _digest(cfg, arrays)
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
-        os.close(fd)
-        try:
-            np.savez(tmp, config=np.array(cfg), checksum=np.array(digest), **arrays)
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        save_checked(path, self.config(), self._arrays())
 
     @classmethod
     def load(cls, path) -> "AAM":
         path = Path(path)
-        try:
-            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-                cfg_text = str(z["config"])
-                digest = str(z["checksum"])
-                arrays = {k: z[k] for k in z.files if k not in ("config", "checksum")}
-        except FileNotFoundError:
-            raise ModelFileError(f"{path}: AAM file not found; build one with 'vsynth aam build'") from None
-        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-            raise ModelFileError(f"{path}: not a readable AAM file ({exc}); it may be truncated, rebuild it") from None
-        if _digest(cfg_text, arrays) != digest:
-            raise ModelFileError(f"{path}: AAM file is corrupt (checksum mismatch); rebuild it")
-        cfg = json.loads(cfg_text)
+        cfg, arrays = load_checked(path, "AAM", "build one with 'vsynth aam build'")
         if cfg.get("format") != "vsynth-aam" or cfg.get("format_version") != FORMAT_VERSION:
             raise ModelFileError(f"{path}: AAM format {cfg.get('format')} v{cfg.get('format_version')}, this vsynth "
                                  f"reads vsynth-aam v{FORMAT_VERSION}")
@@ -416,14 +387,6 @@ class AAM(BaseEstimator):
                            f"{self.image_size_[0]}x{self.image_size_[1]} frames) but corpus {info.name!r} has "
                            f"{info.n_points} landmarks and {info.image_size[0]}x{info.image_size[1]} frames; "
                            f"build an AAM on this corpus")
-
-
-def _digest(cfg: str, arrays: dict) -> str:
-    h = hashlib.sha256(cfg.encode())
-    for k in sorted(arrays):
-        h.update(k.encode())
-        h.update(np.ascontiguousarray(arrays[k]).tobytes())
-    return h.hexdigest()
 
 
 def corpus_clips(corpus, ids):

@@ -166,7 +166,6 @@ def context_fields(utt: Utterance) -> list[dict[str, str]]:
     syl_vowel = [next((P[i].label for i in range(_first_phone(utt, s), n_ph)
                        if P[i].start < s.end and is_vowel(P[i].label)), "novowel") for s in S]
     word_nsyl = np.bincount(syl_word, minlength=len(W)) if len(S) else np.zeros(len(W), np.int64)
-    word_first_syl = np.searchsorted(syl_word, np.arange(len(W)))
     word_phrase = np.array([phr_of[_first_phone(utt, w)] for w in W], dtype=np.int64)
     phr_nsyl = np.bincount(syl_phrase, minlength=len(utt.phrases))
     phr_nword = np.bincount(word_phrase, minlength=len(utt.phrases))

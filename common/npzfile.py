@@ -1,0 +1,58 @@
+"""Model files as one ``.npz`` of arrays plus a JSON config and a sha256 checksum of both: no pickle, written
+through a temporary file and a rename, and a truncated or altered file is refused with a clear error."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelFileError
+
+
+def _digest(cfg: str, arrays: dict) -> str:
+    h = hashlib.sha256(cfg.encode())
+    for k in sorted(arrays):
+        h.update(k.encode())
+        h.update(np.ascontiguousarray(arrays[k]).tobytes())
+    return h.hexdigest()
+
+
+def save_checked(path, config: dict, arrays: dict) -> None:
+    """Write ``config`` (JSON) and ``arrays`` to ``path`` atomically, with a checksum."""
+    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    cfg = json.dumps(config, sort_keys=True)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp.npz")
+    os.close(fd)
+    try:
+        np.savez(tmp, config=np.array(cfg), checksum=np.array(_digest(cfg, arrays)), **arrays)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load_checked(path, what: str, remedy: str) -> tuple[dict, dict]:
+    """``(config, arrays)`` of a file written by :func:`save_checked`; ``what`` names the kind of file and
+    ``remedy`` how to make a new one, for the error messages."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+            cfg_text, digest = str(z["config"]), str(z["checksum"])
+            arrays = {k: z[k] for k in z.files if k not in ("config", "checksum")}
+    except FileNotFoundError:
+        raise ModelFileError(f"{path}: {what} file not found; {remedy}") from None
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise ModelFileError(f"{path}: not a readable {what} file ({exc}); it may be truncated: {remedy}") from None
+    if _digest(cfg_text, arrays) != digest:
+        raise ModelFileError(f"{path}: {what} file is corrupt (checksum mismatch); {remedy}")
+    return json.loads(cfg_text), arrays
