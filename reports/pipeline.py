@@ -106,7 +106,8 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, **over
     y = [tracks[u] for u in ids]
     feats = LinguisticFeatures(**spec["features"]).fit(X)
     cls_name, params = spec["model"]
-    model = _mapper(cls_name, {**params, "preset": preset, **overrides})
+    # checkpoints live in the model folder, so that a killed 'vsynth train' resumes when run again
+    model = _mapper(cls_name, {**params, "preset": preset, "checkpoint_dir": str(out / "checkpoints"), **overrides})
     log(f"training {system} ({cls_name}, preset {preset}) on {len(X)} utterances ...")
     model.fit(feats.transform(X), y)
     out.mkdir(parents=True, exist_ok=True)
