@@ -282,6 +282,7 @@ class _Mapper(RegressorMixin, BaseEstimator):
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         os.close(fd)
         save_file(tensors, tmp)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path.with_suffix(".safetensors"))
         Path(path.with_suffix(".json")).write_text(json.dumps(cfg, indent=1, default=str) + "\n")
 

@@ -298,8 +298,12 @@ def cmd_say(args) -> int:
         if not (model_dir / "system.json").is_file():
             from common.corpus import load_corpus
 
+            from common.corpus.builtin import default_path
+
             print("no --model given: training the default fast DNN_PH on the built-in corpus (once) ...",
                   flush=True)
+            if not (default_path() / "corpus.json").is_file():
+                print(f"generating the built-in corpus into {default_path()} (once, about a minute) ...", flush=True)
             train("DNN_PH", load_corpus("builtin"), preset="fast", out=model_dir)
     system = TrainedSystem(model_dir)
     utt, audio, timing = None, None, "the duration model (silent video)"

@@ -217,7 +217,8 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     except AlignmentError as exc:
         if not fallback:
             raise
-        warnings.warn(f"{exc}; timing from the duration model, fitted to the speech in the audio", VsynthWarning)
+        warnings.warn(f"{id}: the aligner could not follow this audio ({str(exc).split('(')[-1].split(')')[0]}); "
+                      f"timing from the duration model, fitted to the speech in the audio", VsynthWarning)
         return _stretched(fe, text, samples, fps, id), "the duration model fitted to the audio"
     phones, word_iv = [], []
     for w, a in zip(words, aligned):
