@@ -212,9 +212,11 @@ def cmd_aam_render(args) -> int:
 
 
 def _aam_tracks(aam, corpus, ids):
-    from common.aam import corpus_clips
+    """AAM tracks of ``ids`` in order, through the main job's cache."""
+    from reports.pipeline import corpus_tracks
 
-    return aam.transform(corpus_clips(corpus, ids))
+    tracks = corpus_tracks(corpus, aam, ids)
+    return [tracks[u] for u in ids]
 
 
 def cmd_dv_fit(args) -> int:
