@@ -1,1 +1,6 @@
-"""The HSMM baseline (five-state quinphone HSMM with decision-tree clustering); imports :mod:`common` only."""
+"""The HSMM baseline (five-state quinphone HSMM with decision-tree clustering); imports :mod:`common` only.
+
+In place: explicit-duration forward-backward and Viterbi over left-to-right chains (:mod:`hsmm.inference`)
+and a tied-state HSMM with EM training (:mod:`hsmm.model`). Context clustering and ``HSMMRegressor`` are
+the open part of the HSMM issue.
+"""

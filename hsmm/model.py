@@ -1,0 +1,121 @@
+"""A tied-state explicit-duration HSMM: diagonal Gaussian outputs, Gaussian state durations, EM training.
+
+Each training sequence comes with its chain of state ids (for vsynth, five states per unit, the ids those of
+the unit's model or, after tree clustering, of the tied leaves); states with the same id share parameters.
+E-step: :func:`hsmm.inference.forward_backward` per sequence; M-step: occupancy-weighted means and
+variances (variance floored at ``var_floor`` times the global variance) and duration means and variances from
+the posterior duration counts (HTS's Gaussian duration model; the duration variance is floored at
+``dur_var_floor`` frames^2). Duration probabilities are the Gaussian evaluated at ``1 .. max_duration``
+and renormalised.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.errors import VsynthError
+
+from .inference import forward_backward, viterbi
+
+
+class TiedHSMM:
+    """Parameters of ``n_states`` tied states and their EM updates.
+
+    Parameters
+    ----------
+    n_states : int
+    n_dims : int
+    max_duration : int
+    var_floor : float
+        Output variance floor, as a fraction of the global variance of the training data.
+    dur_var_floor : float
+    """
+
+    def __init__(self, n_states: int, n_dims: int, max_duration: int = 40, var_floor: float = 0.01,
+                 dur_var_floor: float = 0.5):
+        self.n_states = n_states
+        self.n_dims = n_dims
+        self.max_duration = max_duration
+        self.var_floor = var_floor
+        self.dur_var_floor = dur_var_floor
+        self.means = np.zeros((n_states, n_dims))
+        self.vars = np.ones((n_states, n_dims))
+        self.dur_mean = np.full(n_states, 3.0)
+        self.dur_var = np.full(n_states, 1.0)
+        self.floor = np.full(n_dims, 1e-6)
+
+    # --- densities --------------------------------------------------------------------------------------
+    def log_output(self, obs: np.ndarray, chain: np.ndarray) -> np.ndarray:
+        """``(T, N)`` log densities of frames under the chain's states."""
+        m, v = self.means[chain], self.vars[chain]                      # (N, D)
+        diff = obs[:, None, :] - m[None]
+        return -0.5 * ((diff ** 2 / v[None]).sum(-1) + np.log(2 * np.pi * v).sum(-1)[None])
+
+    def log_duration(self, chain: np.ndarray) -> np.ndarray:
+        d = np.arange(1, self.max_duration + 1)[None, :]
+        mu, var = self.dur_mean[chain][:, None], self.dur_var[chain][:, None]
+        lp = -0.5 * (d - mu) ** 2 / var
+        return lp - np.logaddexp.reduce(lp, axis=1, keepdims=True)
+
+    # --- initialisation ------------------------------------------------------------------------------------
+    def init_uniform(self, sequences, chains) -> None:
+        """Statistics from an even split of every sequence over its chain (a flat start)."""
+        allobs = np.concatenate(sequences)
+        self.floor = self.var_floor * allobs.var(0) + 1e-12
+        acc = _Acc(self.n_states, self.n_dims, self.max_duration)
+        for obs, chain in zip(sequences, chains):
+            T, N = len(obs), len(chain)
+            if N > T:
+                raise VsynthError(f"a sequence of {T} frames cannot hold {N} states")
+            edges = np.linspace(0, T, N + 1).round().astype(int)
+            gamma = np.zeros((T, N))
+            dur = np.zeros((N, self.max_duration))
+            for j in range(N):
+                gamma[edges[j]:edges[j + 1], j] = 1.0
+                dur[j, min(edges[j + 1] - edges[j], self.max_duration) - 1] = 1.0
+            acc.add(obs, chain, gamma, dur)
+        self._update(acc)
+
+    # --- EM -------------------------------------------------------------------------------------------------
+    def em_step(self, sequences, chains) -> float:
+        """One EM iteration; returns the total log likelihood before the update."""
+        acc = _Acc(self.n_states, self.n_dims, self.max_duration)
+        total = 0.0
+        for obs, chain in zip(sequences, chains):
+            ll, gamma, dur = forward_backward(self.log_output(obs, chain), self.log_duration(chain))
+            acc.add(obs, chain, gamma, dur)
+            total += ll
+        self._update(acc)
+        return total
+
+    def _update(self, acc) -> None:
+        occ = acc.occ[:, None]
+        seen = acc.occ > 1e-8
+        mean = np.where(seen[:, None], acc.sum / np.maximum(occ, 1e-12), self.means)
+        var = np.where(seen[:, None], acc.sq / np.maximum(occ, 1e-12) - mean ** 2, self.vars)
+        self.means, self.vars = mean, np.maximum(var, self.floor)
+        dn = acc.dur.sum(1)
+        d = np.arange(1, self.max_duration + 1)
+        dm = np.where(dn > 1e-8, (acc.dur * d).sum(1) / np.maximum(dn, 1e-12), self.dur_mean)
+        dv = np.where(dn > 1e-8, (acc.dur * d ** 2).sum(1) / np.maximum(dn, 1e-12) - dm ** 2, self.dur_var)
+        self.dur_mean, self.dur_var = dm, np.maximum(dv, self.dur_var_floor)
+
+    def segment(self, obs, chain) -> np.ndarray:
+        """Viterbi end frame of each chain state."""
+        return viterbi(self.log_output(obs, chain), self.log_duration(chain))[1]
+
+
+class _Acc:
+    """Sufficient statistics: occupancy, first and second moments per state, duration counts."""
+
+    def __init__(self, S, D, Dmax):
+        self.occ = np.zeros(S)
+        self.sum = np.zeros((S, D))
+        self.sq = np.zeros((S, D))
+        self.dur = np.zeros((S, Dmax))
+
+    def add(self, obs, chain, gamma, dur):
+        np.add.at(self.occ, chain, gamma.sum(0))
+        np.add.at(self.sum, chain, gamma.T @ obs)
+        np.add.at(self.sq, chain, gamma.T @ (obs ** 2))
+        np.add.at(self.dur, chain, dur)
