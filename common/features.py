@@ -41,7 +41,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from .errors import VsynthError
 from .labels.hts import POSITIONAL_FIELDS, positional_fields
 from .phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
-from .visemes import static_viseme_tier
+from .visemes import phones_spanned, static_viseme_tier
 
 UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
 GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "prosodic")
@@ -230,10 +230,7 @@ class LinguisticFeatures(TransformerMixin, BaseEstimator):
                     blocks.append(padded[fi + d])
                     sizes.append(len(inv) + 1)
                 if kind != "ph":
-                    pstarts = np.array([p.start for p in utt.phones])
-                    pends = np.array([p.end for p in utt.phones])
-                    count = (np.searchsorted(pstarts, ends, side="left") -
-                             np.searchsorted(pends, starts, side="right"))
+                    count = phones_spanned(utt, starts, ends)
                     nums.append(count[fi][:, None].astype(np.float32))
         if "prosodic" in g:
             fields = positional_fields(utt)

@@ -60,6 +60,14 @@ def static_viseme_tier(utt, viseme_map) -> tuple[Interval, ...]:
     return tuple(out)
 
 
+def phones_spanned(utt, starts, ends) -> np.ndarray:
+    """For intervals ``[starts, ends)`` (frames), how many of the utterance's phones each overlaps."""
+    pstarts = np.array([p.start for p in utt.phones])
+    pends = np.array([p.end for p in utt.phones])
+    return (np.searchsorted(pstarts, np.asarray(ends), side="left")
+            - np.searchsorted(pends, np.asarray(starts), side="right"))
+
+
 def segment(track: np.ndarray, n_coef: int = 3, sigma: float = 2.0, min_votes: int = 2, tolerance: int = 1,
             min_length: int = 3) -> np.ndarray:
     """Gesture boundaries of an AAM track ``(n_frames, n_dims)``: frame indices ``[0, b1, ..., n_frames]``."""
@@ -303,9 +311,7 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
         n_seg += len(labels)
         dv_frames += list(np.diff(b))
         usage += np.bincount(labels, minlength=inventory.n_classes)
-        pstarts = np.array([p.start for p in utt.phones])
-        pends = np.array([p.end for p in utt.phones])
-        spans += list(np.searchsorted(pstarts, b[1:], side="left") - np.searchsorted(pends, b[:-1], side="right"))
+        spans += list(phones_spanned(utt, b[:-1], b[1:]))
         phone_ms += [p.n_frames / utt.fps * 1000 for p in utt.phones if p.label not in ("sil", "sp")]
     share = np.sort(usage)[::-1].cumsum() / max(usage.sum(), 1)
     return {"gestures": n_seg, "mean_dv_ms": float(np.mean(dv_frames) / fps * 1000),

@@ -60,7 +60,7 @@ PRESETS = {
 FORMAT_VERSION = 1
 
 
-def _stack(X, kind: str):
+def _stack(X):
     idx = np.concatenate([x.indices for x in X]).astype(np.int64)
     num = np.concatenate([x.numeric for x in X]).astype(np.float32)
     return idx, num
@@ -366,7 +366,7 @@ class DNNRegressor(_Mapper):
         return y[src].reshape(n, -1)
 
     def _examples(self, X, Y=None):
-        idx, num = _stack(X, self.kind)
+        idx, num = _stack(X)
         tgt = np.concatenate([self._targets(t) for t in Y]) if Y is not None else None
         return (torch.from_numpy(idx), torch.from_numpy(num), torch.from_numpy(tgt.astype(np.float32)))
 
