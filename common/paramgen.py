@@ -21,16 +21,25 @@ from .errors import VsynthError
 WINDOWS = (np.array([1.0]), np.array([-0.5, 0.0, 0.5]), np.array([1.0, -2.0, 1.0]))
 
 
-def window_matrix(T: int) -> np.ndarray:
-    """The dense ``(3T, T)`` matrix ``W`` stacking the three windows, rows ordered frame by frame
-    (static, delta, delta-delta of frame 0, then of frame 1, ...); edges repeat the edge frame."""
-    W = np.zeros((3 * T, T))
-    for t in range(T):
-        for k, win in enumerate(WINDOWS):
-            half = len(win) // 2
-            for j, w in enumerate(win):
-                W[3 * t + k, min(max(t + j - half, 0), T - 1)] += w
-    return W
+def _columns(T: int) -> list[np.ndarray]:
+    """For each window, the ``(T, taps)`` frame each tap reads (edges repeat the edge frame)."""
+    t = np.arange(T)[:, None]
+    return [np.clip(t + np.arange(len(w))[None, :] - len(w) // 2, 0, T - 1) for w in WINDOWS]
+
+
+def window_matrix(T: int, sparse: bool = False):
+    """The ``(3T, T)`` matrix ``W`` stacking the three windows, rows ordered frame by frame (static, delta,
+    delta-delta of frame 0, then of frame 1, ...); edges repeat the edge frame. Dense, or a scipy CSR
+    matrix with ``sparse``."""
+    from scipy.sparse import coo_matrix
+
+    rows, cols, vals = [], [], []
+    for k, (win, c) in enumerate(zip(WINDOWS, _columns(T))):
+        rows.append(np.repeat(3 * np.arange(T) + k, len(win)))
+        cols.append(c.ravel())
+        vals.append(np.tile(win, T))
+    W = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * T, T)).tocsr()
+    return W if sparse else W.toarray()
 
 
 def deltas(x: np.ndarray) -> np.ndarray:
@@ -44,55 +53,53 @@ def deltas(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x, d, dd], axis=1)
 
 
-def _banded_system(prec: np.ndarray, mu: np.ndarray):
-    """``W^T P W`` in upper banded form ``(3, T)`` and ``W^T P mu`` ``(T,)`` for one dimension, where
-    ``prec`` and ``mu`` are ``(T, 3)`` (static, delta, delta-delta)."""
-    T = len(prec)
-    ab = np.zeros((3, T))
-    rhs = np.zeros(T)
-    for k, win in enumerate(WINDOWS):
-        half = len(win) // 2
-        for t in range(T):
-            cols = [min(max(t + j - half, 0), T - 1) for j in range(len(win))]
-            coef = {}
-            for c, w in zip(cols, win):
-                coef[c] = coef.get(c, 0.0) + w
-            for c1, w1 in coef.items():
-                rhs[c1] += w1 * prec[t, k] * mu[t, k]
-                for c2, w2 in coef.items():
-                    if c2 >= c1:
-                        ab[2 - (c2 - c1), c2] += w1 * w2 * prec[t, k]
+def _banded_systems(prec: np.ndarray, mu: np.ndarray):
+    """``W^T P W`` of every dimension in upper banded form ``(3, T, D)`` and ``W^T P mu`` ``(T, D)``, with
+    ``prec`` and ``mu`` ``(T, 3, D)`` (static, delta, delta-delta). Taps that land on the same frame at the
+    edges add up, as in ``W``."""
+    T, _, D = prec.shape
+    ab = np.zeros((3, T, D))
+    rhs = np.zeros((T, D))
+    for k, (win, cols) in enumerate(zip(WINDOWS, _columns(T))):
+        p = prec[:, k]
+        for j1, w1 in enumerate(win):
+            np.add.at(rhs, cols[:, j1], w1 * p * mu[:, k])
+            for j2, w2 in enumerate(win):
+                c1, c2 = cols[:, j1], cols[:, j2]
+                upper = c2 >= c1
+                np.add.at(ab, (2 - (c2 - c1)[upper], c2[upper]), w1 * w2 * p[upper])
     return ab, rhs
 
 
-def mlpg(mu: np.ndarray, var: np.ndarray) -> np.ndarray:
-    """Static trajectory ``(T, D)`` from means and variances ``(T, 3D)`` of static, delta and delta-delta."""
+def _check(mu, var):
     mu, var = np.asarray(mu, dtype=np.float64), np.asarray(var, dtype=np.float64)
     if mu.shape != var.shape or mu.ndim != 2 or mu.shape[1] % 3:
         raise VsynthError(f"means {mu.shape} and variances {var.shape} must both be (T, 3 * D)")
     if np.any(var <= 0):
         raise VsynthError("variances must be positive")
+    return mu, var
+
+
+def mlpg(mu: np.ndarray, var: np.ndarray) -> np.ndarray:
+    """Static trajectory ``(T, D)`` from means and variances ``(T, 3D)`` of static, delta and delta-delta."""
+    mu, var = _check(mu, var)
     T, D3 = mu.shape
     D = D3 // 3
+    ab, rhs = _banded_systems(1.0 / var.reshape(T, 3, D), mu.reshape(T, 3, D))
     out = np.empty((T, D))
     for d in range(D):
-        cols = [d, D + d, 2 * D + d]
-        ab, rhs = _banded_system(1.0 / var[:, cols], mu[:, cols])
-        out[:, d] = solveh_banded(ab, rhs)
+        out[:, d] = solveh_banded(ab[:, :, d], rhs[:, d])
     return out
 
 
 def _objective_and_grad(c, mu, var, W, gv_mean, gv_var, omega):
     T, D = c.shape
-    obj, grad = 0.0, np.empty_like(c)
-    for d in range(D):
-        cols = [d, D + d, 2 * D + d]
-        r = (mu[:, cols] - (W @ c[:, d]).reshape(T, 3)) / var[:, cols]
-        obj += -0.5 * float((r * (mu[:, cols] - (W @ c[:, d]).reshape(T, 3))).sum())
-        m = c[:, d].mean()
-        v = float(((c[:, d] - m) ** 2).mean())
-        obj += -0.5 * omega * (v - gv_mean[d]) ** 2 / gv_var[d]
-        grad[:, d] = W.T @ r.ravel() - omega * (v - gv_mean[d]) / gv_var[d] * 2 * (c[:, d] - m) / T
+    err = mu.reshape(T, 3, D) - (W @ c).reshape(T, 3, D)
+    r = err / var.reshape(T, 3, D)
+    m = c.mean(0)
+    v = ((c - m) ** 2).mean(0)
+    obj = -0.5 * float((r * err).sum()) - 0.5 * omega * float(((v - gv_mean) ** 2 / gv_var).sum())
+    grad = W.T @ r.reshape(3 * T, D) - omega * ((v - gv_mean) / gv_var) * 2 * (c - m) / T
     return obj, grad
 
 
@@ -102,13 +109,13 @@ def mlpg_gv(mu, var, gv_mean, gv_var, omega: float = 1.0, n_iter: int = 30) -> n
     Starts from the MLPG trajectory with each dimension's variance scaled to ``gv_mean`` (Toda and Tokuda's
     initialisation), then climbs the combined objective by gradient steps with backtracking, so the
     objective never decreases."""
-    mu, var = np.asarray(mu, dtype=np.float64), np.asarray(var, dtype=np.float64)
+    mu, var = _check(mu, var)
     gv_mean, gv_var = np.asarray(gv_mean, dtype=np.float64), np.asarray(gv_var, dtype=np.float64)
     c = mlpg(mu, var)
     m = c.mean(0)
     v = c.var(0)
     c = m + (c - m) * np.sqrt(np.where(v > 1e-12, gv_mean / np.maximum(v, 1e-12), 1.0))
-    W = window_matrix(len(c))
+    W = window_matrix(len(c), sparse=True)
     obj, grad = _objective_and_grad(c, mu, var, W, gv_mean, gv_var, omega)
     step = 1.0 / (np.abs(grad).max() + 1e-12)
     for _ in range(n_iter):
@@ -128,5 +135,5 @@ def mlpg_gv(mu, var, gv_mean, gv_var, omega: float = 1.0, n_iter: int = 30) -> n
 def gv_objective(c, mu, var, gv_mean, gv_var, omega: float = 1.0) -> float:
     """The objective :func:`mlpg_gv` climbs, at trajectory ``c``."""
     c = np.asarray(c, dtype=np.float64)
-    return _objective_and_grad(c, np.asarray(mu, float), np.asarray(var, float), window_matrix(len(c)),
+    return _objective_and_grad(c, np.asarray(mu, float), np.asarray(var, float), window_matrix(len(c), sparse=True),
                                np.asarray(gv_mean, float), np.asarray(gv_var, float), omega)[0]

@@ -1,6 +1,13 @@
-"""The HSMM baseline (five-state quinphone HSMM with decision-tree clustering); imports :mod:`common` only.
+"""The HSMM baseline (five-state HSMM over full-context units with decision-tree clustering, as HTS trains
+it); imports :mod:`common` only.
 
-In place: explicit-duration forward-backward and Viterbi over left-to-right chains (:mod:`hsmm.inference`),
-a tied-state HSMM with EM training (:mod:`hsmm.model`) and decision-tree context clustering with the MDL
-rule (:mod:`hsmm.tree`). Full-context training and ``HSMMRegressor`` are the open part of the HSMM issue.
+- :mod:`hsmm.inference`: explicit-duration forward-backward and Viterbi over left-to-right chains;
+- :mod:`hsmm.model`: tied-state HSMM parameters and their EM updates;
+- :mod:`hsmm.tree`: decision-tree context clustering with the MDL rule;
+- :mod:`hsmm.context`: unit contexts (HTS full-context fields, quin-visemes) and fast question answers;
+- :mod:`hsmm.estimator`: ``HSMMRegressor``, training and synthesis behind ``fit`` / ``predict``.
 """
+
+from .estimator import HSMMRegressor
+
+__all__ = ["HSMMRegressor"]

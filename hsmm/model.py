@@ -2,6 +2,8 @@
 
 Each training sequence comes with its chain of state ids (for vsynth, five states per unit, the ids those of
 the unit's model or, after tree clustering, of the tied leaves); states with the same id share parameters.
+Durations may be tied apart from outputs (HTS clusters them with a tree of their own): a second chain of
+duration ids, over ``n_dur_states`` duration densities, defaults to the output chain.
 E-step: :func:`hsmm.inference.forward_backward` per sequence; M-step: occupancy-weighted means and
 variances (variance floored at ``var_floor`` times the global variance) and duration means and variances from
 the posterior duration counts (HTS's Gaussian duration model; the duration variance is floored at
@@ -29,19 +31,22 @@ class TiedHSMM:
     var_floor : float
         Output variance floor, as a fraction of the global variance of the training data.
     dur_var_floor : float
+    n_dur_states : int, optional
+        Number of duration densities (default ``n_states``).
     """
 
     def __init__(self, n_states: int, n_dims: int, max_duration: int = 40, var_floor: float = 0.01,
-                 dur_var_floor: float = 0.5):
+                 dur_var_floor: float = 0.5, n_dur_states: int | None = None):
         self.n_states = n_states
+        self.n_dur_states = n_states if n_dur_states is None else n_dur_states
         self.n_dims = n_dims
         self.max_duration = max_duration
         self.var_floor = var_floor
         self.dur_var_floor = dur_var_floor
         self.means = np.zeros((n_states, n_dims))
         self.vars = np.ones((n_states, n_dims))
-        self.dur_mean = np.full(n_states, 3.0)
-        self.dur_var = np.full(n_states, 1.0)
+        self.dur_mean = np.full(self.n_dur_states, 3.0)
+        self.dur_var = np.full(self.n_dur_states, 1.0)
         self.floor = np.full(n_dims, 1e-6)
 
     # --- densities --------------------------------------------------------------------------------------
@@ -58,12 +63,15 @@ class TiedHSMM:
         return lp - np.logaddexp.reduce(lp, axis=1, keepdims=True)
 
     # --- initialisation ------------------------------------------------------------------------------------
-    def init_uniform(self, sequences, chains) -> None:
+    def set_floor(self, global_var: np.ndarray) -> None:
+        self.floor = self.var_floor * np.asarray(global_var, dtype=np.float64) + 1e-12
+
+    def init_uniform(self, sequences, chains, dur_chains=None) -> None:
         """Statistics from an even split of every sequence over its chain (a flat start)."""
         allobs = np.concatenate(sequences)
-        self.floor = self.var_floor * allobs.var(0) + 1e-12
-        acc = _Acc(self.n_states, self.n_dims, self.max_duration)
-        for obs, chain in zip(sequences, chains):
+        self.set_floor(allobs.var(0))
+        acc = self.accumulator()
+        for obs, chain, dchain in zip(sequences, chains, dur_chains if dur_chains is not None else chains):
             T, N = len(obs), len(chain)
             if N > T:
                 raise VsynthError(f"a sequence of {T} frames cannot hold {N} states")
@@ -73,22 +81,32 @@ class TiedHSMM:
             for j in range(N):
                 gamma[edges[j]:edges[j + 1], j] = 1.0
                 dur[j, min(edges[j + 1] - edges[j], self.max_duration) - 1] = 1.0
-            acc.add(obs, chain, gamma, dur)
-        self._update(acc)
+            acc.add(obs, chain, gamma, dur, dchain)
+        self.update(acc)
 
     # --- EM -------------------------------------------------------------------------------------------------
-    def em_step(self, sequences, chains) -> float:
+    def accumulator(self) -> "_Acc":
+        return _Acc(self.n_states, self.n_dims, self.max_duration, self.n_dur_states)
+
+    def posteriors(self, obs, chain, dur_chain=None):
+        """``(loglik, gamma (T, N), dur (N, d))`` of one sequence (``d <= max_duration``: durations a sequence
+        this short cannot hold are left out)."""
+        logP = self.log_duration(chain if dur_chain is None else dur_chain)
+        return forward_backward(self.log_output(obs, chain), logP[:, : max(len(obs) - len(chain) + 1, 1)])
+
+    def em_step(self, sequences, chains, dur_chains=None) -> float:
         """One EM iteration; returns the total log likelihood before the update."""
-        acc = _Acc(self.n_states, self.n_dims, self.max_duration)
+        acc = self.accumulator()
         total = 0.0
-        for obs, chain in zip(sequences, chains):
-            ll, gamma, dur = forward_backward(self.log_output(obs, chain), self.log_duration(chain))
-            acc.add(obs, chain, gamma, dur)
+        for obs, chain, dchain in zip(sequences, chains, dur_chains if dur_chains is not None else chains):
+            ll, gamma, dur = self.posteriors(obs, chain, dchain)
+            acc.add(obs, chain, gamma, dur, dchain)
             total += ll
-        self._update(acc)
+        self.update(acc)
         return total
 
-    def _update(self, acc) -> None:
+    def update(self, acc) -> None:
+        """The M-step from accumulated statistics."""
         occ = acc.occ[:, None]
         seen = acc.occ > 1e-8
         mean = np.where(seen[:, None], acc.sum / np.maximum(occ, 1e-12), self.means)
@@ -100,22 +118,25 @@ class TiedHSMM:
         dv = np.where(dn > 1e-8, (acc.dur * d ** 2).sum(1) / np.maximum(dn, 1e-12) - dm ** 2, self.dur_var)
         self.dur_mean, self.dur_var = dm, np.maximum(dv, self.dur_var_floor)
 
-    def segment(self, obs, chain) -> np.ndarray:
+    def segment(self, obs, chain, dur_chain=None) -> np.ndarray:
         """Viterbi end frame of each chain state."""
-        return viterbi(self.log_output(obs, chain), self.log_duration(chain))[1]
+        return viterbi(self.log_output(obs, chain), self.log_duration(chain if dur_chain is None else dur_chain))[1]
 
 
 class _Acc:
     """Sufficient statistics: occupancy, first and second moments per state, duration counts."""
 
-    def __init__(self, S, D, Dmax):
+    def __init__(self, S, D, Dmax, S_dur=None):
         self.occ = np.zeros(S)
         self.sum = np.zeros((S, D))
         self.sq = np.zeros((S, D))
-        self.dur = np.zeros((S, Dmax))
+        self.dur = np.zeros((S if S_dur is None else S_dur, Dmax))
 
-    def add(self, obs, chain, gamma, dur):
+    def add(self, obs, chain, gamma, dur, dur_chain=None):
         np.add.at(self.occ, chain, gamma.sum(0))
         np.add.at(self.sum, chain, gamma.T @ obs)
         np.add.at(self.sq, chain, gamma.T @ (obs ** 2))
-        np.add.at(self.dur, chain, dur)
+        Dmax = self.dur.shape[1]
+        if dur.shape[1] < Dmax:
+            dur = np.pad(dur, ((0, 0), (0, Dmax - dur.shape[1])))
+        np.add.at(self.dur, chain if dur_chain is None else dur_chain, dur[:, :Dmax])

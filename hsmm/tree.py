@@ -54,33 +54,92 @@ class ContextTree:
             node = node.yes if self.questions[node.question].matches(label) else node.no
         return node.leaf
 
+    def leaves(self, answers: np.ndarray) -> np.ndarray:
+        """Leaves of many items at once from their answers ``(n_questions, n_items)``."""
+        out = np.empty(answers.shape[1], dtype=np.int64)
+        stack = [(self.root, np.arange(answers.shape[1]))]
+        while stack:
+            node, idx = stack.pop()
+            if node.leaf is not None:
+                out[idx] = node.leaf
+                continue
+            m = answers[node.question, idx]
+            stack += [(node.yes, idx[m]), (node.no, idx[~m])]
+        return out
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The tree as flat arrays (node 0 the root; ``question`` -1 at leaves), for a model file."""
+        nodes, order = [], {}
+        stack = [self.root]
+        while stack:
+            nd = stack.pop()
+            order[id(nd)] = len(nodes)
+            nodes.append(nd)
+            if nd.leaf is None:
+                stack += [nd.no, nd.yes]
+        q = np.array([-1 if nd.leaf is not None else nd.question for nd in nodes], dtype=np.int64)
+        yes = np.array([order[id(nd.yes)] if nd.leaf is None else -1 for nd in nodes], dtype=np.int64)
+        no = np.array([order[id(nd.no)] if nd.leaf is None else -1 for nd in nodes], dtype=np.int64)
+        leaf = np.array([-1 if nd.leaf is None else nd.leaf for nd in nodes], dtype=np.int64)
+        gain = np.array([nd.gain for nd in nodes])
+        return {"question": q, "yes": yes, "no": no, "leaf": leaf, "gain": gain}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, questions, split_order=()) -> "ContextTree":
+        q, yes, no, leaf = (np.asarray(arrays[k]) for k in ("question", "yes", "no", "leaf"))
+        n = len(q)
+        bad = [i for i in range(n) if (q[i] < 0) != (leaf[i] >= 0) or (q[i] >= 0 and not (
+            0 < yes[i] < n and 0 < no[i] < n and q[i] < len(questions)))]
+        if n == 0 or bad:
+            raise VsynthError(f"a stored context tree is malformed (node {bad[0] if bad else 0})")
+        nodes = [Node(np.zeros(0, dtype=np.int64)) for _ in range(n)]
+        for i, nd in enumerate(nodes):
+            if q[i] < 0:
+                nd.leaf = int(leaf[i])
+            else:
+                nd.question, nd.yes, nd.no = int(q[i]), nodes[yes[i]], nodes[no[i]]
+                nd.gain = float(arrays["gain"][i]) if "gain" in arrays else 0.0
+        return cls(nodes[0], list(questions), list(split_order), int((q < 0).sum()))
+
+
+def _logliks(occ: np.ndarray, s1: np.ndarray, s2: np.ndarray, var_floor: np.ndarray) -> np.ndarray:
+    """:func:`node_loglik` of many nodes at once: ``occ (Q,)``, ``s1, s2 (Q, D)``."""
+    o = np.maximum(occ, 1e-12)[:, None]
+    var = np.maximum(s2 / o - (s1 / o) ** 2, var_floor)
+    return -0.5 * occ * (s1.shape[1] * (1 + np.log(2 * np.pi)) + np.log(var).sum(1))
+
 
 def grow(labels, occ, s1, s2, questions, alpha: float = 1.0, min_occupancy: float = 10.0,
-         var_floor: np.ndarray | None = None) -> ContextTree:
-    """Grow a tree over items ``labels`` with statistics ``occ (n,)``, ``s1, s2 (n, D)``."""
+         var_floor: np.ndarray | None = None, answers: np.ndarray | None = None) -> ContextTree:
+    """Grow a tree over items ``labels`` with statistics ``occ (n,)``, ``s1, s2 (n, D)``.
+
+    ``answers`` ``(n_questions, n)`` bool, if given, replaces matching the questions against ``labels``
+    (:func:`hsmm.context.answers` computes it fast from parsed fields); ``labels`` may then be None."""
     occ, s1, s2 = np.asarray(occ, float), np.asarray(s1, float), np.asarray(s2, float)
     n, D = s1.shape
-    if len(labels) != n or len(occ) != n:
-        raise VsynthError("labels and statistics must describe the same items")
+    if answers is None:
+        if labels is None or len(labels) != n:
+            raise VsynthError("labels and statistics must describe the same items")
+        answers = np.array([[q.matches(lab) for lab in labels] for q in questions], dtype=bool)  # (Q, n)
+    answers = np.asarray(answers, dtype=bool)
+    if len(occ) != n or answers.shape != (len(questions), n):
+        raise VsynthError(f"statistics of {len(occ)} and {n} items and answers {answers.shape} for "
+                          f"{len(questions)} questions do not describe the same items")
     if var_floor is None:
         tot = occ.sum()
         var_floor = 1e-3 * np.maximum(s2.sum(0) / tot - (s1.sum(0) / tot) ** 2, 1e-12)
-    answers = np.array([[q.matches(lab) for lab in labels] for q in questions], dtype=bool)  # (Q, n)
     threshold = alpha * D * np.log(max(occ.sum(), 2.0))
 
     def best_split(items):
         o, a, b = occ[items], s1[items], s2[items]
         base = node_loglik(o.sum(), a.sum(0), b.sum(0), var_floor)
-        A = answers[:, items]                                           # (Q, m)
+        A = answers[:, items].astype(np.float64)                        # (Q, m)
         oy, ay, by = A @ o, A @ a, A @ b                                # (Q,), (Q, D)
         on, an, bn = o.sum() - oy, a.sum(0) - ay, b.sum(0) - by
         ok = (oy >= min_occupancy) & (on >= min_occupancy)
         if not ok.any():
             return None, 0.0
-        gains = np.full(len(questions), -np.inf)
-        for q in np.flatnonzero(ok):
-            gains[q] = (node_loglik(oy[q], ay[q], by[q], var_floor) + node_loglik(on[q], an[q], bn[q], var_floor)
-                        - base)
+        gains = np.where(ok, _logliks(oy, ay, by, var_floor) + _logliks(on, an, bn, var_floor) - base, -np.inf)
         q = int(np.argmax(gains))
         return q, float(gains[q])
 

@@ -10,8 +10,9 @@ A trained system is a folder::
 
 Systems (:data:`SYSTEMS`) name a feature setting and a mapper, after the paper's Table 6: ``DNN_PH`` (wide
 M = 11 phoneme window, feedforward DNN, L = 3), ``LSTM_PH`` (narrow phoneme features, encoder-decoder, K = 17,
-L = 3) and ``LSTM_PH_M2O`` (the many-to-one LSTM). Systems on dynamic visemes and the HSMM arrive with their
-issues.
+L = 3), ``LSTM_PH_M2O`` (the many-to-one LSTM), and the HSMM baseline ``HMM_PH`` / ``HMM_DV``
+(:class:`hsmm.HSMMRegressor`, which reads utterances itself: ``model.npz`` instead of the feature files).
+Systems on dynamic visemes also keep ``dv.npz``, the inventory that labels utterances from AAM tracks.
 """
 
 from __future__ import annotations
@@ -32,10 +33,25 @@ SYSTEMS = {
                 "model": ("LSTMRegressor", {"architecture": "encoder_decoder", "window": 17, "n_output_frames": 3})},
     "LSTM_PH_M2O": {"features": {"units": "ph", "context": 1, "framing": "wide"},
                     "model": ("LSTMRegressor", {"architecture": "many_to_one", "window": 17, "n_output_frames": 3})},
+    "HMM_PH": {"features": None, "model": ("HSMMRegressor", {"units": "ph"})},
+    "HMM_DV": {"features": None, "model": ("HSMMRegressor", {"units": "dv"})},
 }
+"""System name -> feature settings (None: the model reads utterances itself) and ``(estimator, parameters)``."""
+
+HSMM_PRESETS = {"fast": {"n_mono_iter": 3, "n_tied_iter": 2}, "paper": {"n_mono_iter": 5, "n_tied_iter": 4}}
+
+
+def uses_dvs(spec: dict) -> bool:
+    """Whether a system's units include dynamic visemes (its utterances need a ``dvs`` tier)."""
+    feats = spec.get("features") or {}
+    return "dv" in feats.get("units", "") or spec["model"][1].get("units") == "dv"
 
 
 def _mapper(name: str, params: dict):
+    if name == "HSMMRegressor":
+        from hsmm import HSMMRegressor
+
+        return HSMMRegressor(**params)
     from dnn import DNNRegressor, LSTMRegressor
 
     return {"DNNRegressor": DNNRegressor, "LSTMRegressor": LSTMRegressor}[name](**params)
@@ -89,6 +105,33 @@ def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
     return {u: cached[u] for u in ids}
 
 
+def corpus_dvs(corpus, aam, log=print):
+    """The dynamic-viseme inventory (V = 160) of a corpus's training tracks, fitted once and cached under
+    ``cache_dir()/dv``."""
+    from common.g2p import cache_dir
+    from common.visemes import DynamicVisemes
+
+    tag = hashlib.sha256(aam.comb_components_.tobytes()[:4096]).hexdigest()[:12]
+    path = cache_dir() / "dv" / f"{corpus.info.name}-{corpus_key(corpus)}-{tag}.npz"
+    if path.is_file():
+        try:
+            return DynamicVisemes.load(path)
+        except ModelFileError:
+            path.unlink()
+    ids = corpus.split("train")
+    tracks = corpus_tracks(corpus, aam, ids, log)
+    log(f"clustering the gestures of {len(ids)} training utterances into dynamic visemes ...")
+    inv = DynamicVisemes().fit([tracks[u] for u in ids])
+    inv.save(path)
+    return inv
+
+
+def label_dvs(inventory, utterances, tracks) -> list:
+    """Utterances with a ``dvs`` tier from their AAM tracks (the reference tracks of a corpus: the paper's
+    DV systems are given the DV labels of the real video; the _PRED systems use synthesised ones)."""
+    return [inventory.label(u, t) for u, t in zip(utterances, tracks)]
+
+
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, **overrides) -> Path:
     """Train ``system`` on ``corpus``'s training split (validation for early stopping comes from it) and
     write the model folder ``out``."""
@@ -96,6 +139,8 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, **over
 
     if system not in SYSTEMS:
         raise VsynthError(f"unknown system {system!r}; available: {', '.join(SYSTEMS)}")
+    if preset not in ("fast", "paper"):
+        raise VsynthError(f"unknown preset {preset!r}; available: fast, paper")
     spec = SYSTEMS[system]
     out = Path(out)
     t0 = time.perf_counter()
@@ -104,24 +149,45 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, **over
     tracks = corpus_tracks(corpus, aam, ids, log)
     X = corpus.utterances("train")
     y = [tracks[u] for u in ids]
-    feats = LinguisticFeatures(**spec["features"]).fit(X)
+    inventory = None
+    if uses_dvs(spec):
+        inventory = corpus_dvs(corpus, aam, log)
+        X = label_dvs(inventory, X, y)
     cls_name, params = spec["model"]
-    # checkpoints live in the model folder, so that a killed 'vsynth train' resumes when run again
-    model = _mapper(cls_name, {**params, "preset": preset, "checkpoint_dir": str(out / "checkpoints"), **overrides})
-    log(f"training {system} ({cls_name}, preset {preset}) on {len(X)} utterances ...")
-    model.fit(feats.transform(X), y)
+    feats = None
+    if spec["features"] is None:
+        model = _mapper(cls_name, {**params, **HSMM_PRESETS[preset], **overrides})
+        log(f"training {system} ({cls_name}, preset {preset}) on {len(X)} utterances ...")
+        model.fit(X, y)
+    else:
+        feats = LinguisticFeatures(**spec["features"]).fit(X)
+        # checkpoints live in the model folder, so that a killed 'vsynth train' resumes when run again
+        model = _mapper(cls_name, {**params, "preset": preset, "checkpoint_dir": str(out / "checkpoints"),
+                                   **overrides})
+        log(f"training {system} ({cls_name}, preset {preset}) on {len(X)} utterances ...")
+        model.fit(feats.transform(X), y)
     out.mkdir(parents=True, exist_ok=True)
     aam.save(out / "aam.npz")
-    cfg, arrays = feats.state()
-    (out / "features.json").write_text(json.dumps(cfg, indent=1) + "\n")
-    np.savez(out / "features.npz", **arrays)
-    model.save(out / "model")
+    if inventory is not None:
+        inventory.save(out / "dv.npz")
+    if feats is not None:
+        cfg, arrays = feats.state()
+        (out / "features.json").write_text(json.dumps(cfg, indent=1) + "\n")
+        np.savez(out / "features.npz", **arrays)
+        model.save(out / "model")
+        done = f"{model.n_epochs_} epochs"
+        extra = {"epochs": model.n_epochs_}
+    else:
+        model.save(out / "model.npz")
+        extra = {"leaves": [t.n_leaves for t in model.trees_], "duration_leaves": model.duration_tree_.n_leaves,
+                 "log_likelihood": model.log_likelihood_}
+        done = f"{sum(extra['leaves'])} tied states, {extra['duration_leaves']} duration leaves"
     seconds = time.perf_counter() - t0
     (out / "system.json").write_text(json.dumps({
         "format": "vsynth-system", "system": system, "preset": preset, "corpus": corpus.info.name,
         "corpus_path": str(corpus.root), "fps": corpus.info.fps, "train_utterances": len(X),
-        "train_seconds": round(seconds, 1), "epochs": model.n_epochs_, "overrides": overrides}, indent=1) + "\n")
-    log(f"trained in {seconds:.1f} s ({model.n_epochs_} epochs); wrote {out}")
+        "train_seconds": round(seconds, 1), **extra, "overrides": overrides}, indent=1) + "\n")
+    log(f"trained in {seconds:.1f} s ({done}); wrote {out}")
     return out
 
 
@@ -130,17 +196,38 @@ class TrainedSystem:
 
     def __init__(self, path):
         from common.aam import AAM
-        from common.features import LinguisticFeatures
-        from dnn.estimators import _CLASSES
 
         self.path = Path(path)
-        need = ["system.json", "aam.npz", "features.json", "features.npz", "model.json", "model.safetensors"]
+        if not (self.path / "system.json").is_file():
+            raise ModelFileError(f"{self.path}: not a trained system (missing system.json); train one with "
+                                 f"'vsynth train SYSTEM -o {self.path}'")
+        self.info = json.loads((self.path / "system.json").read_text())
+        spec = SYSTEMS.get(self.info.get("system"))
+        if spec is None:
+            raise ModelFileError(f"{self.path}/system.json: unknown system {self.info.get('system')!r}")
+        self.spec = spec
+        hsmm = spec["features"] is None
+        need = ["aam.npz"] + (["model.npz"] if hsmm else ["features.json", "features.npz", "model.json",
+                                                        "model.safetensors"]) + (["dv.npz"] if uses_dvs(spec) else [])
         missing = [n for n in need if not (self.path / n).is_file()]
         if missing:
             raise ModelFileError(f"{self.path}: not a trained system (missing {', '.join(missing)}); train one with "
-                                 f"'vsynth train SYSTEM -o {self.path}'")
-        self.info = json.loads((self.path / "system.json").read_text())
+                                 f"'vsynth train {self.info['system']} -o {self.path}'")
         self.aam = AAM.load(self.path / "aam.npz")
+        self.dvs = None
+        if uses_dvs(spec):
+            from common.visemes import DynamicVisemes
+
+            self.dvs = DynamicVisemes.load(self.path / "dv.npz")
+        if hsmm:
+            from hsmm import HSMMRegressor
+
+            self.features = None
+            self.model = HSMMRegressor.load(self.path / "model.npz")
+            return
+        from common.features import LinguisticFeatures
+        from dnn.estimators import _CLASSES
+
         with np.load(self.path / "features.npz") as z:
             arrays = {k: z[k] for k in z.files}
         self.features = LinguisticFeatures.from_state(json.loads((self.path / "features.json").read_text()), arrays)
@@ -157,7 +244,14 @@ class TrainedSystem:
     def fps(self) -> float:
         return float(self.info["fps"])
 
+    @property
+    def needs_dvs(self) -> bool:
+        return self.dvs is not None
+
     def predict(self, utterances) -> list[np.ndarray]:
+        """AAM tracks of timed utterances (with a ``dvs`` tier for systems on dynamic visemes)."""
+        if self.features is None:
+            return self.model.predict(utterances)
         return self.model.predict(self.features.transform(utterances))
 
     def evaluate(self, corpus, split: str = "test", log=print) -> dict:
@@ -167,13 +261,19 @@ class TrainedSystem:
         self.aam.check_corpus(corpus)
         ids = corpus.split(split)
         refs = corpus_tracks(corpus, self.aam, ids, log)
-        preds = self.predict(corpus.utterances(split))
+        utts = corpus.utterances(split)
+        if self.needs_dvs:
+            utts = label_dvs(self.dvs, utts, [refs[u] for u in ids])
+        preds = self.predict(utts)
         return evaluate([refs[u] for u in ids], preds, ids=ids)
 
     def say(self, text: str, out, scale: float = 2.0, audio=None, utterance=None) -> dict:
         """Text (or a given timed utterance) -> rendered lower face mp4; returns timing figures."""
         from common.frontend import FrontEnd
 
+        if self.needs_dvs:
+            raise VsynthError(f"{self.info['system']} runs on dynamic-viseme labels, which come from video; to speak "
+                              f"text, use a phoneme system or a _PRED system")
         t0 = time.perf_counter()
         utt = utterance if utterance is not None else FrontEnd(fps=self.fps)(text, id="say")
         track = self.predict([utt])[0]

@@ -79,3 +79,39 @@ def test_audio_path_on_grid(trained, grid_dir, tmp_path):
         utterance_from_audio(samples, "seven strange birds flew over london bridge", 29.97)
     with pytest.raises(VsynthError, match="silent"):
         utterance_from_audio(np.zeros(16000, np.int16), "hello", 29.97)
+
+
+@pytest.fixture(scope="module")
+def isolated_cache(tmp_path_factory):
+    import os
+    old = os.environ.get("VSYNTH_CACHE")
+    os.environ["VSYNTH_CACHE"] = str(tmp_path_factory.mktemp("cache_hmm"))
+    yield
+    if old is None:
+        os.environ.pop("VSYNTH_CACHE")
+    else:
+        os.environ["VSYNTH_CACHE"] = old
+
+
+def test_hmm_systems_train_evaluate_say(small_corpus, tmp_path, isolated_cache, capsys):
+    """HMM_PH and HMM_DV go through the same train / evaluate / say path as the deep systems."""
+    out = train("HMM_PH", small_corpus, "fast", tmp_path / "hmm", log=lambda *a: None, n_mono_iter=1,
+                n_tied_iter=1)
+    system = TrainedSystem(out)
+    assert system.info["system"] == "HMM_PH" and len(system.info["leaves"]) == 5
+    res = system.evaluate(small_corpus, "test", log=lambda *a: None)
+    assert np.isfinite(res["corr_mean"]) and res["corr_mean"] > 0.3
+    r = system.say("Bob saw five thin moons.", tmp_path / "say.mp4")
+    assert r["track"].shape == (r["frames"], system.aam.dims_["combined"])
+    assert main(["evaluate", str(out), "--corpus", str(small_corpus.root)]) == 0
+    assert "HMM_PH (fast)" in capsys.readouterr().out
+
+    dv = TrainedSystem(train("HMM_DV", small_corpus, "fast", tmp_path / "hmmdv", log=lambda *a: None,
+                             n_mono_iter=1, n_tied_iter=1))
+    assert dv.needs_dvs and (tmp_path / "hmmdv" / "dv.npz").is_file()
+    assert np.isfinite(dv.evaluate(small_corpus, "test", log=lambda *a: None)["corr_mean"])
+    with pytest.raises(VsynthError, match="dynamic-viseme labels, which come from video"):
+        dv.say("Hello.", tmp_path / "x.mp4")
+    (tmp_path / "hmmdv" / "dv.npz").unlink()
+    with pytest.raises(ModelFileError, match="missing dv.npz"):
+        TrainedSystem(tmp_path / "hmmdv")

@@ -1,0 +1,486 @@
+"""``HSMMRegressor``: the paper's HMM baseline, trained as HTS trains it, behind the estimators' fit/predict.
+
+``fit(X, y)`` takes utterances (phone timing, and a ``dvs`` tier for ``units="dv"``) and their AAM tracks
+``(n_frames, n_dims)``; ``predict(X)`` gives tracks of new utterances at their given unit timing.
+
+Frame rate. Video phones last 2-3 frames on average (86 ms at 29.97 fps), too few for five states, so the
+model works at ``frame_rate`` (200 Hz: HTS's 5 ms shift): tracks are interpolated up (cubic spline through
+the frame centres) for training and generated trajectories are sampled back at the video frame centres. At
+200 Hz a one-frame phone of 30 fps video has 6-7 frames.
+
+Training (``fit``):
+
+1. observations: static + delta + delta-delta of every AAM coefficient (:func:`common.paramgen.deltas`);
+2. monophone models (one five-state left-to-right HSMM per unit; diagonal Gaussians, Gaussian state
+   durations), started from an even split of every unit of the given segmentation over its states;
+3. ``n_mono_iter`` EM iterations: with ``boundaries="fixed"`` each unit is re-estimated within its given
+   boundaries (the segmentation synthesis will impose); ``"embedded"`` re-estimates on whole utterances with
+   the unit boundaries free, HTS's HERest (slower; ``max_duration`` bounds a state's length);
+4. full-context statistics: occupancy and first and second moments of every state of every unit instance,
+   and its expected state durations, from one more E-step (each instance seen once, so this is the full-
+   context model HTS re-estimates from the monophones before clustering);
+5. a context tree per state position and one for the duration vectors (:func:`hsmm.tree.grow`: the
+   question file, MDL with factor ``alpha``, ``min_occupancy``);
+6. ``n_tied_iter`` EM iterations of the tied models (the same ``boundaries`` rule).
+
+Synthesis (``predict``): each unit's context falls into a leaf of every tree; within the unit's given number
+of frames ``T`` the state durations are ``d_s = mu_s + rho sigma2_s`` with ``rho = (T - sum mu) /
+sum sigma2`` (HTS's rule for a given phone duration), rounded so every state keeps at least one frame; the
+trajectory is the MLPG solution (:func:`common.paramgen.mlpg`), or with ``gv=True`` the global-variance
+solution (:func:`common.paramgen.mlpg_gv`, statistics of the training tracks).
+
+Saved with :meth:`save` / :meth:`load` as one checked ``.npz`` (arrays and a JSON config; no pickle).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+
+from common.errors import ModelFileError, VsynthError, VsynthWarning
+from common.labels.hts import Question, read_questions
+from common.npzfile import load_checked, save_checked
+from common.paramgen import deltas, mlpg, mlpg_gv
+
+from .context import (CompiledQuestion, answers, compile_questions, default_questions, unit_contexts, unit_tier,
+                      verify_compiled)
+from .model import TiedHSMM
+from .tree import ContextTree, grow
+
+FORMAT_VERSION = 1
+
+
+def upsample(track: np.ndarray, fps: float, rate: float) -> np.ndarray:
+    """``track`` ``(n, D)`` at ``fps`` resampled at ``rate`` through a cubic spline of the frame centres."""
+    from scipy.interpolate import CubicSpline
+
+    n = len(track)
+    m = model_frames(n, fps, rate)
+    if n < 2:
+        return np.repeat(np.asarray(track, dtype=np.float64), m, axis=0)
+    tv = (np.arange(n) + 0.5) / fps
+    tm = np.clip((np.arange(m) + 0.5) / rate, tv[0], tv[-1])
+    return CubicSpline(tv, np.asarray(track, dtype=np.float64), axis=0, bc_type="natural")(tm)
+
+
+def downsample(track: np.ndarray, n: int, fps: float, rate: float) -> np.ndarray:
+    """A model-rate trajectory sampled at the ``n`` video frame centres (linear interpolation)."""
+    tm = (np.arange(len(track)) + 0.5) / rate
+    tv = (np.arange(n) + 0.5) / fps
+    return np.stack([np.interp(tv, tm, track[:, d]) for d in range(track.shape[1])], axis=1)
+
+
+def model_frames(n: int, fps: float, rate: float) -> int:
+    return max(int(round(n * rate / fps)), 1)
+
+
+def state_durations(mean: np.ndarray, var: np.ndarray, T: int) -> np.ndarray:
+    """Integer state durations summing to ``T``: ``mu + rho sigma2`` (HTS), at least one frame per state where
+    ``T`` allows, the remainder shared by largest remainders."""
+    N = len(mean)
+    rho = (T - mean.sum()) / max(var.sum(), 1e-12)
+    d = np.maximum(mean + rho * var, 0.0)
+    base = np.ones(N, dtype=np.int64) if T >= N else np.zeros(N, dtype=np.int64)
+    rest = T - int(base.sum())
+    want = np.maximum(d - base, 0.0)
+    share = want / want.sum() * rest if want.sum() > 0 else np.full(N, rest / N)
+    out = base + np.floor(share).astype(np.int64)
+    left = T - int(out.sum())
+    if left > 0:
+        out[np.argsort(-(share - np.floor(share)), kind="stable")[:left]] += 1
+    return out
+
+
+class HSMMRegressor(RegressorMixin, BaseEstimator):
+    """Five-state explicit-duration HSMM over full-context units with tree-clustered states (see the module
+    docstring).
+
+    Parameters
+    ----------
+    units : {"ph", "dv"}
+        Phonemes (HMM_PH: HTS full-context labels) or dynamic visemes (HMM_DV: quin-visemes).
+    n_states : int
+    frame_rate : float
+        Model frame rate in Hz.
+    boundaries : {"fixed", "embedded"}
+    n_mono_iter, n_tied_iter : int
+        EM iterations of the monophone and of the tied models.
+    alpha : float
+        MDL factor (1 is the MDL criterion; larger gives smaller trees).
+    min_occupancy : float
+        Least occupancy (frames at ``frame_rate``; instances for the duration tree) of a leaf.
+    var_floor : float
+        Output variance floor as a fraction of the global variance.
+    dur_var_floor : float
+        Duration variance floor (frames^2).
+    max_duration : int or None
+        Longest state duration (frames at ``frame_rate``); None: the longest unit of the training data.
+    gv : bool
+        Global-variance-aware parameter generation.
+    gv_weight : float
+    question_file : str or None
+        HTS question file; None: vsynth's own set for the unit type.
+
+    Attributes
+    ----------
+    fps_ : float
+    n_dims_ : int
+    units_ : list of str
+        Unit inventory of the training data.
+    trees_ : list of ContextTree
+        One per state position.
+    duration_tree_ : ContextTree
+    log_likelihood_ : dict
+        ``{"monophone": [...], "tied": [...]}``: average log likelihood per frame at each EM iteration.
+    n_instances_ : int
+    fit_seconds_ : float
+    """
+
+    def __init__(self, units: str = "ph", n_states: int = 5, frame_rate: float = 200.0, boundaries: str = "fixed",
+                 n_mono_iter: int = 3, n_tied_iter: int = 2, alpha: float = 1.0, min_occupancy: float = 10.0,
+                 var_floor: float = 0.01, dur_var_floor: float = 0.5, max_duration: int | None = None,
+                 gv: bool = False, gv_weight: float = 1.0, question_file: str | None = None, verbose: bool = False):
+        self.units = units
+        self.n_states = n_states
+        self.frame_rate = frame_rate
+        self.boundaries = boundaries
+        self.n_mono_iter = n_mono_iter
+        self.n_tied_iter = n_tied_iter
+        self.alpha = alpha
+        self.min_occupancy = min_occupancy
+        self.var_floor = var_floor
+        self.dur_var_floor = dur_var_floor
+        self.max_duration = max_duration
+        self.gv = gv
+        self.gv_weight = gv_weight
+        self.question_file = question_file
+        self.verbose = verbose
+
+    # --- validation -------------------------------------------------------------------------------------------
+    def _check_params(self):
+        if self.units not in ("ph", "dv"):
+            raise VsynthError(f"units must be 'ph' or 'dv', got {self.units!r}")
+        if self.boundaries not in ("fixed", "embedded"):
+            raise VsynthError(f"boundaries must be 'fixed' or 'embedded', got {self.boundaries!r}")
+        if int(self.n_states) < 1 or float(self.frame_rate) <= 0:
+            raise VsynthError("n_states must be at least 1 and frame_rate positive")
+
+    def _units(self, utt):
+        """``(labels, model-rate starts, ends)`` of the units of ``utt``."""
+        tier = unit_tier(utt, self.units)
+        k = self.frame_rate / utt.fps
+        n = model_frames(utt.n_frames, utt.fps, self.frame_rate)
+        edges = np.minimum(np.round(np.array([iv.start for iv in tier] + [tier[-1].end]) * k).astype(np.int64), n)
+        edges[-1] = n
+        return [iv.label for iv in tier], edges[:-1], edges[1:]
+
+    def _log(self, msg):
+        if self.verbose:
+            print(msg, flush=True)
+
+    # --- fit -------------------------------------------------------------------------------------------------
+    def fit(self, X, y):
+        t_start = time.perf_counter()
+        self._check_params()
+        X, y = list(X), [np.asarray(a, dtype=np.float64) for a in y]
+        if len(X) != len(y) or not X:
+            raise VsynthError(f"fit needs as many tracks as utterances (got {len(X)} utterances, {len(y)} tracks)")
+        dims = {a.shape[1] if a.ndim == 2 else -1 for a in y}
+        if len(dims) != 1 or -1 in dims:
+            raise VsynthError(f"tracks must all be (n_frames, n_dims) with one n_dims, got {sorted(dims)}")
+        fps = {float(u.fps) for u in X}
+        if len(fps) != 1:
+            raise VsynthError(f"utterances have different frame rates {sorted(fps)}")
+        for u, a in zip(X, y):
+            if len(a) != u.n_frames:
+                raise VsynthError(f"utterance {u.id}: labels cover {u.n_frames} frames but its track has {len(a)}")
+            if not np.isfinite(a).all():
+                bad = int(np.flatnonzero(~np.isfinite(a).all(1))[0])
+                raise VsynthError(f"utterance {u.id}: track frame {bad} is not finite")
+        self.fps_ = fps.pop()
+        self.n_dims_ = dims.pop()
+        N, rate = int(self.n_states), float(self.frame_rate)
+
+        # observations and units at the model rate
+        obs, spans, contexts, lab = [], [], [], []
+        for u, a in zip(X, y):
+            up = upsample(a, self.fps_, rate)
+            obs.append(deltas(up).astype(np.float32))
+            labels, st, en = self._units(u)
+            ctx = unit_contexts(u, self.units)
+            spans.append((st, en))
+            contexts += ctx
+            lab += labels
+        self.units_ = sorted(set(lab))
+        unit_id = {p: k for k, p in enumerate(self.units_)}
+        inst_unit = np.array([unit_id[p] for p in lab], dtype=np.int64)
+        self.n_instances_ = n_inst = len(lab)
+        longest = max(int((en - st).max()) for st, en in spans)
+        if self.max_duration:
+            self.max_duration_ = int(self.max_duration)
+        elif self.boundaries == "fixed":
+            self.max_duration_ = max(longest - N + 1, 1)
+        else:   # free boundaries: long enough for the longest unit spread over its states, with slack
+            self.max_duration_ = max(2 * int(np.ceil(longest / N)), 10)
+        allobs = np.concatenate(obs).astype(np.float64)
+        global_var = allobs.var(0)
+        self.gv_mean_, self.gv_var_ = self._gv_stats(obs)
+        del allobs
+
+        seqs = self._sequences(obs, spans, N)
+        n_frames_total = sum(len(o) for o in obs)
+
+        # monophones
+        mono = TiedHSMM(len(self.units_) * N, 3 * self.n_dims_, self.max_duration_, self.var_floor,
+                        self.dur_var_floor)
+        mono.set_floor(global_var)
+        chains = [self._chain(inst_unit[i0:i1] * N, N) for _, i0, i1 in seqs]
+        self._flat_start(mono, obs, seqs, chains, N)
+        self.log_likelihood_ = {"monophone": [], "tied": []}
+        for it in range(int(self.n_mono_iter)):
+            ll = self._em(mono, obs, seqs, chains, None)
+            self.log_likelihood_["monophone"].append(ll / n_frames_total)
+            self._log(f"monophone EM {it + 1}: log likelihood per frame {ll / n_frames_total:.3f}")
+
+        # full-context statistics of every instance
+        occ = np.zeros((n_inst, N))
+        s1 = np.zeros((n_inst, N, 3 * self.n_dims_))
+        s2 = np.zeros_like(s1)
+        d1 = np.zeros((n_inst, N))
+        d2 = np.zeros((n_inst, N))
+        dgrid = np.arange(1, self.max_duration_ + 1, dtype=np.float64)
+        for (o_i, i0, i1), chain in zip(seqs, chains):
+            o = self._slice(obs, o_i, i0, i1)
+            _, gamma, dur = mono.posteriors(o, chain)
+            inst = np.repeat(np.arange(i0, i1), N)
+            pos = np.tile(np.arange(N), i1 - i0)
+            occ[inst, pos] += gamma.sum(0)
+            s1[inst, pos] += gamma.T @ o
+            s2[inst, pos] += gamma.T @ (o ** 2)
+            g = dgrid[: dur.shape[1]]
+            mass = np.maximum(dur.sum(1), 1e-12)
+            d1[inst, pos] += (dur * g).sum(1) / mass
+            d2[inst, pos] += (dur * g ** 2).sum(1) / mass
+
+        # trees
+        qs = self._questions()
+        self.questions_ = qs
+        compiled = verify_compiled(compile_questions(qs, self.units), contexts, self.units)
+        self._compiled_qs = compiled
+        A = answers(contexts, compiled, self.units)
+        floor = self.var_floor * global_var + 1e-12
+        self.trees_ = []
+        for s in range(N):
+            t0 = time.perf_counter()
+            tree = grow(None, occ[:, s], s1[:, s], s2[:, s], qs, alpha=self.alpha,
+                        min_occupancy=self.min_occupancy, var_floor=floor, answers=A)
+            self.trees_.append(tree)
+            self._log(f"state {s + 2} tree: {tree.n_leaves} leaves ({time.perf_counter() - t0:.1f} s)")
+        self.duration_tree_ = grow(None, np.ones(n_inst), d1, d2, qs, alpha=self.alpha,
+                                   min_occupancy=self.min_occupancy,
+                                   var_floor=np.full(N, self.dur_var_floor), answers=A)
+        self._log(f"duration tree: {self.duration_tree_.n_leaves} leaves")
+
+        # tied models, started from the pooled statistics of their leaves
+        offsets = np.cumsum([0] + [t.n_leaves for t in self.trees_])
+        self.state_offsets_ = offsets
+        n_out = int(offsets[-1])
+        n_dur = self.duration_tree_.n_leaves * N
+        tied = TiedHSMM(n_out, 3 * self.n_dims_, self.max_duration_, self.var_floor, self.dur_var_floor,
+                        n_dur_states=n_dur)
+        tied.set_floor(global_var)
+        acc = tied.accumulator()
+        out_id = np.stack([offsets[s] + self.trees_[s].item_leaf for s in range(N)], axis=1)   # (n_inst, N)
+        dur_id = self.duration_tree_.item_leaf[:, None] * N + np.arange(N)[None]
+        np.add.at(acc.occ, out_id.ravel(), occ.ravel())
+        np.add.at(acc.sum, out_id.ravel(), s1.reshape(-1, s1.shape[2]))
+        np.add.at(acc.sq, out_id.ravel(), s2.reshape(-1, s2.shape[2]))
+        del s1, s2
+        tied.update(acc)
+        cnt = np.bincount(dur_id.ravel(), minlength=n_dur).astype(np.float64)
+        dm = np.bincount(dur_id.ravel(), weights=d1.ravel(), minlength=n_dur) / np.maximum(cnt, 1)
+        dv = np.bincount(dur_id.ravel(), weights=d2.ravel(), minlength=n_dur) / np.maximum(cnt, 1) - dm ** 2
+        tied.dur_mean, tied.dur_var = dm, np.maximum(dv, self.dur_var_floor)
+        t_chains = [out_id[i0:i1].ravel() for _, i0, i1 in seqs]
+        d_chains = [dur_id[i0:i1].ravel() for _, i0, i1 in seqs]
+        for it in range(int(self.n_tied_iter)):
+            ll = self._em(tied, obs, seqs, t_chains, d_chains)
+            self.log_likelihood_["tied"].append(ll / n_frames_total)
+            self._log(f"tied EM {it + 1}: log likelihood per frame {ll / n_frames_total:.3f}")
+        self.means_, self.vars_ = tied.means.astype(np.float64), tied.vars.astype(np.float64)
+        self.dur_mean_ = tied.dur_mean.reshape(-1, N)
+        self.dur_var_ = tied.dur_var.reshape(-1, N)
+        self.fit_seconds_ = time.perf_counter() - t_start
+        return self
+
+    # --- training helpers ----------------------------------------------------------------------------------------
+    def _questions(self) -> list[Question]:
+        if self.question_file:
+            return read_questions(self.question_file)
+        return default_questions(self.units, self.units_)
+
+    def _gv_stats(self, obs):
+        D = self.n_dims_
+        v = np.stack([o[:, :D].astype(np.float64).var(0) for o in obs])
+        return v.mean(0), np.maximum(v.var(0), 1e-12)
+
+    def _sequences(self, obs, spans, N):
+        """Training sequences ``(utterance, first instance, end instance)``: one per unit (fixed boundaries)
+        or one per utterance (embedded). Units too short for ``N`` states are left out with a warning."""
+        seqs, short, i = [], 0, 0
+        for k, (st, en) in enumerate(spans):
+            if self.boundaries == "embedded":
+                if len(obs[k]) < N * len(st):
+                    short += 1
+                else:
+                    seqs.append((k, i, i + len(st)))
+            else:
+                for j in range(len(st)):
+                    if en[j] - st[j] < N:
+                        short += 1
+                    else:
+                        seqs.append((k, i + j, i + j + 1))
+            i += len(st)
+        self._spans_flat = np.concatenate([st for st, _ in spans]), np.concatenate([en for _, en in spans])
+        self._inst_start = np.cumsum([0] + [len(st) for st, _ in spans])
+        if short:
+            what = "utterances" if self.boundaries == "embedded" else "units"
+            warnings.warn(f"{short} {what} have fewer frames at {self.frame_rate:g} Hz than {N} states and were "
+                          f"left out of training; raise frame_rate", VsynthWarning)
+        if not seqs:
+            raise VsynthError("no training unit is long enough for the states; raise frame_rate")
+        return seqs
+
+    def _slice(self, obs, k, i0, i1):
+        """Observations of instances ``i0 .. i1 - 1`` of utterance ``k``."""
+        st, en = self._spans_flat
+        return obs[k][st[i0]: en[i1 - 1]].astype(np.float64)
+
+    @staticmethod
+    def _chain(first_ids, N):
+        return (first_ids[:, None] + np.arange(N)[None]).ravel()
+
+    def _flat_start(self, model, obs, seqs, chains, N):
+        """Each unit's frames split evenly over its states, within the given boundaries."""
+        acc = model.accumulator()
+        st, en = self._spans_flat
+        for (k, i0, i1), chain in zip(seqs, chains):
+            o = self._slice(obs, k, i0, i1)
+            T = len(o)
+            gamma = np.zeros((T, len(chain)))
+            dur = np.zeros((len(chain), model.max_duration))
+            base = st[i0]
+            for u in range(i1 - i0):
+                a, b = st[i0 + u] - base, en[i0 + u] - base
+                edges = np.linspace(a, b, N + 1).round().astype(int)
+                for s in range(N):
+                    gamma[edges[s]:edges[s + 1], u * N + s] = 1.0
+                    dur[u * N + s, min(max(edges[s + 1] - edges[s], 1), model.max_duration) - 1] = 1.0
+            acc.add(o, chain, gamma, dur)
+        model.update(acc)
+
+    def _em(self, model, obs, seqs, chains, dchains):
+        acc = model.accumulator()
+        total = 0.0
+        for j, ((k, i0, i1), chain) in enumerate(zip(seqs, chains)):
+            o = self._slice(obs, k, i0, i1)
+            dchain = None if dchains is None else dchains[j]
+            ll, gamma, dur = model.posteriors(o, chain, dchain)
+            acc.add(o, chain, gamma, dur, dchain)
+            total += ll
+        model.update(acc)
+        return total
+
+    # --- predict -----------------------------------------------------------------------------------------------
+    def _require(self):
+        if not hasattr(self, "means_"):
+            from sklearn.exceptions import NotFittedError
+
+            raise NotFittedError(f"this {type(self).__name__} is not fitted: call fit() or load()")
+
+    def _compiled(self):
+        return self._compiled_qs
+
+    def predict(self, X):
+        """AAM tracks ``(n_frames, n_dims)`` float32 of ``X``'s utterances at their own unit timing."""
+        self._require()
+        out = []
+        N, rate = int(self.n_states), float(self.frame_rate)
+        for utt in X:
+            if abs(float(utt.fps) - self.fps_) > 1e-6:
+                raise VsynthError(f"utterance {utt.id}: {utt.fps} fps, but the model was trained at {self.fps_} fps")
+            _, st, en = self._units(utt)
+            A = answers(unit_contexts(utt, self.units), self._compiled(), self.units)
+            out_ids = np.stack([self.state_offsets_[s] + self.trees_[s].leaves(A) for s in range(N)], axis=1)
+            dur_leaf = self.duration_tree_.leaves(A)
+            T = model_frames(utt.n_frames, utt.fps, rate)
+            frame_state = np.empty(T, dtype=np.int64)
+            for j in range(len(st)):
+                L = int(en[j] - st[j])
+                if L <= 0:
+                    continue
+                d = state_durations(self.dur_mean_[dur_leaf[j]], self.dur_var_[dur_leaf[j]], L)
+                frame_state[st[j]: en[j]] = np.repeat(out_ids[j], d)
+            mu, var = self.means_[frame_state], self.vars_[frame_state]
+            if self.gv:
+                traj = mlpg_gv(mu, var, self.gv_mean_, self.gv_var_, omega=self.gv_weight)
+            else:
+                traj = mlpg(mu, var)
+            out.append(downsample(traj, utt.n_frames, utt.fps, rate).astype(np.float32))
+        return out
+
+    def score(self, X, y, sample_weight=None):
+        from common.metrics import evaluate
+
+        return evaluate(list(y), self.predict(X), dims=min(5, self.n_dims_))["corr_mean"]
+
+    # --- persistence ---------------------------------------------------------------------------------------------
+    def save(self, path) -> None:
+        """One checked ``.npz`` (see :func:`common.npzfile.save_checked`)."""
+        self._require()
+        cfg = {"format": "vsynth-hsmm", "format_version": FORMAT_VERSION, "class": type(self).__name__,
+               "params": self.get_params(), "fps": self.fps_, "n_dims": self.n_dims_, "units": self.units_,
+               "max_duration": self.max_duration_, "n_instances": self.n_instances_,
+               "questions": [[q.name, list(q.patterns)] for q in self.questions_],
+               "question_tests": [[c.field, sorted(c.values)] for c in self._compiled_qs],
+               "split_order": [t.split_order for t in self.trees_] + [self.duration_tree_.split_order],
+               "log_likelihood": self.log_likelihood_, "fit_seconds": self.fit_seconds_}
+        arrays = {"means": self.means_, "vars": self.vars_, "dur_mean": self.dur_mean_, "dur_var": self.dur_var_,
+                  "gv_mean": self.gv_mean_, "gv_var": self.gv_var_, "state_offsets": self.state_offsets_}
+        for s, t in enumerate(self.trees_ + [self.duration_tree_]):
+            for k, v in t.to_arrays().items():
+                arrays[f"tree{s}_{k}"] = v
+        save_checked(path, cfg, arrays)
+
+    @classmethod
+    def load(cls, path):
+        cfg, arrays = load_checked(path, "HSMM model", "train it again with 'vsynth train HMM_PH'")
+        if cfg.get("format") != "vsynth-hsmm" or cfg.get("format_version") != FORMAT_VERSION:
+            raise ModelFileError(f"{path}: not a vsynth HSMM model of format {FORMAT_VERSION}")
+        try:
+            m = cls(**cfg["params"])
+            m.fps_, m.n_dims_, m.units_ = float(cfg["fps"]), int(cfg["n_dims"]), list(cfg["units"])
+            m.max_duration_, m.n_instances_ = int(cfg["max_duration"]), int(cfg["n_instances"])
+            m.questions_ = [Question(n, tuple(p)) for n, p in cfg["questions"]]
+            m._compiled_qs = [CompiledQuestion(q, f, frozenset(v)) for q, (f, v) in
+                              zip(m.questions_, cfg["question_tests"], strict=True)]
+            m.log_likelihood_, m.fit_seconds_ = cfg["log_likelihood"], float(cfg["fit_seconds"])
+            for k in ("means", "vars", "dur_mean", "dur_var", "gv_mean", "gv_var", "state_offsets"):
+                setattr(m, k + "_", arrays[k])
+            trees = []
+            for s in range(int(m.n_states) + 1):
+                t_arr = {k: arrays[f"tree{s}_{k}"] for k in ("question", "yes", "no", "leaf", "gain")}
+                trees.append(ContextTree.from_arrays(t_arr, m.questions_, cfg["split_order"][s]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"{path}: HSMM model file is incomplete ({exc}); train it again") from None
+        m.trees_, m.duration_tree_ = trees[:-1], trees[-1]
+        N = int(m.n_states)
+        if (m.means_.shape != (int(m.state_offsets_[-1]), 3 * m.n_dims_) or m.vars_.shape != m.means_.shape
+                or m.dur_mean_.shape != (m.duration_tree_.n_leaves, N)
+                or any(t.n_leaves != int(b - a) for t, a, b in zip(m.trees_, m.state_offsets_[:-1],
+                                                                      m.state_offsets_[1:]))):
+            raise ModelFileError(f"{path}: the HSMM's trees and parameters disagree; train it again")
+        return m
