@@ -26,35 +26,7 @@ import numpy as np
 
 from common.errors import ModelFileError, VsynthError
 
-SYSTEMS = {
-    "DNN_PH": {"features": {"units": "ph", "context": 11, "framing": "wide"},
-               "model": ("DNNRegressor", {"n_output_frames": 3})},
-    "LSTM_PH": {"features": {"units": "ph", "context": 1, "framing": "wide"},
-                "model": ("LSTMRegressor", {"architecture": "encoder_decoder", "window": 17, "n_output_frames": 3})},
-    "LSTM_PH_M2O": {"features": {"units": "ph", "context": 1, "framing": "wide"},
-                    "model": ("LSTMRegressor", {"architecture": "many_to_one", "window": 17, "n_output_frames": 3})},
-    "HMM_PH": {"features": None, "model": ("HSMMRegressor", {"units": "ph"})},
-    "HMM_DV": {"features": None, "model": ("HSMMRegressor", {"units": "dv"})},
-}
-"""System name -> feature settings (None: the model reads utterances itself) and ``(estimator, parameters)``."""
-
-HSMM_PRESETS = {"fast": {"n_mono_iter": 3, "n_tied_iter": 2}, "paper": {"n_mono_iter": 5, "n_tied_iter": 4}}
-
-
-def uses_dvs(spec: dict) -> bool:
-    """Whether a system's units include dynamic visemes (its utterances need a ``dvs`` tier)."""
-    feats = spec.get("features") or {}
-    return "dv" in feats.get("units", "") or spec["model"][1].get("units") == "dv"
-
-
-def _mapper(name: str, params: dict):
-    if name == "HSMMRegressor":
-        from hsmm import HSMMRegressor
-
-        return HSMMRegressor(**params)
-    from dnn import DNNRegressor, LSTMRegressor
-
-    return {"DNNRegressor": DNNRegressor, "LSTMRegressor": LSTMRegressor}[name](**params)
+from .systems import SYSTEMS, is_pred, make_model, spec, uses_dvs  # noqa: F401  (SYSTEMS re-exported)
 
 
 def corpus_key(corpus) -> str:
@@ -134,36 +106,39 @@ def label_dvs(inventory, utterances, tracks) -> list:
 
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, **overrides) -> Path:
     """Train ``system`` on ``corpus``'s training split (validation for early stopping comes from it) and
-    write the model folder ``out``."""
+    write the model folder ``out``. A _PRED system trains its two stages into ``out/stage1`` and
+    ``out/stage2``."""
     from common.features import LinguisticFeatures
 
-    if system not in SYSTEMS:
-        raise VsynthError(f"unknown system {system!r}; available: {', '.join(SYSTEMS)}")
-    if preset not in ("fast", "paper"):
-        raise VsynthError(f"unknown preset {preset!r}; available: fast, paper")
-    spec = SYSTEMS[system]
+    s = spec(system)
     out = Path(out)
     t0 = time.perf_counter()
+    if is_pred(system):
+        first, second = s["stages"]
+        train(first, corpus, preset, out / "stage1", log, **overrides)
+        train(second, corpus, preset, out / "stage2", log, **overrides)
+        _write_info(out, system, preset, corpus, len(corpus.split("train")), time.perf_counter() - t0,
+                    {"stages": [first, second]}, overrides)
+        return out
     aam, aam_path = corpus_aam(corpus, log)
     ids = corpus.split("train")
     tracks = corpus_tracks(corpus, aam, ids, log)
     X = corpus.utterances("train")
     y = [tracks[u] for u in ids]
     inventory = None
-    if uses_dvs(spec):
+    if uses_dvs(s):
         inventory = corpus_dvs(corpus, aam, log)
         X = label_dvs(inventory, X, y)
-    cls_name, params = spec["model"]
+    cls_name, params = s["model"]
     feats = None
-    if spec["features"] is None:
-        model = _mapper(cls_name, {**params, **HSMM_PRESETS[preset], **overrides})
+    if s["features"] is None:
+        model = make_model(cls_name, params, preset, overrides)
         log(f"training {system} ({cls_name}, preset {preset}) on {len(X)} utterances ...")
         model.fit(X, y)
     else:
-        feats = LinguisticFeatures(**spec["features"]).fit(X)
+        feats = LinguisticFeatures(**s["features"]).fit(X)
         # checkpoints live in the model folder, so that a killed 'vsynth train' resumes when run again
-        model = _mapper(cls_name, {**params, "preset": preset, "checkpoint_dir": str(out / "checkpoints"),
-                                   **overrides})
+        model = make_model(cls_name, params, preset, {"checkpoint_dir": str(out / "checkpoints"), **overrides})
         log(f"training {system} ({cls_name}, preset {preset}) on {len(X)} utterances ...")
         model.fit(feats.transform(X), y)
     out.mkdir(parents=True, exist_ok=True)
@@ -183,12 +158,17 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, **over
                  "log_likelihood": model.log_likelihood_}
         done = f"{sum(extra['leaves'])} tied states, {extra['duration_leaves']} duration leaves"
     seconds = time.perf_counter() - t0
-    (out / "system.json").write_text(json.dumps({
-        "format": "vsynth-system", "system": system, "preset": preset, "corpus": corpus.info.name,
-        "corpus_path": str(corpus.root), "fps": corpus.info.fps, "train_utterances": len(X),
-        "train_seconds": round(seconds, 1), **extra, "overrides": overrides}, indent=1) + "\n")
+    _write_info(out, system, preset, corpus, len(X), seconds, extra, overrides)
     log(f"trained in {seconds:.1f} s ({done}); wrote {out}")
     return out
+
+
+def _write_info(out, system, preset, corpus, n_train, seconds, extra, overrides):
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "system.json").write_text(json.dumps({
+        "format": "vsynth-system", "system": system, "preset": preset, "corpus": corpus.info.name,
+        "corpus_path": str(corpus.root), "fps": corpus.info.fps, "train_utterances": n_train,
+        "train_seconds": round(seconds, 1), **extra, "overrides": overrides}, indent=1, default=str) + "\n")
 
 
 class TrainedSystem:
@@ -206,6 +186,11 @@ class TrainedSystem:
         if spec is None:
             raise ModelFileError(f"{self.path}/system.json: unknown system {self.info.get('system')!r}")
         self.spec = spec
+        self.stages = None
+        if "stages" in spec:
+            self.stages = (TrainedSystem(self.path / "stage1"), TrainedSystem(self.path / "stage2"))
+            self.aam, self.dvs, self.features, self.model = self.stages[1].aam, None, None, None
+            return
         hsmm = spec["features"] is None
         need = ["aam.npz"] + (["model.npz"] if hsmm else ["features.json", "features.npz", "model.json",
                                                         "model.safetensors"]) + (["dv.npz"] if uses_dvs(spec) else [])
@@ -248,8 +233,21 @@ class TrainedSystem:
     def needs_dvs(self) -> bool:
         return self.dvs is not None
 
+    @classmethod
+    def from_stages(cls, name: str, first: "TrainedSystem", second: "TrainedSystem") -> "TrainedSystem":
+        """A _PRED system assembled from its two trained stages (the report's way: each stage is cached)."""
+        self = cls.__new__(cls)
+        self.path, self.spec, self.stages = None, SYSTEMS[name], (first, second)
+        self.info = {**second.info, "system": name, "stages": [first.info["system"], second.info["system"]]}
+        self.aam, self.dvs, self.features, self.model = second.aam, None, None, None
+        return self
+
     def predict(self, utterances) -> list[np.ndarray]:
         """AAM tracks of timed utterances (with a ``dvs`` tier for systems on dynamic visemes)."""
+        if self.stages is not None:
+            first, second = self.stages
+            utterances = list(utterances)
+            return second.predict(label_dvs(second.dvs, utterances, first.predict(utterances)))
         if self.features is None:
             return self.model.predict(utterances)
         return self.model.predict(self.features.transform(utterances))

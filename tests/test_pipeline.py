@@ -115,3 +115,22 @@ def test_hmm_systems_train_evaluate_say(small_corpus, tmp_path, isolated_cache, 
     (tmp_path / "hmmdv" / "dv.npz").unlink()
     with pytest.raises(ModelFileError, match="missing dv.npz"):
         TrainedSystem(tmp_path / "hmmdv")
+
+
+def test_pred_system_chains_its_stages(small_corpus, tmp_path, isolated_cache):
+    """DNN_PH_DV_PRED: DNN_PH synthesises, the synthesised track is labelled with DVs, DNN_PH_DV runs on
+    them; it can therefore speak text, which DNN_PH_DV alone cannot."""
+    out = train("DNN_PH_DV_PRED", small_corpus, "fast", tmp_path / "pred", log=lambda *a: None, **TINY)
+    pred = TrainedSystem(out)
+    first, second = pred.stages
+    assert (first.info["system"], second.info["system"]) == ("DNN_PH", "DNN_PH_DV")
+    utts = small_corpus.utterances("test")
+    labelled = [second.dvs.label(u, t) for u, t in zip(utts, first.predict(utts))]
+    for a, b in zip(pred.predict(utts), second.predict(labelled)):
+        np.testing.assert_array_equal(a, b)
+    assert np.isfinite(pred.evaluate(small_corpus, "test", log=lambda *a: None)["corr_mean"])
+    assert pred.say("Bob saw five thin moons.", tmp_path / "p.mp4")["frames"] > 10
+    with pytest.raises(VsynthError, match="dynamic-viseme labels"):
+        second.say("Hello.", tmp_path / "x.mp4")
+    same = TrainedSystem.from_stages("DNN_PH_DV_PRED", first, second)
+    np.testing.assert_array_equal(same.predict(utts[:1])[0], pred.predict(utts[:1])[0])
