@@ -1,0 +1,377 @@
+"""The preference test: statistics, the study design, the web application, a real browser, load and faults."""
+
+import http.cookiejar
+import json
+import os
+import random
+import shutil
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import threading
+import time
+import urllib.error
+import urllib.request
+from math import comb
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from common.errors import VsynthError
+from reports.listen.results import results
+from reports.listen.stats import binomial_p, holm, preference_table
+from reports.listen.study import Study, parse_pairs, write_study
+
+ROOT = Path(__file__).resolve().parents[1]
+SYSTEMS = ["S0", "S1", "S2", "S3", "S4"]
+PAIRS = [("S0", "S1"), ("S0", "S2"), ("S0", "S3"), ("S0", "S4"), ("S1", "S2"), ("S1", "S3"), ("S2", "S4"),
+         ("S3", "S4")]
+SENTENCES = ["u1", "u2", "u3", "u4", "u5"]
+
+
+# --- statistics ------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("k,n", [(0, 10), (3, 10), (5, 10), (64, 120), (25, 120), (117, 120)])
+def test_binomial_p_matches_scipy_and_the_pmf(k, n):
+    from scipy.stats import binomtest
+
+    assert binomial_p(k, n) == pytest.approx(binomtest(k, n, 0.5).pvalue, rel=1e-12)
+    # two-sided, p = 0.5 is symmetric: double the smaller tail
+    tail = sum(comb(n, i) for i in range(0, min(k, n - k) + 1)) / 2 ** n
+    assert binomial_p(k, n) == pytest.approx(min(1.0, 2 * tail), rel=1e-9)
+
+
+def test_holm_bonferroni_by_hand():
+    # sorted: 0.005 < 0.05/4 reject; 0.01 < 0.05/3 reject; 0.03 >= 0.05/2 stop: 0.03 and 0.04 kept
+    assert holm([0.01, 0.04, 0.03, 0.005], alpha=0.05) == [True, False, False, True]
+    assert holm([0.2, 0.001], alpha=0.01) == [False, True]
+    assert holm([0.0001, 0.0001, 0.5], alpha=0.01) == [True, True, False]
+    assert holm([], alpha=0.01) == []
+
+
+def test_the_papers_significance_column():
+    """Table 8's two pairs in REFERENCES.md, at the design's 120 judgments per pair (30 participants x 4
+    sentences; the printed percentages are the nearest counts): ORIG vs LSTM_PH_DV 52.99 / 47.01 is not
+    significant, HMM_PH vs LSTM_PH_DV 20.49 / 79.51 is, at the 99% level with Holm over 8 pairs."""
+    n = 120
+    orig = round(0.5299 * n)
+    hmm = round(0.2049 * n)
+    rows = preference_table([("ORIG", "LSTM_PH_DV", orig, n - orig), ("HMM_PH", "LSTM_PH_DV", hmm, n - hmm)])
+    assert [r["significant"] for r in rows] == [False, True]
+    # whatever the other six pairs gave: the HMM pair is below 0.01 / 8 and the ORIG pair above 0.01
+    assert rows[1]["p"] < 0.01 / 8 and rows[0]["p"] > 0.01
+    assert rows[0]["pct_a"] == pytest.approx(100 * orig / n)
+
+
+def test_pairs_parsing():
+    assert parse_pairs("ORIG:HMM_PH, DNN_PH:LSTM_PH") == [("ORIG", "HMM_PH"), ("DNN_PH", "LSTM_PH")]
+    for bad in ("ORIG", "ORIG:ORIG", "A:B,A:B", "A:"):
+        with pytest.raises(VsynthError, match="pair"):
+            parse_pairs(bad)
+
+
+# --- a study on disk ---------------------------------------------------------------------------------------------
+
+def make_study(root) -> Study:
+    from common.video import write_video
+
+    (root / "stimuli").mkdir(parents=True)
+    clip = root / "clip.mp4"
+    frames = np.zeros((12, 32, 32), np.uint8)
+    frames[:, 8:24, 8:24] = np.linspace(0, 255, 12).astype(np.uint8)[:, None, None]
+    write_video(clip, frames, 25.0)
+    stimuli = {}
+    for s in SYSTEMS:
+        for u in SENTENCES:
+            key = f"{s.lower()}{u}x" + "0" * 10
+            shutil.copy(clip, root / "stimuli" / f"{key}.mp4")
+            stimuli[key] = {"system": s, "sentence": u, "file": f"stimuli/{key}.mp4"}
+    clip.unlink()
+    return write_study(root, PAIRS, SENTENCES, 4, stimuli)
+
+
+@pytest.fixture()
+def study(tmp_path):
+    return make_study(tmp_path / "study")
+
+
+def test_design(study):
+    trials = study.assign(seed=3)
+    assert len(trials) == len(PAIRS) * 4
+    for p, (a, b) in enumerate(PAIRS):
+        mine = [t for t in trials if t["pair"] == p]
+        assert len({t["sentence"] for t in mine}) == 4          # drawn without replacement
+        assert all({t["left"], t["right"]} == {a, b} for t in mine)
+    sides = [t["left"] == t["a"] for t in trials for _ in [0]]
+    assert 0 < sum(sides) < len(sides)                           # left/right randomised
+    assert [t["pair"] for t in trials] != sorted(t["pair"] for t in trials)   # shuffled
+    assert study.assign(seed=3) == trials and study.assign(seed=4) != trials
+
+
+def test_study_errors(tmp_path, study):
+    with pytest.raises(VsynthError, match="no study.json"):
+        Study.load(tmp_path)
+    os.unlink(next((study.root / "stimuli").iterdir()))
+    with pytest.raises(VsynthError, match="is missing"):
+        Study.load(study.root)
+
+
+# --- the web application ----------------------------------------------------------------------------------------
+
+def test_participant_flow_and_refusals(study):
+    from reports.listen.server import create_app
+
+    app = create_app(study.root)
+    c = app.test_client()
+    assert c.get("/api/trial").status_code == 401
+    assert c.post("/api/answer", json={"index": 0, "choice": "left"}).status_code == 401
+    page = c.get("/")
+    assert page.status_code == 200 and b"Which one looks more natural?" in page.data
+    r = c.post("/api/start")
+    assert r.status_code == 200 and r.json["total"] == 32 and r.json["answered"] == 0
+    t = c.get("/api/trial").json
+    assert t["index"] == 0 and t["left"].startswith("/stimuli/")
+    v = c.get(t["left"])
+    assert v.status_code == 200 and v.mimetype == "video/mp4" and len(v.data) > 100
+    v.close()
+    part = c.get(t["left"], headers={"Range": "bytes=0-9"})
+    assert part.status_code == 206 and len(part.data) == 10
+    part.close()
+    for bad in ("/stimuli/..%2Fstudy.json", "/stimuli/study.json", "/stimuli/../responses.sqlite",
+                "/stimuli/%2e%2e%2fstudy.json", "/stimuli/0000.mp4", "/study.json"):
+        assert c.get(bad).status_code == 404, bad
+    for body in ({"index": "0", "choice": "left"}, {"index": 0, "choice": "middle"}, {"index": True, "choice": "left"},
+                 {"index": -1, "choice": "left"}, [0, "left"], {"index": 0, "choice": "left", "response_ms": "fast"}):
+        assert c.post("/api/answer", json=body).status_code == 400, body
+    assert c.post("/api/answer", data="not json", content_type="application/json").status_code == 400
+    assert c.post("/api/answer", json={"index": 5, "choice": "left"}).status_code == 409   # not the current trial
+    assert c.post("/api/answer", json={"index": 999, "choice": "left"}).status_code == 409
+    ok = c.post("/api/answer", json={"index": 0, "choice": "right", "response_ms": 2100})
+    assert ok.status_code == 200 and ok.json["answered"] == 1
+    again = c.post("/api/answer", json={"index": 0, "choice": "left"})
+    assert again.status_code == 409 and "already answered" in again.json["error"]
+    # a reload (same cookie, new page) resumes at the next trial; start does not reset anything
+    assert c.post("/api/start").json["answered"] == 1
+    assert c.get("/api/trial").json["index"] == 1
+    # another participant cannot touch the first one's answers
+    other = app.test_client()
+    other.post("/api/start")
+    assert other.get("/api/trial").json["index"] == 0
+    assert other.post("/api/answer", json={"index": 0, "choice": "left"}).status_code == 200
+    answers = {1: "left"}
+    for i in range(1, 32):
+        side = "left" if i % 3 else "right"
+        answers[i] = side
+        assert c.post("/api/answer", json={"index": i, "choice": side}).status_code == 200
+    assert c.get("/api/trial").json["done"] is True
+    with sqlite3.connect(study.root / "responses.sqlite") as db:
+        rows = db.execute("SELECT p.token IS NOT NULL, j.idx, j.chosen_side, j.response_ms FROM judgments j JOIN "
+                          "participants p ON p.id = j.participant ORDER BY j.participant, j.idx").fetchall()
+        assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert len(rows) == 33
+    rows_table, out = results(study.root)
+    assert sum(r["n"] for r in rows_table) == 33
+    assert (out / "table8.md").read_text().startswith("| Pair |")
+    assert len((out / "responses.csv").read_text().splitlines()) == 34
+
+
+def test_results_need_responses(study):
+    with pytest.raises(VsynthError, match="no responses yet"):
+        results(study.root)
+
+
+# --- a real browser ------------------------------------------------------------------------------------------------
+
+def _chromium():
+    for b in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(b):
+            return shutil.which(b)
+    return None
+
+
+def test_a_participant_in_headless_chromium(study):
+    pytest.importorskip("selenium", reason="selenium is not installed (pip install -e .[dev])")
+    browser, driver = _chromium(), shutil.which("chromedriver")
+    if browser is None or driver is None:
+        pytest.skip("headless Chromium and chromedriver are not installed (apt-get install chromium "
+                    "chromium-driver; .ci/run does this)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as EC
+    from selenium.webdriver.support.ui import WebDriverWait
+    from waitress.server import create_server
+
+    from reports.listen.server import create_app
+
+    server = create_server(create_app(study.root), host="127.0.0.1", port=0, threads=4)
+    port = server.effective_port
+    threading.Thread(target=server.run, daemon=True).start()
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = browser
+    for a in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--autoplay-policy=no-user-gesture-required",
+              "--mute-audio"):
+        opts.add_argument(a)
+    drv = webdriver.Chrome(service=Service(driver), options=opts)
+    clicked = []
+    try:
+        wait = WebDriverWait(drv, 30)
+        drv.get(f"http://127.0.0.1:{port}/")
+        wait.until(EC.element_to_be_clickable((By.ID, "start"))).click()
+        rng = random.Random(0)
+        for k in range(32):
+            wait.until(EC.text_to_be_present_in_element((By.ID, "progress"), f"Pair {k + 1} of 32"))
+            side = rng.choice(["left", "right"])
+            wait.until(EC.element_to_be_clickable((By.ID, f"{side}-btn"))).click()
+            clicked.append(side)
+            if k == 10:     # a reload resumes where the participant was
+                wait.until(EC.text_to_be_present_in_element((By.ID, "progress"), "Pair 12 of 32"))
+                drv.refresh()
+        wait.until(EC.visibility_of_element_located((By.ID, "done")))
+    finally:
+        drv.quit()
+        server.close()
+    with sqlite3.connect(study.root / "responses.sqlite") as db:
+        rows = db.execute("SELECT idx, chosen_side FROM judgments ORDER BY idx").fetchall()
+        n_participants = db.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
+    assert n_participants == 1
+    assert [r[1] for r in rows] == clicked and [r[0] for r in rows] == list(range(32))
+
+
+# --- load and faults -------------------------------------------------------------------------------------------------
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start_server(study_root, port):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    log = study_root / "server.log"
+    with open(log, "ab") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "reports.listen.server", str(study_root), str(port)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=err)
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                return proc
+        except OSError:
+            time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    raise RuntimeError(f"the server did not start: {log.read_text()[-2000:]}")
+
+
+class Participant(threading.Thread):
+    def __init__(self, port, seed):
+        super().__init__(daemon=True)
+        self.base = f"http://127.0.0.1:{port}"
+        self.opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(http.cookiejar.CookieJar()))
+        self.rng = random.Random(seed)
+        self.acked, self.sent, self.retries, self.error = {}, {}, 0, None
+
+    def call(self, method, path, body=None):
+        while True:
+            data = None if body is None else json.dumps(body).encode()
+            req = urllib.request.Request(self.base + path, data=data, method=method,
+                                         headers={"Content-Type": "application/json"})
+            try:
+                with self.opener.open(req, timeout=10) as r:
+                    return r.status, json.loads(r.read())
+            except urllib.error.HTTPError as e:
+                with e:
+                    return e.code, json.loads(e.read() or b"{}")
+            except (urllib.error.URLError, ConnectionError, TimeoutError, OSError):
+                self.retries += 1          # the server is down: try again, as the page does
+                time.sleep(0.1)
+
+    def run(self):
+        try:
+            self.call("POST", "/api/start")
+            while True:
+                status, t = self.call("GET", "/api/trial")
+                if t.get("done"):
+                    return
+                idx = t["index"]
+                side = self.sent.setdefault(idx, self.rng.choice(["left", "right"]))
+                status, _ = self.call("POST", "/api/answer", {"index": idx, "choice": side})
+                if status == 200:
+                    self.acked[idx] = side
+                elif status != 409:       # 409: stored by an attempt whose reply was lost in the crash
+                    raise AssertionError(f"answer {idx}: status {status}")
+        except Exception as exc:   # noqa: BLE001  (reported by the test)
+            self.error = exc
+
+
+@pytest.mark.slow
+def test_fifty_participants_with_a_server_crash(study, capsys):
+    port = _free_port()
+    proc = _start_server(study.root, port)
+    db = study.root / "responses.sqlite"
+    t0 = time.time()
+    people = [Participant(port, k) for k in range(50)]
+    for p in people:
+        p.start()
+    try:
+        while True:                       # kill the server in the middle of the run
+            time.sleep(0.05)
+            with sqlite3.connect(db, timeout=30) as c:
+                n = c.execute("SELECT COUNT(*) FROM judgments").fetchone()[0]
+            if n >= 800:
+                break
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        killed_at = n
+        time.sleep(0.5)
+        proc = _start_server(study.root, port)
+        for p in people:
+            p.join(timeout=300)
+    finally:
+        proc.kill()
+        proc.wait()
+    elapsed = time.time() - t0
+    assert all(p.error is None for p in people), [p.error for p in people if p.error]
+    assert not any(p.is_alive() for p in people)
+    with sqlite3.connect(db) as c:
+        rows = c.execute("SELECT participant, idx, chosen_side FROM judgments").fetchall()
+        distinct = c.execute("SELECT COUNT(DISTINCT participant || '/' || idx) FROM judgments").fetchone()[0]
+        tokens = c.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
+    assert tokens == 50
+    assert len(rows) == 50 * 32 and distinct == len(rows)           # 0 lost, 0 duplicated
+    stored = {}
+    for pid, idx, side in rows:
+        stored.setdefault(pid, {})[idx] = side
+    # every acknowledged answer is stored as sent: match participants by their acknowledged answers
+    sent = sorted(tuple(p.sent[i] for i in range(32)) for p in people)
+    assert sorted(tuple(v[i] for i in range(32)) for v in stored.values()) == sent
+    with capsys.disabled():
+        print(f"\nload test: 50 participants x 32 trials = {len(rows)} judgments in {elapsed:.1f} s "
+              f"({len(rows) / elapsed:.0f}/s), server killed after {killed_at} and restarted; "
+              f"{sum(p.retries for p in people)} requests retried; 0 lost, 0 duplicated")
+
+
+def test_prepare_renders_a_study(small_corpus, tmp_path, monkeypatch):
+    from common.video import video_info
+    from reports.cli import main
+    from reports.listen.study import prepare
+
+    monkeypatch.setenv("VSYNTH_CACHE", str(tmp_path / "cache"))
+    tiny = {"DNNRegressor": dict(hidden=16, n_layers=1, max_epochs=1, batch_size=128)}
+    test = small_corpus.split("test")
+    study = prepare(small_corpus, [("ORIG", "DNN_PH")], tmp_path / "st", n_sentences=5, per_pair=1,
+                    overrides=tiny, log=lambda *a: None)
+    assert sorted(study.sentences) == sorted(test[:5]) or set(study.sentences) <= set(test)
+    assert len(study.stimuli) == 2 * len(study.sentences)
+    for key, item in study.stimuli.items():
+        assert item["system"] not in key and item["sentence"] not in key        # opaque names
+        n = video_info(study.root / item["file"])["n_frames"]
+        assert n == small_corpus.utterance(item["sentence"]).n_frames
+    assert len(study.assign(1)) == 1
+    assert main(["listen", "prepare", "--pairs", "ORIG:NOPE", "--corpus", str(small_corpus.root),
+                 "-o", str(tmp_path / "x")]) == 2
+    assert main(["listen", "prepare", "--systems", "ORIG", "--pairs", "ORIG:DNN_PH", "-o", str(tmp_path / "x")]) == 2
