@@ -84,6 +84,7 @@ class Report:
         self.progress = progress
         self.systems: dict[str, object] = {}
         self.timing: dict[str, dict] = {}
+        self._owner: dict[str, str] = {}          # model folder -> the first system of this run that used it
 
     # --- models ---------------------------------------------------------------------------------------------
     def system(self, name: str):
@@ -113,11 +114,15 @@ class Report:
                 sysobj = TrainedSystem(folder)
             self.timing[name] = {"train_seconds": float(sysobj.info.get("train_seconds", 0.0)), "cached": cached,
                                  "model": folder.name}
+            owner = self._owner.setdefault(folder.name, name)
+            if owner != name:
+                self.timing[name]["same_as"] = owner
         self.systems[name] = sysobj
         return sysobj
 
     def result(self, name: str, split: str = "test") -> dict:
         """Corr / NRMSE / GV of ``name`` on ``split``, cached beside the models."""
+        system = self.system(name)          # loads (or trains) the model, and notes where it came from
         key = model_key(name, self.preset, self.corpus, self.overrides)
         path = self.cache / "results" / f"{self.corpus.info.name}-{name}-{key}-{split}.json"
         if path.is_file():
@@ -127,7 +132,6 @@ class Report:
                 return res
             except (ValueError, KeyError):
                 path.unlink()
-        system = self.system(name)
         t0 = time.perf_counter()
         r = system.evaluate(self.corpus, split, log=self.log)
         res = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
@@ -158,7 +162,10 @@ class Report:
         if figures:
             written += self._figures(tables, results)
         seconds = time.perf_counter() - t0
-        summary = {"corpus": self.corpus.info.name, "corpus_path": str(self.corpus.root), "preset": self.preset,
+        models = {t["model"]: t.get("train_seconds", 0.0) for t in self.timing.values()
+                  if "model" in t and not t["model"].startswith("stages ")}
+        summary = {"model_train_seconds": sum(models.values()), "n_models": len(models),
+                   "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus), "preset": self.preset,
                    "overrides": self.overrides, "tables": list(tables), "seconds": seconds,
                    "test_utterances": len(self.corpus.split("test")), "timing": self.timing,
                    "results": {n: {k: results[n][k] for k in results[n] if k != "ids"} for n in names}}
@@ -295,7 +302,9 @@ def findings(results: dict) -> list[tuple[str, str, bool | None]]:
 def readme(summary: dict, results: dict, tables, written) -> str:
     lines = [f"# vsynth report: {summary['corpus']} corpus, {summary['preset']} preset", "",
              f"Regenerate with `vsynth report --corpus {summary['corpus_path']} --preset {summary['preset']}` "
-             f"(models and results are cached; this run took {summary['seconds'] / 60:.1f} min on this machine).",
+             f"(models and results are cached). This run took {summary['seconds'] / 60:.1f} min on this machine; "
+             f"training its {summary['n_models']} distinct models took {summary['model_train_seconds'] / 60:.1f} "
+             f"min in all (the sum of their training times, whenever they were trained).",
              f"Test split: {summary['test_utterances']} utterances. Metrics on the first 5 AAM coefficients: Corr "
              "(mean Pearson correlation), NRMSE (x 100, by each coefficient's range), GV (global variance of the "
              "prediction, which depends on the AAM's scale: only its ordering carries across corpora).", ""]
@@ -314,7 +323,9 @@ def readme(summary: dict, results: dict, tables, written) -> str:
                 f"{s['model'][0]} {json.dumps(s['model'][1])}" + (f", features {json.dumps(s['features'])}"
                                                                  if s["features"] else ""))
         tm = summary["timing"].get(n, {})
-        lines.append(f"| {n} | {desc} | {'cached' if tm.get('cached') else 'this run'} | "
+        how = (f"= {tm['same_as']}" if "same_as" in tm else "stages" if "stages" in s else
+               "cached" if tm.get("cached") else "this run")
+        lines.append(f"| {n} | {desc} | {how} | "
                      f"{tm.get('train_seconds', 0):.0f} | {tm.get('eval_seconds', 0):.0f} |")
     lines += ["", "## Files", ""] + [f"- [{w}]({w})" for w in written] + ["- [results.json](results.json)", ""]
     return "\n".join(lines)
@@ -385,6 +396,18 @@ def _save_fig(fig, path) -> None:
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
     tmp.replace(path)
+
+
+def _corpus_arg(corpus) -> str:
+    """What to give ``--corpus`` to get this corpus again: ``builtin`` for the default virtual speaker."""
+    from common.corpus.builtin import default_path
+
+    try:
+        if corpus.root.resolve() == default_path().resolve():
+            return "builtin"
+    except OSError:
+        pass
+    return str(corpus.root)
 
 
 def _atomic_write(path, text: str) -> None:

@@ -27,12 +27,13 @@ Systems whose settings are the same are trained once (the report caches models b
 from __future__ import annotations
 
 from common.errors import VsynthError
+from common.features import GROUPS
 from common.features import SYSTEMS as FEATURE_SYSTEMS
 
 
 def _dnn(units="ph", context=11, framing="wide", groups=None, L=3):
     feats = {"units": units, "context": context, "framing": framing}
-    if groups is not None:
+    if groups is not None and tuple(groups) != tuple(GROUPS):      # all groups is the default
         feats["groups"] = list(groups)
     return {"features": feats, "model": ("DNNRegressor", {"n_output_frames": L})}
 

@@ -64,3 +64,11 @@ def small_aam(small_corpus):
     ids = small_corpus.split("train")
     return AAM().fit(corpus_clips(small_corpus, ids), landmark_groups=small_corpus.info.landmark_groups,
                      corpus_name="vs16")
+
+
+@pytest.fixture(scope="module")
+def isolated_cache(tmp_path_factory):
+    """A fresh VSYNTH_CACHE for one test module (models and results trained there stay there)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("VSYNTH_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield

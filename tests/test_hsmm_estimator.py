@@ -205,3 +205,17 @@ def test_hts_labels_of_training_data_are_what_the_model_asks(data):
     utt = data[0][0]
     lines = format_hts(utt).splitlines()
     assert [ln.split()[2] for ln in lines] == [format_label(f) for f in unit_contexts(utt, "ph")]
+
+
+def test_a_question_file_of_ones_own(data, tmp_path):
+    """Questions come from an HTS question file; one glob that is no single-field test is still asked."""
+    utts, clean, noisy = data
+    path = tmp_path / "q.hed"
+    path.write_text('QS "C-Bilabial" {*-p+*,*-b+*,*-m+*}\nQS "Has-aa-anywhere" {*aa*}\n'
+                    'QS "C-Syl_Stress==1" {*/B:1-*}\n')
+    m = HSMMRegressor(n_mono_iter=1, n_tied_iter=1, min_occupancy=20, question_file=str(path)).fit(utts[:20],
+                                                                                                   noisy[:20])
+    assert [q.name for q in m.questions_] == ["C-Bilabial", "Has-aa-anywhere", "C-Syl_Stress==1"]
+    assert [c.field for c in m._compiled_qs] == ["p3", None, "b1"]
+    assert m.trees_[2].split_order[0] == "C-Bilabial"
+    assert np.corrcoef(m.predict(utts[40:41])[0][:, 0], clean[40][:, 0])[0, 1] > 0.8

@@ -11,20 +11,8 @@ TINY = dict(hidden=16, n_layers=1, max_epochs=2, batch_size=128)
 
 
 @pytest.fixture(scope="module")
-def trained(small_corpus, tmp_path_factory):
-    import os
-    cache = tmp_path_factory.mktemp("cache")
-    old = os.environ.get("VSYNTH_CACHE")
-    os.environ["VSYNTH_CACHE"] = str(cache)
-    try:
-        out = train("DNN_PH", small_corpus, "fast", tmp_path_factory.mktemp("m") / "dnn", log=lambda *a: None,
-                    **TINY)
-    finally:
-        if old is None:
-            os.environ.pop("VSYNTH_CACHE")
-        else:
-            os.environ["VSYNTH_CACHE"] = old
-    return out
+def trained(small_corpus, tmp_path_factory, isolated_cache):
+    return train("DNN_PH", small_corpus, "fast", tmp_path_factory.mktemp("m") / "dnn", log=lambda *a: None, **TINY)
 
 
 def test_train_evaluate_say(trained, small_corpus, tmp_path):
@@ -79,18 +67,6 @@ def test_audio_path_on_grid(trained, grid_dir, tmp_path):
         utterance_from_audio(samples, "seven strange birds flew over london bridge", 29.97)
     with pytest.raises(VsynthError, match="silent"):
         utterance_from_audio(np.zeros(16000, np.int16), "hello", 29.97)
-
-
-@pytest.fixture(scope="module")
-def isolated_cache(tmp_path_factory):
-    import os
-    old = os.environ.get("VSYNTH_CACHE")
-    os.environ["VSYNTH_CACHE"] = str(tmp_path_factory.mktemp("cache_hmm"))
-    yield
-    if old is None:
-        os.environ.pop("VSYNTH_CACHE")
-    else:
-        os.environ["VSYNTH_CACHE"] = old
 
 
 def test_hmm_systems_train_evaluate_say(small_corpus, tmp_path, isolated_cache, capsys):

@@ -1,7 +1,6 @@
 """The comparison suite: registry, report (tables, figures, README, caching), grid search by utterance."""
 
 import json
-import os
 
 import numpy as np
 import pytest
@@ -14,17 +13,6 @@ from reports.systems import SYSTEMS, TABLES, estimator, is_pred, uses_dvs
 TINY = {"DNNRegressor": dict(hidden=16, n_layers=1, max_epochs=2, batch_size=128),
         "LSTMRegressor": dict(hidden=8, n_layers=1, context=16, max_epochs=1, batch_size=128),
         "HSMMRegressor": dict(n_mono_iter=1, n_tied_iter=1)}
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    old = os.environ.get("VSYNTH_CACHE")
-    os.environ["VSYNTH_CACHE"] = str(tmp_path_factory.mktemp("cache_report"))
-    yield
-    if old is None:
-        os.environ.pop("VSYNTH_CACHE")
-    else:
-        os.environ["VSYNTH_CACHE"] = old
 
 
 def test_registry_has_every_system_of_the_paper():
@@ -40,8 +28,7 @@ def test_registry_has_every_system_of_the_paper():
         else:
             est = estimator(name)
             assert est.get_params()         # a real, configurable sklearn estimator
-    # systems with the same settings share one model
-    assert SYSTEMS["FEAT_G"]["features"]["groups"] == list(SYSTEMS["FEAT_G"]["features"]["groups"])
+    assert SYSTEMS["FEAT_A"]["features"]["groups"] == ["context"]
     assert estimator("DNN_PH").get_params()["features__context"] == 11
     with pytest.raises(VsynthError, match="two systems in a row"):
         estimator("LSTM_PH_DV_PRED")
@@ -51,7 +38,7 @@ def test_registry_has_every_system_of_the_paper():
 
 def test_model_keys_follow_settings_not_names(small_corpus):
     k = lambda n, ov=None: model_key(n, "fast", small_corpus, ov or {})  # noqa: E731
-    assert k("UNIT_PH") == k("DNN_PH") == k("WIN_WIDE_L3")
+    assert k("UNIT_PH") == k("DNN_PH") == k("WIN_WIDE_L3") == k("FEAT_G")
     assert k("UNIT_DV") == k("DNN_DV")
     assert k("DNN_PH") != k("DNN_DV") != k("HMM_PH")
     assert k("DNN_PH", {"DNNRegressor": {"hidden": 8}}) != k("DNN_PH")
@@ -77,7 +64,7 @@ def test_table_and_findings():
     assert findings(res)[0][2] is None
 
 
-def test_report_end_to_end_and_cached(small_corpus, cache, tmp_path):
+def test_report_end_to_end_and_cached(small_corpus, isolated_cache, tmp_path):
     out = tmp_path / "rep"
     rep = Report(small_corpus, "fast", out, overrides=TINY, log=lambda *a: None, progress=False)
     rep.run(["table7", "table5"])
@@ -103,7 +90,7 @@ def test_report_end_to_end_and_cached(small_corpus, cache, tmp_path):
         again.run(["table9"])
 
 
-def test_grid_search_over_contexts(small_corpus, cache):
+def test_grid_search_over_contexts(small_corpus, isolated_cache):
     from reports.gridsearch import context_search
 
     res, _ = context_search(small_corpus, "DNN_PH", {"features__context": [1, 5]}, cv=2, n_jobs=2,
@@ -114,7 +101,7 @@ def test_grid_search_over_contexts(small_corpus, cache):
         context_search(small_corpus, "HMM_PH", log=lambda *a: None)
 
 
-def test_grid_search_on_a_dask_local_cluster(small_corpus, cache):
+def test_grid_search_on_a_dask_local_cluster(small_corpus, isolated_cache):
     pytest.importorskip("distributed")
     from reports.gridsearch import context_search
 
