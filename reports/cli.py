@@ -330,7 +330,10 @@ def cmd_listen_prepare(args) -> int:
 def cmd_listen_serve(args) -> int:
     from reports.listen.server import serve
 
-    serve(args.study, args.host, args.port)
+    try:
+        serve(args.study, args.host, args.port)
+    except KeyboardInterrupt:
+        print("stopped; every answer given so far is in responses.sqlite")
     return 0
 
 

@@ -67,8 +67,10 @@ def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
             cached = {k: z[k] for k in z.files}
     missing = [u for u in ids if u not in cached]
     if missing:
+        from tqdm import tqdm
+
         log(f"projecting {len(missing)} utterances onto the AAM ...")
-        for u in missing:
+        for u in tqdm(missing, desc="projecting", unit="utt", leave=False, disable=None):
             cached[u] = aam.project(corpus.frames(u), corpus.landmarks(u))
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp.npz")

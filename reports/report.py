@@ -179,7 +179,7 @@ class Report:
             return items
         from tqdm import tqdm
 
-        return tqdm(items, desc=what, unit="system", leave=False)
+        return tqdm(items, desc=what, unit="system", leave=False, disable=None)
 
     # --- figures ----------------------------------------------------------------------------------------------
     def _figures(self, tables, results) -> list[str]:
