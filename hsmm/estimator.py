@@ -77,6 +77,11 @@ def model_frames(n: int, fps: float, rate: float) -> int:
     return max(int(round(n * rate / fps)), 1)
 
 
+def _seq_obs(obs, starts, ends, k, i0, i1) -> np.ndarray:
+    """Observations of unit instances ``i0 .. i1 - 1`` (all of utterance ``k``) as float64."""
+    return obs[k][starts[i0]: ends[i1 - 1]].astype(np.float64)
+
+
 def state_durations(mean: np.ndarray, var: np.ndarray, T: int) -> np.ndarray:
     """Integer state durations summing to ``T``: ``mu + rho sigma2`` (HTS), at least one frame per state where
     ``T`` allows, the remainder shared by largest remainders."""
@@ -230,6 +235,8 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
         self.gv_mean_, self.gv_var_ = self._gv_stats(obs)
         del allobs
 
+        starts = np.concatenate([st for st, _ in spans])       # unit boundaries, all instances in a row
+        ends = np.concatenate([en for _, en in spans])
         seqs = self._sequences(obs, spans, N)
         n_frames_total = sum(len(o) for o in obs)
 
@@ -238,10 +245,10 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
                         self.dur_var_floor)
         mono.set_floor(global_var)
         chains = [self._chain(inst_unit[i0:i1] * N, N) for _, i0, i1 in seqs]
-        self._flat_start(mono, obs, seqs, chains, N)
+        self._flat_start(mono, obs, seqs, chains, N, starts, ends)
         self.log_likelihood_ = {"monophone": [], "tied": []}
         for it in range(int(self.n_mono_iter)):
-            ll = self._em(mono, obs, seqs, chains, None)
+            ll = self._em(mono, obs, seqs, chains, None, starts, ends)
             self.log_likelihood_["monophone"].append(ll / n_frames_total)
             self._log(f"monophone EM {it + 1}: log likelihood per frame {ll / n_frames_total:.3f}")
 
@@ -253,7 +260,7 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
         d2 = np.zeros((n_inst, N))
         dgrid = np.arange(1, self.max_duration_ + 1, dtype=np.float64)
         for (o_i, i0, i1), chain in zip(seqs, chains):
-            o = self._slice(obs, o_i, i0, i1)
+            o = _seq_obs(obs, starts, ends, o_i, i0, i1)
             _, gamma, dur = mono.posteriors(o, chain)
             inst = np.repeat(np.arange(i0, i1), N)
             pos = np.tile(np.arange(N), i1 - i0)
@@ -307,7 +314,7 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
         t_chains = [out_id[i0:i1].ravel() for _, i0, i1 in seqs]
         d_chains = [dur_id[i0:i1].ravel() for _, i0, i1 in seqs]
         for it in range(int(self.n_tied_iter)):
-            ll = self._em(tied, obs, seqs, t_chains, d_chains)
+            ll = self._em(tied, obs, seqs, t_chains, d_chains, starts, ends)
             self.log_likelihood_["tied"].append(ll / n_frames_total)
             self._log(f"tied EM {it + 1}: log likelihood per frame {ll / n_frames_total:.3f}")
         self.means_, self.vars_ = tied.means.astype(np.float64), tied.vars.astype(np.float64)
@@ -344,8 +351,6 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
                     else:
                         seqs.append((k, i + j, i + j + 1))
             i += len(st)
-        self._spans_flat = np.concatenate([st for st, _ in spans]), np.concatenate([en for _, en in spans])
-        self._inst_start = np.cumsum([0] + [len(st) for st, _ in spans])
         if short:
             what = "utterances" if self.boundaries == "embedded" else "units"
             warnings.warn(f"{short} {what} have fewer frames at {self.frame_rate:g} Hz than {N} states and were "
@@ -354,21 +359,15 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
             raise VsynthError("no training unit is long enough for the states; raise frame_rate")
         return seqs
 
-    def _slice(self, obs, k, i0, i1):
-        """Observations of instances ``i0 .. i1 - 1`` of utterance ``k``."""
-        st, en = self._spans_flat
-        return obs[k][st[i0]: en[i1 - 1]].astype(np.float64)
-
     @staticmethod
     def _chain(first_ids, N):
         return (first_ids[:, None] + np.arange(N)[None]).ravel()
 
-    def _flat_start(self, model, obs, seqs, chains, N):
+    def _flat_start(self, model, obs, seqs, chains, N, st, en):
         """Each unit's frames split evenly over its states, within the given boundaries."""
         acc = model.accumulator()
-        st, en = self._spans_flat
         for (k, i0, i1), chain in zip(seqs, chains):
-            o = self._slice(obs, k, i0, i1)
+            o = _seq_obs(obs, st, en, k, i0, i1)
             T = len(o)
             gamma = np.zeros((T, len(chain)))
             dur = np.zeros((len(chain), model.max_duration))
@@ -382,11 +381,11 @@ class HSMMRegressor(RegressorMixin, BaseEstimator):
             acc.add(o, chain, gamma, dur)
         model.update(acc)
 
-    def _em(self, model, obs, seqs, chains, dchains):
+    def _em(self, model, obs, seqs, chains, dchains, starts, ends):
         acc = model.accumulator()
         total = 0.0
         for j, ((k, i0, i1), chain) in enumerate(zip(seqs, chains)):
-            o = self._slice(obs, k, i0, i1)
+            o = _seq_obs(obs, starts, ends, k, i0, i1)
             dchain = None if dchains is None else dchains[j]
             ll, gamma, dur = model.posteriors(o, chain, dchain)
             acc.add(o, chain, gamma, dur, dchain)
