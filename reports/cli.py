@@ -313,12 +313,16 @@ def cmd_listen_prepare(args) -> int:
     from common.corpus import load_corpus
     from reports.listen.study import DEFAULT_PAIRS, parse_pairs, prepare
 
-    pairs = parse_pairs(args.pairs) if args.pairs else DEFAULT_PAIRS
-    if args.systems:
-        wanted = {s.strip() for s in args.systems.split(",") if s.strip()}
-        missing = sorted({s for p in pairs for s in p} - wanted)
+    wanted = {s.strip() for s in args.systems.split(",") if s.strip()} if args.systems else None
+    if args.pairs:
+        pairs = parse_pairs(args.pairs)
+        missing = sorted({s for p in pairs for s in p} - wanted) if wanted is not None else []
         if missing:
             raise VsynthError(f"the pairs use {', '.join(missing)}, which --systems does not list")
+    else:   # the default pairs, or those of them whose two systems --systems lists
+        pairs = [p for p in DEFAULT_PAIRS if wanted is None or set(p) <= wanted]
+        if not pairs:
+            raise VsynthError("none of the default pairs has both systems in --systems; give --pairs A:B,...")
     study = prepare(load_corpus(args.corpus), pairs, args.output, args.preset, args.sentences, args.per_pair,
                     args.seed)
     print(f"study in {args.output}: {len(study.pairs)} pairs, {len(study.sentences)} sentences, "
@@ -550,7 +554,8 @@ def build_parser() -> argparse.ArgumentParser:
     ls = sub.add_parser("listen", help="the preference test: prepare a study, serve it, analyse it")
     lsub = ls.add_subparsers(dest="listen_command", required=True)
     lp = lsub.add_parser("prepare", help="render the systems' animations of test sentences into a study")
-    lp.add_argument("--systems", help="systems in the study (checked against --pairs), e.g. ORIG,HMM_PH,LSTM_PH_DV")
+    lp.add_argument("--systems", help="systems in the study, e.g. ORIG,HMM_PH,LSTM_PH_DV: checked against --pairs, "
+                                      "or without --pairs, the default pairs of these systems")
     lp.add_argument("--pairs", help="A:B,C:D,... (default: the eight pairs of the paper's Table 8)")
     lp.add_argument("--corpus", default="builtin")
     lp.add_argument("--preset", default="fast", choices=["fast", "paper"])

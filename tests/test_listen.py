@@ -1,5 +1,6 @@
 """The preference test: statistics, the study design, the web application, a real browser, load and faults."""
 
+import http.client
 import http.cookiejar
 import json
 import os
@@ -281,13 +282,16 @@ class Participant(threading.Thread):
             req = urllib.request.Request(self.base + path, data=data, method=method,
                                          headers={"Content-Type": "application/json"})
             try:
-                with self.opener.open(req, timeout=10) as r:
-                    return r.status, json.loads(r.read())
-            except urllib.error.HTTPError as e:
-                with e:
-                    return e.code, json.loads(e.read() or b"{}")
-            except (urllib.error.URLError, ConnectionError, TimeoutError, OSError):
-                self.retries += 1          # the server is down: try again, as the page does
+                try:
+                    with self.opener.open(req, timeout=60) as r:
+                        return r.status, json.loads(r.read())
+                except urllib.error.HTTPError as e:
+                    with e:
+                        return e.code, json.loads(e.read() or b"{}")
+            except (urllib.error.URLError, http.client.HTTPException, OSError, ValueError):
+                # the server is down, or was killed in the middle of a reply (a cut status line or body):
+                # try again, as the page does
+                self.retries += 1
                 time.sleep(0.1)
 
     def run(self):
@@ -341,7 +345,9 @@ def test_fifty_participants_with_a_server_crash(study, capsys):
         rows = c.execute("SELECT participant, idx, chosen_side FROM judgments").fetchall()
         distinct = c.execute("SELECT COUNT(DISTINCT participant || '/' || idx) FROM judgments").fetchone()[0]
         tokens = c.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
-    assert tokens == 50
+    # a start whose reply is lost (server killed, or slow) is retried and leaves a participant without answers,
+    # as a participant who closes the page would; it holds no judgment, so none is lost or doubled by it
+    assert tokens >= 50 and len({pid for pid, _, _ in rows}) == 50, (tokens, len({pid for pid, _, _ in rows}))
     assert len(rows) == 50 * 32 and distinct == len(rows)           # 0 lost, 0 duplicated
     stored = {}
     for pid, idx, side in rows:
@@ -375,3 +381,7 @@ def test_prepare_renders_a_study(small_corpus, tmp_path, monkeypatch):
     assert main(["listen", "prepare", "--pairs", "ORIG:NOPE", "--corpus", str(small_corpus.root),
                  "-o", str(tmp_path / "x")]) == 2
     assert main(["listen", "prepare", "--systems", "ORIG", "--pairs", "ORIG:DNN_PH", "-o", str(tmp_path / "x")]) == 2
+    assert main(["listen", "prepare", "--systems", "ORIG,DNN_PH", "-o", str(tmp_path / "x")]) == 2   # no default pair
+    assert main(["listen", "prepare", "--systems", "ORIG,DNN_PH_DV", "--corpus", str(small_corpus.root),
+                 "--sentences", "2", "--per-pair", "1", "-o", str(tmp_path / "y")]) == 0
+    assert Study.load(tmp_path / "y").pairs == [("ORIG", "DNN_PH_DV")]
