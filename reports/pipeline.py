@@ -260,12 +260,17 @@ class TrainedSystem:
 
         self.aam.check_corpus(corpus)
         ids = corpus.split(split)
-        refs = corpus_tracks(corpus, self.aam, ids, log)
-        utts = corpus.utterances(split)
+        tracks = corpus_tracks(corpus, self.aam, ids, log)
+        refs = [tracks[u] for u in ids]
+        return evaluate(refs, self.predict_corpus(corpus.utterances(split), refs), ids=ids)
+
+    def predict_corpus(self, utterances, reference_tracks) -> list[np.ndarray]:
+        """Tracks of corpus utterances: a system on dynamic visemes is given the DV labels of the utterances'
+        reference (real video) tracks, as the paper's DV systems are; other systems ignore the references."""
+        utterances = list(utterances)
         if self.needs_dvs:
-            utts = label_dvs(self.dvs, utts, [refs[u] for u in ids])
-        preds = self.predict(utts)
-        return evaluate([refs[u] for u in ids], preds, ids=ids)
+            utterances = label_dvs(self.dvs, utterances, reference_tracks)
+        return self.predict(utterances)
 
     def say(self, text: str, out, scale: float = 2.0, audio=None, utterance=None) -> dict:
         """Text (or a given timed utterance) -> rendered lower face mp4; returns timing figures."""

@@ -202,16 +202,14 @@ class Report:
         return written
 
     def _tracks(self, uid, names) -> dict[str, np.ndarray]:
-        from .pipeline import corpus_tracks, label_dvs
+        from .pipeline import corpus_tracks
 
         aam = self.system("DNN_PH").aam
         ref = corpus_tracks(self.corpus, aam, [uid], self.log)[uid]
         out = {"ORIG": ref}
         utt = self.corpus.utterance(uid)
         for n in names:
-            s = self.system(n)
-            u = label_dvs(s.dvs, [utt], [ref])[0] if s.needs_dvs else utt
-            out[n] = s.predict([u])[0]
+            out[n] = self.system(n).predict_corpus([utt], [ref])[0]
         return out
 
 

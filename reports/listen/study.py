@@ -134,7 +134,7 @@ def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per
     """Render every system of ``pairs`` on ``n_sentences`` test sentences of ``corpus`` (with the corpus's
     audio where it has some) into a study folder. Systems come from the report's model cache (trained there
     if missing)."""
-    from reports.pipeline import corpus_tracks, label_dvs
+    from reports.pipeline import corpus_tracks
     from reports.report import Report
     from reports.systems import SYSTEMS
 
@@ -162,9 +162,7 @@ def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per
             if s == "ORIG":
                 track = refs[u]
             else:
-                sysobj = trained[s]
-                x = label_dvs(sysobj.dvs, [utt], [refs[u]])[0] if sysobj.needs_dvs else utt
-                track = sysobj.predict([x])[0]
+                track = trained[s].predict_corpus([utt], [refs[u]])[0]
             key = stimulus_key(salt, s, u)
             path = out / "stimuli" / f"{key}.mp4"
             aam.write_video(track, path, corpus.info.fps, scale=scale, audio=audio)
