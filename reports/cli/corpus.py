@@ -52,8 +52,9 @@ def cmd_corpus_import_grid(args) -> int:
                                  skip_bad=not args.strict, limit=args.limit)
     print(f"imported {report['imported']} clips, excluded {report['excluded']}, phone timing by fallback in "
           f"{report['fallback']}, in {report['seconds']} s (details: {args.out}/import_log.json)")
-    print(f"aligner word-boundary error vs GRID: first word start median {report['first_word_start_error_ms']['median']} ms"
-          f" / p95 {report['first_word_start_error_ms']['p95']} ms; other boundaries median "
+    first = report['first_word_start_error_ms']
+    print(f"aligner word-boundary error vs GRID: first word start median {first['median']} ms"
+          f" / p95 {first['p95']} ms; other boundaries median "
           f"{report['other_boundary_error_ms']['median']} ms / p95 {report['other_boundary_error_ms']['p95']} ms")
     return 0
 
