@@ -161,3 +161,20 @@ def test_device_choice_reaches_the_mappers_and_bad_devices_are_refused(small_cor
         assert "no CUDA" in capsys.readouterr().err and not (tmp_path / "g").exists()
     assert main(["report", "--device", "tpu", "--out", str(tmp_path / "r")]) == 2
     assert "device must be" in capsys.readouterr().err
+
+
+def test_train_set_overrides_the_model_step_and_refuses_unknown_parameters(small_corpus, tmp_path, capsys):
+    out = tmp_path / "m"
+    args = ["train", "DNN_PH", "--corpus", str(small_corpus.root), "-o", str(out)]
+    sets = [x for k, v in TINY.items() for x in ("--set", f"{k}={v}")]
+    assert main(args + sets + ["--set", "patience=none"]) == 0
+    info = json.loads((out / "system.json").read_text())
+    assert info["overrides"] == {**TINY, "patience": None}
+    model = TrainedSystem.load(out).model.named_steps["model"]
+    assert (model.hidden, model.n_layers, model.max_epochs) == (16, 1, 2)
+    assert main(args[:-1] + [str(tmp_path / "bad"), "--set", "epochs=2"]) == 2
+    err = capsys.readouterr().err
+    assert "epochs is not a parameter of DNN_PH's DNNRegressor" in err and "max_epochs" in err
+    assert not (tmp_path / "bad").exists()
+    assert main(args[:-1] + [str(tmp_path / "bad"), "--set", "max_epochs"]) == 2
+    assert "PARAM=VALUE" in capsys.readouterr().err

@@ -16,9 +16,35 @@ def cmd_train(args) -> int:
     from reports.cli.experiments import _device
 
     device = _device(args.device)         # refused before anything is written
+    overrides = _overrides(args.system, args.preset, args.set or [])
     writable(args.output / "system.json")
-    train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output, device=device)
+    train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output, device=device, **overrides)
     return 0
+
+
+def _overrides(system: str, preset: str, items: list[str]) -> dict:
+    """``--set PARAM=VALUE`` items as parameters of the system's model step (of both stages of a _PRED
+    system), checked against the estimator now, before any training."""
+    from reports.cli.experiments import _number
+    from reports.systems import estimator
+
+    overrides = {}
+    for item in items:
+        k, sep, v = item.partition("=")
+        if not sep or not k.strip() or not v.strip():
+            raise VsynthError(f"--set takes PARAM=VALUE (e.g. max_epochs=20), got {item!r}")
+        v = _number(v)
+        overrides[k.strip()] = {"true": True, "false": False, "none": None}.get(v.lower(), v) \
+            if isinstance(v, str) else v
+    try:
+        estimator(system, preset, **overrides)
+    except TypeError as e:
+        model = estimator(system, preset)
+        step = getattr(model, "second", model)
+        step = step.steps[-1][1] if hasattr(step, "steps") else step
+        raise VsynthError(f"--set: {', '.join(overrides)} is not a parameter of {system}'s "
+                          f"{type(step).__name__}; its parameters: {', '.join(sorted(step.get_params()))}") from e
+    return overrides
 
 
 def _system_names():
@@ -107,6 +133,9 @@ def add_parsers(sub) -> None:
     t.add_argument("-o", "--output", required=True, type=Path, help="model folder")
     t.add_argument("--device", default="auto", help="where the DNN/LSTM mappers train: auto (CUDA, then MPS, "
                    "then the CPU), cpu, cuda, cuda:N, mps")
+    t.add_argument("--set", action="append", metavar="PARAM=VALUE",
+                   help="a parameter of the system's model step, e.g. max_epochs=20 or patience=5 (repeatable; "
+                   "recorded in system.json)")
     t.set_defaults(func=cmd_train)
     ev = sub.add_parser("evaluate", help="Corr / NRMSE / GV of a trained system on a corpus split")
     ev.add_argument("model")
