@@ -107,8 +107,8 @@ def synthesise(text: str, voice: str = "en-us"):
             e = ev[k]
             t = e.audio_position / 1000.0
             if e.type == _EVENT_WORD:
-                a = max(e.text_position - 1, 0)
-                events.append(("word", t, raw[a:a + e.length].decode("utf-8", "replace")))
+                a = max(e.text_position - 1, 0)              # counted in characters, from 1
+                events.append(("word", t, text[a:a + e.length].strip() or "word"))
             elif e.type == _EVENT_PHONEME:
                 events.append(("phoneme", t, e.id.string.decode("utf-8", "replace")))
             k += 1

@@ -261,14 +261,20 @@ def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None
             raise LipSyncError(f"the .dat frame rate must be between 24 and 100 fps (Moho's), got {dat_fps:g}")
         names = {"A": "MBP", "B": "etc", "C": "E", "D": "AI", "E": "O", "F": "U", "G": "FV", "H": "L", "X": "rest"}
         name = (lambda s: names[s]) if preston_blair else (lambda s: s)
-        lines, last = ["MohoSwitch1"], 0
+        # each cue from the Moho frame its start falls in; where two cues fall in one frame the later one
+        # is shown (the earlier would get no frame), except after a closure, which keeps its frame
+        rows: list[list] = []
         for a, _, s in cue_list:
             frame = 1 + int(dat_fps * a + 1e-9)
-            if frame != last:
-                lines.append(f"{frame} {name(s)}")
-                last = frame
-        end = 1 + int(dat_fps * duration + 1e-9)
-        lines.append(f"{end + 1 if end == last else end} {name('X')}")
+            while rows and frame <= rows[-1][0]:
+                if rows[-1][1] in "AG" and s not in "AG":
+                    frame = rows[-1][0] + 1
+                else:
+                    rows.pop()
+            if not rows or rows[-1][1] != s:
+                rows.append([frame, s])
+        end = max(1 + int(dat_fps * duration + 1e-9), rows[-1][0] + 1)
+        lines = ["MohoSwitch1"] + [f"{f} {name(s)}" for f, s in rows] + [f"{end} {name('X')}"]
         return "\n".join(lines) + "\n"
     raise LipSyncError(f"unknown cue format {fmt!r}; use tsv, json, xml or dat")
 

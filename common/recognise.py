@@ -77,6 +77,7 @@ def utterance_from_phones(segments, fps: float, id: str = "audio", text: str = "
     from .labels import utterance_from_times
     from .phones import is_vowel
 
+    segments = _fit_frames(list(segments), int(np.ceil(segments[-1][2] * fps)))
     phones, words, run = [], [], []
     for k, (p, a, b) in enumerate(segments):
         if p == "sil":
@@ -90,3 +91,23 @@ def utterance_from_phones(segments, fps: float, id: str = "audio", text: str = "
             run = []
     n_frames = int(np.ceil(segments[-1][2] * fps))
     return utterance_from_times(id, fps, phones, words, id, text=text, n_frames=n_frames, balanced=True)
+
+
+def _fit_frames(segments: list, n_frames: int) -> list:
+    """At most ``n_frames`` segments, so that each can get a frame: while there are more (very fast or noisy
+    speech, recognised as a run of 10-30 ms phones), the shortest is merged into its shorter neighbour, and
+    the merged segment keeps the label of the longer of the two."""
+    segments = [tuple(x) for x in segments]
+    while len(segments) > max(n_frames, 1):
+        lengths = [b - a for _, a, b in segments]
+        k = int(np.argmin(lengths))
+        if k == 0:
+            j = 1
+        elif k == len(segments) - 1:
+            j = k - 1
+        else:
+            j = k - 1 if lengths[k - 1] <= lengths[k + 1] else k + 1
+        lo, hi = min(k, j), max(k, j)
+        label = segments[j][0] if lengths[j] >= lengths[k] else segments[k][0]
+        segments[lo:hi + 1] = [(label, segments[lo][1], segments[hi][2])]
+    return segments

@@ -75,9 +75,14 @@ def time_speech(samples, fps: float, text: str | None, where: str):
             return utterance_from_audio(samples, text, fps, id=Path(where).stem)
         except AlignmentError as exc:
             raise VsynthError(f"{where}: the transcript does not match the recording ({exc})") from None
+        except VsynthError as exc:                       # e.g. a transcript with nothing speakable
+            raise VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}") from None
     from common.recognise import recognise_phones, utterance_from_phones
 
-    utt = utterance_from_phones(recognise_phones(samples, where), fps, id=Path(where).stem)
+    try:
+        utt = utterance_from_phones(recognise_phones(samples, where), fps, id=Path(where).stem)
+    except VsynthError as exc:
+        raise VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}") from None
     return utt, "phone recognition (no transcript)"
 
 
@@ -126,13 +131,26 @@ def _init(model_dir):
     _worker["system"] = TrainedSystem.load(model_dir)
 
 
+def _transcript(path) -> str | None:
+    """The text of a transcript file (None if there is none), refused with its name if it cannot be read."""
+    if path is None or not Path(path).is_file():
+        return None
+    try:
+        return Path(path).read_text(encoding="utf-8").strip()
+    except UnicodeDecodeError as exc:
+        raise VsynthError(f"{path}: the transcript is not UTF-8 text (byte {exc.start})") from None
+
+
 def process(path, out_path, text, opts: Options, system=None) -> dict:
-    """One recording -> one output file; returns what was done (or raises :class:`VsynthError`)."""
+    """One recording -> one output file; returns what was done (or raises :class:`VsynthError`). ``text``
+    is the transcript, or a :class:`~pathlib.Path` of one (read here, so a bad one fails only this file)."""
     from common.files import atomic_write_text
 
     system = system or _worker["system"]
     where = str(path)
     t0 = time.perf_counter()
+    if isinstance(text, Path):
+        text = _transcript(text)
     samples, notes = read_speech(path, where)
     utt, how = time_speech(samples, system.fps, text, where)
     track = system.predict([utt])[0]
@@ -149,6 +167,8 @@ def _safe(args):
         return {"file": str(path), "error": str(exc)}
     except OSError as exc:
         return {"file": str(path), "error": f"{path}: {exc.strerror or exc}"}
+    except Exception as exc:      # one file's failure must not stop the batch: reported, the others go on
+        return {"file": str(path), "error": f"{path}: failed ({type(exc).__name__}: {exc})"}
 
 
 def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, progress: bool = True):
@@ -164,14 +184,17 @@ def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, prog
     if not paths:
         raise VsynthError("give at least one recording to lip-sync")
     out = Path(out)
+    if text_dir is not None and not Path(text_dir).is_dir():
+        raise VsynthError(f"--text-dir {text_dir}: no such folder")
     single = len(paths) == 1 and out.suffix.lower() == FORMATS[opts.fmt]
-    tasks = []
+    tasks, seen = [], {}
     for p in paths:
-        text = None
-        if text_dir is not None:
-            t = Path(text_dir) / f"{p.stem}.txt"
-            text = t.read_text().strip() if t.is_file() else None
         target = out if single else out / (p.stem + FORMATS[opts.fmt])
+        if target in seen:
+            raise VsynthError(f"{seen[target]} and {p} would both be written to {target} (outputs and "
+                              f"transcripts are named by the file's stem): lip-sync them into different folders")
+        seen[target] = p
+        text = None if text_dir is None else Path(text_dir) / f"{p.stem}.txt"
         tasks.append((p, target, text, opts))
     from tqdm import tqdm
 

@@ -43,6 +43,9 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
     log(f"training {system} (preset {preset}) on {len(X)} utterances: {describe(system)} ...")
     est.fit(X, y)
     seconds = time.perf_counter() - t0
+    # where it trained is recorded below, not kept in the model: a loaded model predicts where it is loaded
+    # (a DNN with NumPy when torch is not imported)
+    est.set_params(**{k: "auto" for k in est.get_params() if k.endswith("device")})
     info = {"format": FORMAT, "format_version": FORMAT_VERSION, "system": system, "preset": preset,
             "corpus": corpus.info.name, "corpus_path": str(corpus.root), "fps": corpus.info.fps,
             "train_utterances": len(X), "train_seconds": round(seconds, 1), "overrides": overrides,

@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from reports.cli import main
 
 
@@ -16,6 +18,13 @@ def test_frontend_json_and_textgrid(capsys, tmp_path):
     out = tmp_path / "x.TextGrid"
     assert main(["frontend", "Hello, world.", "--format", "textgrid", "-o", str(out)]) == 0
     assert out.read_text().startswith('File type = "ooTextFile"')
+
+
+@pytest.mark.parametrize("fps", ["0", "-25", "nan"])
+def test_frontend_refuses_a_frame_rate_that_is_not_positive(fps, capsys):
+    with pytest.raises(SystemExit):
+        main(["frontend", "hi", "--fps", fps])
+    assert "--fps must be positive" in capsys.readouterr().err
 
 
 def test_frontend_error_is_one_line(capsys):

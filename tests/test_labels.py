@@ -217,6 +217,21 @@ def test_balanced_snapping_is_the_best_possible(durations, fps):
     assert err <= _best_snapping_error(x, int(bal[0]), int(bal[-1])) + 2e-3
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(0.001, 0.12), min_size=2, max_size=12), st.floats(20, 60), st.integers(-2, 2))
+def test_snapping_keeps_the_end_at_n_frames(durations, fps, extra):
+    """With ``n_frames`` the last boundary is exactly it, however short the last intervals are (a final
+    pause shorter than a frame used to push the end one frame past the audio)."""
+    t = np.concatenate([[0.0], np.cumsum(durations)])
+    n_frames = int(np.rint(t[-1] * fps)) + extra
+    if n_frames < len(durations):
+        return
+    for balanced in (False, True):
+        f = to_frames(t, fps, n_frames, balanced=balanced)
+        assert f[-1] == n_frames and np.all(np.diff(f) >= 1) and f[0] == np.rint(t[0] * fps)
+    assert list(to_frames([0, 0.95, 1.0], 10, 9)) == [0, 8, 9]
+
+
 def test_balanced_snapping_of_a_run_of_short_phones():
     # five 10 ms phones after 200 ms: pushing starts the last one 3.7 frames late, balancing errs 1.7 both ways
     t = [0, 0.2, 0.21, 0.22, 0.23, 0.24, 0.25, 0.6]

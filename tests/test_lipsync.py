@@ -68,7 +68,7 @@ def test_formats_parse_back_and_keep_the_cue_times(fmt):
     text = ls.export_cues(c, fmt, sound_file="hi.wav", duration=1.0)
     back = ls.read_cues(text, fmt)
     tol = 1 / 24 + 1e-9 if fmt == "dat" else 0.011
-    assert [s for *_, s in back] == [s for *_, s in c][: len(back)]
+    assert [s for *_, s in back] == [s for *_, s in c]
     assert all(abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol for a, b in zip(back, c))
     if fmt == "tsv":      # Rhubarb's layout: "start<TAB>shape" lines, the last at the end with X
         lines = text.splitlines()
@@ -90,6 +90,16 @@ def test_formats_parse_back_and_keep_the_cue_times(fmt):
         assert "MBP" in blair and "AI" in blair and "rest" in blair
     with pytest.raises(ls.LipSyncError, match="between 24 and 100"):
         ls.export_cues(c, "dat", dat_fps=12)
+
+
+def test_dat_cues_in_one_moho_frame_keep_the_later_shape_and_closures():
+    # a 40 ms closure and the wide-open vowel after it start in the same 24 fps frame: the closure keeps
+    # that frame and the vowel follows (it used to be dropped, leaving the mouth closed through it)
+    c = [(0.0, 0.5, "X"), (0.5, 0.54, "A"), (0.54, 1.2, "D"), (1.2, 1.5, "X")]
+    assert ls.export_cues(c, "dat", duration=1.5).split("\n")[1:-1] == ["1 X", "13 A", "14 D", "29 X", "37 X"]
+    # two open shapes in one frame: the later one is shown
+    c = [(0.0, 0.5, "X"), (0.5, 0.52, "C"), (0.52, 1.2, "D"), (1.2, 1.5, "X")]
+    assert [s for *_, s in ls.read_cues(ls.export_cues(c, "dat", duration=1.5), "dat")] == ["X", "D", "X"]
 
 
 def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
@@ -117,6 +127,15 @@ def test_recognised_phones_time_an_utterance(grid_dir):
     assert sum(p != "sil" for p, _, _ in segs) >= 8
     utt = utterance_from_phones(segs, 25.0, id="bbaf2n")
     assert utt.n_frames == int(np.ceil(len(samples) / 16000 * 25)) and len(utt.words) >= 1
+
+
+def test_recognised_runs_of_very_short_phones_still_get_a_frame_each():
+    # 34 recognised segments of 10-30 ms in one second: more than its 25 frames; the shortest are merged
+    from common.recognise import utterance_from_phones
+
+    segs = [("sil", 0.0, 0.03)] + [("aa" if i % 2 else "m", 0.03 * i, 0.03 * (i + 1)) for i in range(1, 33)]
+    utt = utterance_from_phones(segs + [("sil", 0.99, 1.0)], 25.0)
+    assert utt.n_frames == 25 and len(utt.phones) == 25 and all(p.n_frames == 1 for p in utt.phones)
 
 
 def test_recognition_refuses_silence():
@@ -160,6 +179,13 @@ def test_espeak_timing_for_twenty_sentences(has_espeak):
         assert len(starts) == len(heard), text
         assert np.all(np.abs(starts - heard) <= 1 / fps), text
         assert abs(len(audio) / 16000 - utt.duration) < 1 / fps and len(utt.words) >= 1
+
+
+def test_espeak_words_of_text_beyond_ascii(has_espeak):
+    """espeak-ng counts text positions in characters: words after an accented letter keep their own text
+    (slicing the UTF-8 bytes shifted every later word and could lose one)."""
+    utt, _ = espeak.utterance("café naïve dog", 29.97)
+    assert [w.label for w in utt.words] == ["café", "naïve", "dog"]
 
 
 @pytest.fixture(scope="module")
@@ -215,3 +241,19 @@ def test_bad_recordings(model, tmp_path):
     write_wav(tmp_path / "loud.wav", loud, 44100)
     _, notes = read_speech(tmp_path / "loud.wav")
     assert any("resampled from 44100 Hz" in n for n in notes) and any("clipped" in n for n in notes)
+    from reports.lipsync import Options, run
+
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    for d in ("a", "b"):
+        write_wav(tmp_path / d / "x.wav", loud, 44100)
+    with pytest.raises(VsynthError, match="would both be written to"):
+        run([tmp_path / "a" / "x.wav", tmp_path / "b" / "x.wav"], model, tmp_path / "o", Options("tsv"),
+            progress=False)
+    with pytest.raises(VsynthError, match="--text-dir .*: no such folder"):
+        run([tmp_path / "a" / "x.wav"], model, tmp_path / "o", Options("tsv"), text_dir=tmp_path / "none",
+            progress=False)
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "x.txt").write_bytes(b"\xff\xfe bad")
+    res = run([tmp_path / "a" / "x.wav"], model, tmp_path / "o", Options("tsv"), text_dir=tmp_path / "t",
+              progress=False)
+    assert "x.txt: the transcript is not UTF-8 text" in res[0]["error"]

@@ -155,7 +155,7 @@ def test_device_choice_reaches_the_mappers_and_bad_devices_are_refused(small_cor
     assert "device" not in estimator("HMM_PH", device="cpu").named_steps["model"].get_params()
     out = train("DNN_PH", small_corpus, "fast", tmp_path / "m", device="cpu", **QUIET, **TINY)
     info = json.loads((out / "system.json").read_text())
-    assert info["device"] == "cpu" and TrainedSystem.load(out).model.named_steps["model"].device == "cpu"
+    assert info["device"] == "cpu" and TrainedSystem.load(out).model.named_steps["model"].device == "auto"
     if not torch.cuda.is_available():
         assert main(["train", "DNN_PH", "--device", "cuda", "-o", str(tmp_path / "g")]) == 2
         assert "no CUDA" in capsys.readouterr().err and not (tmp_path / "g").exists()
@@ -178,3 +178,5 @@ def test_train_set_overrides_the_model_step_and_refuses_unknown_parameters(small
     assert not (tmp_path / "bad").exists()
     assert main(args[:-1] + [str(tmp_path / "bad"), "--set", "max_epochs"]) == 2
     assert "PARAM=VALUE" in capsys.readouterr().err
+    assert main(args[:-1] + [str(tmp_path / "bad"), "--set", "device=cpu"]) == 2
+    assert "--set device: use --device" in capsys.readouterr().err and not (tmp_path / "bad").exists()

@@ -80,8 +80,9 @@ def to_frames(times, fps: float, n_frames: int | None = None, what: str = "inter
     if np.all(np.diff(f) >= 1):
         return f
     rounded = f.copy()
-    # forward pass: at least one frame each; backward pass: do not run past the end
-    for i in range(1, n + 1):
+    # forward pass: at least one frame each (the end stays where n_frames puts it); backward pass: do not
+    # run past the end
+    for i in range(1, n + 1 if n_frames is None else n):
         f[i] = max(f[i], f[i - 1] + 1)
     for i in range(n - 1, -1, -1):
         f[i] = min(f[i], f[i + 1] - 1)

@@ -53,7 +53,8 @@ def _from_library(exc: BaseException) -> str | None:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if (getattr(args, "fps", None) or 1) <= 0:
+    fps = getattr(args, "fps", None)
+    if fps is not None and not fps > 0:                  # zero, negative or NaN
         parser.error(f"--fps must be positive, got {args.fps}")
     old = warnings.showwarning
     warnings.showwarning = _show_warning

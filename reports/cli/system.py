@@ -28,22 +28,23 @@ def _overrides(system: str, preset: str, items: list[str]) -> dict:
     from reports.cli.experiments import _number
     from reports.systems import estimator
 
+    model = estimator(system, preset)
+    steps = [model.first, model.second] if hasattr(model, "second") else [model]
+    params = set.intersection(*(set(m.steps[-1][1].get_params()) for m in steps))
+    kind = type(steps[-1].steps[-1][1]).__name__
+    flags = {"device": "--device", "preset": "--preset", "checkpoint_dir": "-o (checkpoints go inside it)"}
     overrides = {}
     for item in items:
-        k, sep, v = item.partition("=")
-        if not sep or not k.strip() or not v.strip():
+        k, sep, v = (x.strip() for x in item.partition("="))
+        if not sep or not k or not v:
             raise VsynthError(f"--set takes PARAM=VALUE (e.g. max_epochs=20), got {item!r}")
+        if k in flags:
+            raise VsynthError(f"--set {k}: use {flags[k]}")
+        if k not in params:
+            raise VsynthError(f"--set: {k} is not a parameter of {system}'s {kind}; its parameters: "
+                              f"{', '.join(sorted(params - set(flags)))}")
         v = _number(v)
-        overrides[k.strip()] = {"true": True, "false": False, "none": None}.get(v.lower(), v) \
-            if isinstance(v, str) else v
-    try:
-        estimator(system, preset, **overrides)
-    except TypeError as e:
-        model = estimator(system, preset)
-        step = getattr(model, "second", model)
-        step = step.steps[-1][1] if hasattr(step, "steps") else step
-        raise VsynthError(f"--set: {', '.join(overrides)} is not a parameter of {system}'s "
-                          f"{type(step).__name__}; its parameters: {', '.join(sorted(step.get_params()))}") from e
+        overrides[k] = {"true": True, "false": False, "none": None}.get(v.lower(), v) if isinstance(v, str) else v
     return overrides
 
 
