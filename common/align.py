@@ -64,7 +64,9 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: 
         raise AlignmentError(f"{where}: audio is silent (peak amplitude {np.abs(x).max()})")
     if not words:
         raise AlignmentError(f"{where}: no words to align")
-    dec = Decoder(samprate=RATE, bestpath=False, loglevel="FATAL")
+    # no language model or dictionary: the words to align are added below (loading the defaults took 0.28 s,
+    # most of the time of aligning a 3 s clip; the alignments are identical)
+    dec = Decoder(samprate=RATE, bestpath=False, loglevel="FATAL", lm=None, dict=None)
     names = []
     for k, (word, phones) in enumerate(words):
         name = f"vsw{k}"

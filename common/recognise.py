@@ -49,7 +49,8 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
         raise RecognitionError(f"{where}: no speech was recognised: the audio is silent")
     model = _model_dir()
     dec = Decoder(hmm=os.path.join(model, "en-us"), allphone=os.path.join(model, "en-us-phone.lm.bin"),
-                  samprate=RATE, lw=2.0, beam=1e-20, pbeam=1e-20, loglevel="FATAL")
+                  samprate=RATE, lw=2.0, beam=1e-20, pbeam=1e-20, loglevel="FATAL",
+                  dict=None)        # the phone search needs no word dictionary (loading it took 0.1 s a clip)
     dec.start_utt()
     dec.process_raw(x.tobytes(), full_utt=True)
     dec.end_utt()
