@@ -58,6 +58,10 @@ from .phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
 from .visemes import phones_spanned, static_viseme_tier
 
 UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
+UNIT_VERSIONS = {"ph": 1, "sv": 2, "dv": 1}
+"""What each unit type's units are, versioned: raised when a change makes models of that type stale (cached
+models are keyed by it, see :func:`reports.report.model_key`). sv 2: one static viseme per phone (1 merged
+neighbouring phones of one viseme class)."""
 GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "syllable", "word", "phrase",
           "utterance")
 SHARED = ("word", "phrase", "utterance")

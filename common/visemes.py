@@ -45,15 +45,10 @@ from .persist import Persistent
 
 
 def static_viseme_tier(utt, viseme_map) -> tuple[Interval, ...]:
-    """Static visemes of an utterance's phones, consecutive equal visemes merged into one interval."""
-    out: list[Interval] = []
-    for p in utt.phones:
-        v = viseme_map(p.label)
-        if out and out[-1].label == v:
-            out[-1] = Interval(v, out[-1].start, p.end)
-        else:
-            out.append(Interval(v, p.start, p.end))
-    return tuple(out)
+    """Static visemes of an utterance's phones: one unit per phone, its viseme class, so neighbouring phones
+    of one class stay two units (the paper, Section 4.1.2: for static visemes the number of phonemes in the
+    viseme "is always 1")."""
+    return tuple(Interval(viseme_map(p.label), p.start, p.end) for p in utt.phones)
 
 
 def phones_spanned(utt, starts, ends) -> np.ndarray:

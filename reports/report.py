@@ -78,6 +78,7 @@ def model_key(name: str, preset: str, corpus, overrides: dict) -> str:
     """Hash of what a system's model depends on; ``overrides`` maps estimator class names to parameters."""
     from common.aam.model import FORMAT_VERSION as AAM_FORMAT
     from common.corpus.cache import corpus_key
+    from common.features import UNIT_VERSIONS
 
     s = spec(name)
     if "stages" in s:
@@ -85,6 +86,10 @@ def model_key(name: str, preset: str, corpus, overrides: dict) -> str:
         ov = {}
     else:
         body = {"features": s["features"], "model": s["model"]}
+        # a unit type's version beyond the first enters the key, so its models are retrained and the others kept
+        versions = {u: UNIT_VERSIONS[u] for u in s["features"].get("units", "ph").split("+") if UNIT_VERSIONS[u] > 1}
+        if versions:
+            body["unit_versions"] = versions
         ov = overrides.get(s["model"][0], {})
     h = hashlib.sha256(json.dumps({"format": FORMAT, "system": body, "preset": preset, "overrides": ov,
                                    "corpus": corpus_key(corpus), "aam": AAM_FORMAT}, sort_keys=True,

@@ -81,10 +81,12 @@ def test_too_few_gestures():
         DynamicVisemes().fit([np.zeros((30, 10)) + np.arange(30)[:, None] ** 2])
 
 
-def test_static_visemes_merge_equal_neighbours():
+def test_static_visemes_are_one_unit_per_phoneme():
+    # the paper's "number of phonemes in viseme" is always 1 for static visemes: the /m/ and /p/ of
+    # "maps" are one viseme class but two units
     from common.frontend import FrontEnd
     utt = FrontEnd()("Bob made maps")
     tier = static_viseme_tier(utt, DEFAULT_VISEME_MAP)
-    assert tier[0].start == 0 and tier[-1].end == utt.n_frames
-    assert all(a.label != b.label for a, b in zip(tier, tier[1:]))
-    assert len(tier) < len(utt.phones)
+    assert [(v.start, v.end) for v in tier] == [(p.start, p.end) for p in utt.phones]
+    assert [v.label for v in tier] == [DEFAULT_VISEME_MAP(p.label) for p in utt.phones]
+    assert any(a.label == b.label for a, b in zip(tier, tier[1:]))
