@@ -172,6 +172,16 @@ def test_render_and_side_by_side(small_aam, small_corpus):
     left, right = sbs[:, 30:80, 30:98].astype(float), sbs[:, 30:80, 158:226].astype(float)
     assert np.abs(left - right).mean() < 8
 
+    class Colour:                     # the same corpus as colour video: the gray model's pair stays gray
+        def __getattr__(self, name):
+            return getattr(small_corpus, name)
+
+        def frames(self, u):
+            return np.repeat(small_corpus.frames(u)[..., None], 3, -1)
+
+    grey = side_by_side(small_aam, Colour(), uid)       # a 4-D colour stack used to reach the gray pair as is
+    assert grey.shape == sbs.shape and np.abs(grey.astype(int) - sbs).max() <= 1     # luminance rounding
+
 
 def test_fitting_without_landmarks_recovers_a_displaced_start(small_aam, small_corpus):
     uid = small_corpus.split("train")[0]

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from .fitting import AAMFitter
-from .model import _gray
+from .render import _match_channels
 
 
 def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None, fit_utterances: int = 0) -> dict:
@@ -85,7 +85,6 @@ def side_by_side(aam, corpus, uid: str, background: str = "frame") -> np.ndarray
     v = aam.project(frames, lm, where=f"utterance {uid}")
     bg = {"frame": frames, "plate": None, "flat": "flat"}[background]
     rec = aam.render_frames(v, pose=aam.pose(lm), background=bg)
-    left = frames if (frames.ndim == 4) == aam.colour else (
-        _gray(frames) if frames.ndim == 4 else np.repeat(frames[..., None], 3, -1))
+    left = np.stack([_match_channels(f, aam.colour) for f in frames])
     pair = np.concatenate([np.asarray(left, dtype=np.uint8), rec], 2)
     return np.ascontiguousarray(pair[:, : pair.shape[1] // 2 * 2, : pair.shape[2] // 2 * 2])
