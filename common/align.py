@@ -1,7 +1,7 @@
 """Forced alignment of speech to a known word sequence with pocketsphinx.
 
 Why pocketsphinx: its PyPI wheel ships an English acoustic model, so phone-level alignment works offline with
-no model download; it aligns a 3 s clip in about 0.3 s on one core.
+no model download; it aligns a 3 s clip in about 0.1 s on one core.
 
 The caller gives each word's pronunciation (vsynth's own: CMUdict with stress, letter names for spelled
 letters); each word is added to a fresh decoder's dictionary under a unique name, so the phones that come

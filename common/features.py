@@ -219,6 +219,7 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         half = M // 2
         blocks, sizes, nums = [], [], []
         phone_idx = utt.phone_at_frame
+        anchor = None      # the frame whose syllable, word and phrase the shared levels describe
         for kind in self._kinds:
             inv = self.inventories_[kind]
             lookup = {lab: i for i, lab in enumerate(inv)}
@@ -229,6 +230,8 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
                 raise VsynthError(f"utterance {utt.id}: {kind} unit {exc.args[0]!r} is not in the inventory "
                                   f"the features were fitted on") from None
             fi = np.searchsorted(starts, t, side="right") - 1
+            if anchor is None:        # the first unit type's: the frame itself, or its viseme's middle frame
+                anchor = t if kind == "ph" else ((starts + ends - 1) // 2)[fi]
             if "context" in g:
                 for d in range(-half, half + 1):
                     blocks.append(ids[fi[np.clip(t + d, 0, n - 1)]])
@@ -258,7 +261,6 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
                 nums.append(count[fi][:, None])
         shared = [k for k in SHARED if k in g]
         if shared:
-            anchor = t if "ph" in self._kinds else self._viseme_anchor(utt, vmap)
             for name in shared:
                 for pos, count in _levels(utt, name):
                     blocks.append(pos[anchor])
@@ -269,12 +271,6 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         idx = (np.stack(blocks, 1) + offsets) if blocks else np.zeros((n, 0), np.int64)
         num = np.concatenate(nums, 1) if nums else np.zeros((n, 0), np.float32)
         return idx, num, int(np.sum(sizes)) if sizes else 0
-
-    def _viseme_anchor(self, utt, vmap) -> np.ndarray:
-        """For each frame, the middle frame of its viseme (of the first viseme type of ``units``)."""
-        _, starts, ends = _tier(utt, self._kinds[0], vmap)
-        fi = np.searchsorted(starts, np.arange(utt.n_frames), side="right") - 1
-        return ((starts + ends - 1) // 2)[fi]
 
     # --- persistence (common.persist) ---------------------------------------------------------------------
     def _get_state(self) -> dict:

@@ -66,11 +66,6 @@ def atomic_write_text(path, text: str) -> None:
         f.write(text)
 
 
-def atomic_write_bytes(path, data: bytes) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-
-
 @contextmanager
 def atomic_dir(path):
     """A temporary folder beside ``path`` to fill; it replaces ``path`` (folders 0755, files 0644) when the

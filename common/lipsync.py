@@ -175,14 +175,9 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
 def _runs_of(labels, value) -> np.ndarray:
     """For each position, the length of the run of ``value`` it is in (0 if it is not ``value``)."""
     out = np.zeros(len(labels), int)
-    k = 0
-    while k < len(labels):
-        j = k
-        while j < len(labels) and labels[j] == labels[k]:
-            j += 1
-        if labels[k] == value:
-            out[k:j] = j - k
-        k = j
+    for label, a, b in _runs(labels):
+        if label == value:
+            out[a:b] = b - a
     return out
 
 

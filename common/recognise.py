@@ -3,7 +3,7 @@
 Why phone recognition, not word decoding: the pocketsphinx wheel ships both a phonetic language model
 (``en-us-phone.lm.bin``) and a general English word model. Word decoding of a 3 s GRID clip took 3.4 s on
 one core (loading the word model dominates) and gave "been us to know" for "bin blue at f two now"; the
-phone recogniser took 0.36 s and what the mouth needs is phone classes and timing (a bilabial is closed
+phone recogniser takes 0.16 s and what the mouth needs is phone classes and timing (a bilabial is closed
 whatever the word), not words. So :func:`recognise_phones` runs pocketsphinx's ``allphone`` search and
 :func:`utterance_from_phones` turns the phones into a timed :class:`~common.labels.Utterance`: each run of
 phones between silences becomes one (unnamed) word, syllabified as usual; vowels get stress 1 (the
@@ -16,10 +16,9 @@ import os
 
 import numpy as np
 
+from .align import FRAME_S, RATE
 from .errors import VsynthError
 
-RATE = 16000
-FRAME_S = 0.01
 _NOISE = {"SIL", "+NSN+", "+SPN+", "+BREATH+", "+COUGH+", "+NOISE+", "+SMACK+", "+UH+", "+UM+"}
 
 
@@ -30,7 +29,7 @@ class RecognitionError(VsynthError):
 def _model_dir() -> str:
     import pocketsphinx
 
-    return os.path.join(os.path.dirname(pocketsphinx.__file__), "model", "en-us")
+    return pocketsphinx.get_model_path("en-us")
 
 
 def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[str, float, float]]:
@@ -78,7 +77,8 @@ def utterance_from_phones(segments, fps: float, id: str = "audio", text: str = "
     from .labels import utterance_from_times
     from .phones import is_vowel
 
-    segments = _fit_frames(list(segments), int(np.ceil(segments[-1][2] * fps)))
+    n_frames = int(np.ceil(segments[-1][2] * fps))
+    segments = _fit_frames(list(segments), n_frames)
     phones, words, run = [], [], []
     for k, (p, a, b) in enumerate(segments):
         if p == "sil":
@@ -90,7 +90,6 @@ def utterance_from_phones(segments, fps: float, id: str = "audio", text: str = "
         if run and (p == "sil" or k == len(segments) - 1):
             words.append((run[0][0], run[-1][1], f"w{len(words)}", None))
             run = []
-    n_frames = int(np.ceil(segments[-1][2] * fps))
     return utterance_from_times(id, fps, phones, words, id, text=text, n_frames=n_frames, balanced=True)
 
 

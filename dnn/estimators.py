@@ -80,7 +80,6 @@ PRESETS = {
                      momentum=0.9, batch_size=256, max_epochs=25, patience=4, init="torch"),
     },
 }
-FORMAT_VERSION = 1
 
 
 CUDA_HELP = ("install a CUDA build of torch, e.g. pip install torch==2.13.0 --index-url "
@@ -406,7 +405,6 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
     def _save_checkpoint(self, key, opt, epoch, best, bad, best_state):
         """Everything to resume exactly, as CPU tensors (so any machine can read it)."""
         path = self._ck_paths(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
         dev = self.device_
         state = {"epoch": epoch, "best": best, "bad": bad, "model": _to_cpu(self.module_.state_dict()),
                  "optimizer": _to_cpu(opt.state_dict()), "best_state": _to_cpu(best_state),

@@ -55,10 +55,11 @@ def read_speech(path, where=None):
         notes.append(f"resampled from {info['rate']} Hz, {info['channels']} channel(s) to 16 kHz mono")
     if len(samples) < 1600:
         raise VsynthError(f"{where}: {len(samples) / 16000:.2f} s of audio is too short")
-    peak = int(np.abs(samples.astype(np.int32)).max())
+    level = np.abs(samples.astype(np.int32))
+    peak = int(level.max())
     if peak < 300:
         raise VsynthError(f"{where}: the recording is silent (peak level {peak} of 32767)")
-    clipped = float(np.mean(np.abs(samples.astype(np.int32)) >= CLIP_LEVEL))
+    clipped = float(np.mean(level >= CLIP_LEVEL))
     if clipped > 0.001:
         notes.append(f"{100 * clipped:.1f}% of the samples are clipped: the mouth may open less than it should")
     return samples, notes
@@ -76,14 +77,19 @@ def time_speech(samples, fps: float, text: str | None, where: str):
         except AlignmentError as exc:
             raise VsynthError(f"{where}: the transcript does not match the recording ({exc})") from None
         except VsynthError as exc:                       # e.g. a transcript with nothing speakable
-            raise VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}") from None
+            raise _naming(exc, where) from None
     from common.recognise import recognise_phones, utterance_from_phones
 
     try:
         utt = utterance_from_phones(recognise_phones(samples, where), fps, id=Path(where).stem)
     except VsynthError as exc:
-        raise VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}") from None
+        raise _naming(exc, where) from None
     return utt, "phone recognition (no transcript)"
+
+
+def _naming(exc: VsynthError, where: str) -> VsynthError:
+    """``exc`` as an error that names the file ``where`` (once)."""
+    return VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}")
 
 
 def modelled_groups(aam) -> dict:
@@ -196,6 +202,8 @@ def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, prog
         seen[target] = p
         text = None if text_dir is None else Path(text_dir) / f"{p.stem}.txt"
         tasks.append((p, target, text, opts))
+    if not single:
+        out.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
 
     bar = tqdm(total=len(tasks), desc="lip-sync", unit="file", disable=not progress or None)

@@ -32,7 +32,7 @@ def cmd_report(args) -> int:
     from reports.report import Report
 
     tables = [f"table{t.strip().removeprefix('table')}" for t in args.tables.split(",") if t.strip()]
-    figures = [] if args.no_figures else [f.strip().removeprefix("fig") for f in args.figures.split(",") if f.strip()]
+    figures = [] if args.no_figures else [f.strip() for f in args.figures.split(",") if f.strip()]
     device = _device(args.device)
     out = Report(load_corpus(args.corpus), args.preset, args.out, progress=not args.no_progress,
                  device=device).run(tables, figures=figures)
@@ -63,9 +63,11 @@ def cmd_gridsearch(args) -> int:
 
 
 def add_parsers(sub) -> None:
+    from reports.systems import PRESETS
+
     rp = sub.add_parser("report", help="the paper's experiments: tables, figures, findings and a README")
     rp.add_argument("--corpus", default="builtin", help="corpus folder or 'builtin'")
-    rp.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    rp.add_argument("--preset", default="fast", choices=PRESETS)
     rp.add_argument("--out", type=Path, help="output folder (default reports/CORPUS-PRESET)")
     rp.add_argument("--tables", default="7,3,4,5", help="which tables (default 7,3,4,5)")
     rp.add_argument("--figures", default="3,4,5,7,8", help="which figures (default 3,4,5,7,8; 4 and 5 are the "
@@ -80,7 +82,7 @@ def add_parsers(sub) -> None:
     gs.add_argument("--system", default="DNN_PH", help="a DNN or LSTM system whose Pipeline is searched")
     gs.add_argument("--grid", action="append", metavar="PARAM=V1,V2",
                     help="a parameter and its values (repeatable; default features__context=1,5,11,17)")
-    gs.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    gs.add_argument("--preset", default="fast", choices=PRESETS)
     gs.add_argument("--cv", type=int, default=3, help="folds (default 3)")
     gs.add_argument("--jobs", type=int, default=1, help="parallel fits (default 1)")
     gs.add_argument("--backend", default="loky", choices=["loky", "threading", "dask"])

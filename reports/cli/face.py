@@ -88,15 +88,15 @@ def cmd_dv_fit(args) -> int:
     from common.corpus import load_corpus
     from common.visemes import DynamicVisemes
 
+    if args.classes < 2:
+        raise VsynthError(f"--classes must be at least 2, got {args.classes}")
+    writable(args.output)
     corpus = load_corpus(args.corpus)
     aam = AAM.load(args.aam)
     aam.check_corpus(corpus)
     ids = corpus.split("train")
     t0 = time.perf_counter()
     tracks = _aam_tracks(aam, corpus, ids)
-    if args.classes < 2:
-        raise VsynthError(f"--classes must be at least 2, got {args.classes}")
-    writable(args.output)
     inv = DynamicVisemes(n_classes=args.classes).fit(tracks)
     inv.save(args.output)
     print(f"clustered {len(inv.train_vectors_)} gestures of {len(ids)} training utterances into {args.classes} "

@@ -9,22 +9,18 @@ from common.errors import VsynthError
 
 
 def cmd_lipsync(args) -> int:
-    from reports.lipsync import FORMATS, Options, run
+    from reports.lipsync import Options, run
     from reports.model_folder import default_model_dir
 
     model = args.model or default_model_dir()
     if not (Path(model) / "system.json").is_file():
         raise VsynthError(f"{model}: no trained system there; train one (vsynth train DNN_PH --corpus CORPUS -o DIR) "
                           f"or run 'vsynth say' once to train the default")
-    if args.fps is not None and args.fps <= 0:
-        raise VsynthError(f"--fps must be positive, got {args.fps}")
     if args.format == "dat" and not 24 <= args.dat_fps <= 100:
         raise VsynthError(f"--dat-fps must be between 24 and 100 (Moho's range), got {args.dat_fps}")
     opts = Options(fmt=args.format, fps=args.fps, dat_fps=args.dat_fps, preston_blair=args.preston_blair)
-    out = Path(args.output)
-    if not (len(args.audio) == 1 and out.suffix.lower() == FORMATS[args.format]):
-        out.mkdir(parents=True, exist_ok=True)
-    results = run(args.audio, model, out, opts, text_dir=args.text_dir, jobs=args.jobs, progress=not args.no_progress)
+    results = run(args.audio, model, Path(args.output), opts, text_dir=args.text_dir, jobs=args.jobs,
+                  progress=not args.no_progress)
     failed = 0
     for r in results:
         if "error" in r:

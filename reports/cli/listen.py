@@ -50,6 +50,8 @@ def cmd_listen_results(args) -> int:
 
 
 def add_parsers(sub) -> None:
+    from reports.systems import PRESETS
+
     ls = sub.add_parser("listen", help="the preference test: prepare a study, serve it, analyse it")
     lsub = ls.add_subparsers(dest="listen_command", required=True)
     lp = lsub.add_parser("prepare", help="render the systems' animations of test sentences into a study")
@@ -57,7 +59,7 @@ def add_parsers(sub) -> None:
                                       "or without --pairs, the default pairs of these systems")
     lp.add_argument("--pairs", help="A:B,C:D,... (default: the eight pairs of the paper's Table 8)")
     lp.add_argument("--corpus", default="builtin")
-    lp.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    lp.add_argument("--preset", default="fast", choices=PRESETS)
     lp.add_argument("--sentences", type=int, default=12, help="test sentences to render (default 12)")
     lp.add_argument("--per-pair", type=int, default=4, help="sentences per pair per participant (default 4)")
     lp.add_argument("--seed", type=int, default=0)

@@ -126,11 +126,13 @@ def _export(path, result, system) -> None:
 
 
 def add_parsers(sub) -> None:
+    from reports.systems import PRESETS
+
     t = sub.add_parser("train", help="train a system of the registry (HMM_PH, DNN_PH, LSTM_PH_DV_PRED, ...)",
                        description="Systems: " + ", ".join(_system_names()) + " (see reports/systems.py).")
     t.add_argument("system")
     t.add_argument("--corpus", default="builtin")
-    t.add_argument("--preset", default="fast", choices=["fast", "paper"])
+    t.add_argument("--preset", default="fast", choices=PRESETS)
     t.add_argument("-o", "--output", required=True, type=Path, help="model folder")
     t.add_argument("--device", default="auto", help="where the DNN/LSTM mappers train: auto (CUDA, then MPS, "
                    "then the CPU), cpu, cuda, cuda:N, mps")
