@@ -147,30 +147,22 @@ def bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 
 def warp_to_image(template: Template, values: np.ndarray, shape: np.ndarray, size: tuple[int, int],
-                  background=0.0, fill: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  background: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Render template pixel values ``(n_pix,)`` or ``(n_pix, c)`` onto an image of ``size`` (w, h) whose
     landmarks are ``shape`` (the inverse warp: each output pixel inside a triangle of ``shape`` takes the
     template value at the same barycentric position of the mean shape's triangle).
 
-    ``background`` is a number or an image ``(h, w[, c])`` to draw on; ``fill`` is what the template holds
-    outside its region, which bilinear lookups at the face's edge mix in (default: the nearest region
-    pixel's value, so the edge keeps its colour). Returns the image (float32) and the coverage mask
-    ``(h, w)`` bool of the pixels the face covers.
+    ``background`` is the level of the pixels the face does not cover; outside its region the template holds
+    the nearest region pixel's value, which bilinear lookups at the face's edge mix in, so the edge keeps
+    its colour. Returns the image (float32) and the coverage mask ``(h, w)`` bool of the pixels the face
+    covers.
     """
     w, h = size
     values = np.asarray(values, dtype=np.float32)
     chans = values.shape[1:]
-    if np.ndim(background) == 0:
-        out = np.full((h, w) + chans, background, dtype=np.float32)
-    else:
-        out = np.array(background, dtype=np.float32).reshape((h, w) + chans)
+    out = np.full((h, w) + chans, background, dtype=np.float32)
     covered = np.zeros((h, w), dtype=bool)
-    tw, th = template.size
-    if fill is None:      # every template pixel outside the region takes its nearest region pixel's value
-        timg = values[template.nearest_pixel()].astype(np.float32)
-    else:
-        timg = np.full((th, tw) + chans, fill, dtype=np.float32)
-        timg[template.pixel_index] = values
+    timg = values[template.nearest_pixel()].astype(np.float32)
     shape = np.asarray(shape, dtype=np.float64)
     srcs, rs, cs = [], [], []
     for tri in template.triangles:
