@@ -101,19 +101,38 @@ class FeatureSequence:
         return out
 
 
+def unit_kinds(units: str) -> tuple[str, ...]:
+    """The unit types of ``units`` (``"ph+dv"`` -> ``("ph", "dv")``), refused if it is not one of :data:`UNITS`."""
+    if units not in UNITS:
+        raise VsynthError(f"units must be one of {UNITS}, got {units!r}")
+    return tuple(units.split("+"))
+
+
+def unit_tier(utt, kind: str, viseme_map=None):
+    """The intervals of one unit type of ``utt``: its phones, its static visemes (the corpus's own tier, else
+    one per phone by ``viseme_map``) or its ``dvs`` tier."""
+    if kind == "ph":
+        return utt.phones
+    if kind == "sv":
+        return utt.visemes if utt.visemes is not None else static_viseme_tier(utt, viseme_map or DEFAULT_VISEME_MAP)
+    if utt.dvs is None:
+        raise VsynthError(f"utterance {utt.id}: has no dynamic-viseme tier; label it first (a DVLabeller step, or "
+                          f"DynamicVisemes.label(utt, track))")
+    return utt.dvs
+
+
+def unit_inventories(kinds, X, viseme_map=None) -> dict[str, tuple[str, ...]]:
+    """The label inventory of each unit type: the phone set, the viseme map's classes, or the dynamic visemes
+    that occur in the utterances ``X``."""
+    vmap = viseme_map or DEFAULT_VISEME_MAP
+    return {kind: tuple(PHONES) if kind == "ph" else tuple(vmap.visemes) if kind == "sv" else
+            tuple(sorted({iv.label for u in X for iv in unit_tier(u, "dv")})) for kind in kinds}
+
+
 def _tier(utt, kind: str, viseme_map):
     """Intervals ``(labels, starts, ends)`` of a unit type over the whole utterance."""
-    if kind == "ph":
-        ivs = utt.phones
-        return [p.label for p in ivs], np.array([p.start for p in ivs]), np.array([p.end for p in ivs])
-    if kind == "sv":
-        ivs = utt.visemes if utt.visemes is not None else static_viseme_tier(utt, viseme_map)
-        return [v.label for v in ivs], np.array([v.start for v in ivs]), np.array([v.end for v in ivs])
-    if utt.dvs is None:
-        raise VsynthError(f"utterance {utt.id} has no dynamic-viseme tier: label it with a fitted dynamic "
-                          f"viseme inventory before asking for 'dv' units")
-    ivs = utt.dvs
-    return [d.label for d in ivs], np.array([d.start for d in ivs]), np.array([d.end for d in ivs])
+    ivs = unit_tier(utt, kind, viseme_map)
+    return [iv.label for iv in ivs], np.array([iv.start for iv in ivs]), np.array([iv.end for iv in ivs])
 
 
 class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
@@ -151,8 +170,7 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     # --- validation -----------------------------------------------------------------------------------
     def _check_params(self):
-        if self.units not in UNITS:
-            raise VsynthError(f"units must be one of {UNITS}, got {self.units!r}")
+        unit_kinds(self.units)
         if not isinstance(self.context, (int, np.integer)) or self.context < 1 or self.context % 2 == 0:
             raise VsynthError(f"context must be a positive odd number of frames, got {self.context!r}")
         if self.framing not in ("wide", "concatenated"):
@@ -165,21 +183,12 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     @property
     def _kinds(self):
-        return tuple(self.units.split("+"))
+        return unit_kinds(self.units)
 
     # --- fit / transform --------------------------------------------------------------------------------
     def fit(self, X, y=None):
         groups = self._check_params()
-        vmap = self.viseme_map or DEFAULT_VISEME_MAP
-        self.inventories_ = {}
-        for kind in self._kinds:
-            if kind == "ph":
-                self.inventories_[kind] = PHONES
-            elif kind == "sv":
-                self.inventories_[kind] = vmap.visemes
-            else:
-                labels = sorted({lab for u in X for lab in _tier(u, "dv", vmap)[0]})
-                self.inventories_[kind] = tuple(labels)
+        self.inventories_ = unit_inventories(self._kinds, X, self.viseme_map)
         self.groups_ = groups
         raw = [self._raw(u) for u in X]
         num = np.concatenate([r[1] for r in raw]) if raw else np.zeros((0, 0), np.float32)

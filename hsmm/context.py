@@ -31,19 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.errors import VsynthError
+from common.features import unit_kinds as kinds
+from common.features import unit_tier
 from common.labels.hts import LAYOUT, Question, context_fields, questions
 
 VISEME_FIELDS = ("v1", "v2", "v3", "v4", "v5", "vn")
 VISEME_LAYOUT = (("v1", ""), ("v2", "^"), ("v3", "-"), ("v4", "+"), ("v5", "="), ("vn", "@"))
 MAX_SPAN = 9
-
-
-def kinds(units: str) -> tuple[str, ...]:
-    from common.features import UNITS
-
-    if units not in UNITS:
-        raise VsynthError(f"units must be one of {UNITS}, got {units!r}")
-    return tuple(units.split("+"))
 
 
 def layout(units: str) -> tuple[tuple[str, str], ...]:
@@ -55,21 +49,6 @@ def layout(units: str) -> tuple[tuple[str, str], ...]:
         return VISEME_LAYOUT
     # separators of their own, so that no glob over the phone fields also matches a viseme field
     return LAYOUT + tuple((f, f"/{f.upper()}:") for f in VISEME_FIELDS)
-
-
-def unit_tier(utt, kind: str, viseme_map=None):
-    """The intervals of one unit type of ``utt``: its phones, static visemes or ``dvs`` tier."""
-    if kind == "ph":
-        return utt.phones
-    if kind == "sv":
-        from common.phones import DEFAULT_VISEME_MAP
-        from common.visemes import static_viseme_tier
-
-        return utt.visemes if utt.visemes is not None else static_viseme_tier(utt, viseme_map or DEFAULT_VISEME_MAP)
-    if utt.dvs is None:
-        raise VsynthError(f"utterance {utt.id}: has no dynamic-viseme tier; label it first (a DVLabeller step, or "
-                          f"DynamicVisemes.label(utt, track))")
-    return utt.dvs
 
 
 def _symbol(label: str) -> str:

@@ -17,10 +17,11 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 
 from common.errors import VsynthError
+from common.features import unit_inventories
 from common.labels.hts import Question, read_questions
 from common.persist import Persistent
 
-from .context import default_questions, kinds, layout, unit_contexts, unit_tier
+from .context import default_questions, kinds, layout, unit_contexts
 
 
 @dataclass
@@ -83,20 +84,10 @@ class ContextLabels(Persistent, TransformerMixin, BaseEstimator):
         self.question_file = question_file
 
     def fit(self, X, y=None):
-        from common.phones import DEFAULT_VISEME_MAP, PHONES
-
         k = kinds(self.units)
         if self.question_file and k[0] != "ph":
             raise VsynthError(f"question_file holds questions about phones; units={self.units!r} has none")
-        vmap = self.viseme_map or DEFAULT_VISEME_MAP
-        self.inventories_ = {}
-        for kind in k:
-            if kind == "ph":
-                self.inventories_[kind] = tuple(PHONES)
-            elif kind == "sv":
-                self.inventories_[kind] = tuple(vmap.visemes)
-            else:
-                self.inventories_[kind] = tuple(sorted({iv.label for u in X for iv in unit_tier(u, "dv")}))
+        self.inventories_ = unit_inventories(k, X, self.viseme_map)
         phone_qs = read_questions(self.question_file) if self.question_file else None
         self.layout_ = layout(self.units)
         self.questions_ = default_questions(self.units, self.inventories_, phone_qs)
