@@ -110,10 +110,7 @@ def run_ours(est, F, y, Fv, yv, n_updates, batch):
     tr = _Batches(est._examples(F, y), est.device_)
     va = _Batches(est._examples(Fv, yv), est.device_)
     torch.manual_seed(0)
-    est.module_ = est._build(h)
-    if h.get("init") == "keras":
-        keras_init(est.module_)
-    est.module_ = est.module_.to(est.device_)
+    est.module_ = est._new_module(h)
     opt = est._optimizer(est.module_.parameters(), h)
     est.module_.train()
     batches = tr.shuffled(batch)

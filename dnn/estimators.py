@@ -231,6 +231,16 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         except (RuntimeError, TypeError, ValueError):
             return make()
 
+    def _new_module(self, h):
+        """A freshly initialised module of hyperparameters ``h`` (the preset's initialisation) on
+        ``device_``, from the torch RNG."""
+        from .modules import keras_init
+
+        module = self._build(h)
+        if h.get("init") == "keras":
+            keras_init(module)
+        return module.to(self.device_)
+
     # --- device and precision ------------------------------------------------------------------------------
     def _device(self) -> torch.device:
         return resolve_device(self.device)
@@ -261,14 +271,9 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         va = _Batches(self._examples([X[i] for i in val], [yn[i] for i in val]), self.device_) if n_val else None
         key = self._config_key(X, y, h)
         dev = self.device_
-        from .modules import keras_init
-
         with torch.random.fork_rng(devices=[dev.index or 0] if dev.type == "cuda" else []):
             torch.manual_seed(int(rng.integers(2**31)))
-            self.module_ = self._build(h)
-            if h.get("init") == "keras":
-                keras_init(self.module_)
-            self.module_ = self.module_.to(dev)
+            self.module_ = self._new_module(h)
             opt = self._optimizer(self.module_.parameters(), h)
             scaler = torch.amp.GradScaler(dev.type) if self.precision_ == "fp16" else None
             start, best, best_state, self.loss_curve_, self.validation_curve_ = 0, np.inf, None, [], []
