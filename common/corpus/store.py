@@ -27,9 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
-import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -37,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import VsynthError
+from ..files import atomic_dir
 from ..labels import Utterance, atomic_write_text, load_textgrid, write_textgrid
 
 FORMAT_VERSION = 1
@@ -144,9 +143,7 @@ class CorpusWriter:
                 raise CorpusError(f"utterance {uid}: depth has shape {depth.shape}, expected {lm.shape[:2]}")
             if not np.all(np.isfinite(depth)):
                 raise CorpusError(f"utterance {uid}: depth contains NaN or inf; interpolate or drop the frames")
-        final = self.root / "utterances" / uid
-        tmp = Path(tempfile.mkdtemp(dir=self.root / "utterances", prefix=f".{uid}.", suffix=".tmp"))
-        try:
+        with atomic_dir(self.root / "utterances" / uid) as tmp:
             (tmp / "transcript.txt").write_text(transcript.strip() + "\n")
             write_textgrid(utt, tmp / "labels.TextGrid")
             np.save(tmp / "landmarks.npy", lm)
@@ -164,13 +161,6 @@ class CorpusWriter:
                     shutil.copyfile(audio, tmp / "audio.wav")
                 else:
                     write_wav(tmp / "audio.wav", *audio)
-            os.chmod(tmp, 0o755)
-            if final.exists():
-                shutil.rmtree(final)
-            os.replace(tmp, final)
-        finally:
-            if tmp.exists():
-                shutil.rmtree(tmp, ignore_errors=True)
 
     def finish(self, splits: dict[str, list[str]] | None = None, seed: int = 0) -> "Corpus":
         ids = sorted(p.name for p in (self.root / "utterances").iterdir()
