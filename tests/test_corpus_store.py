@@ -234,3 +234,15 @@ def test_tracker_missing_names_the_fix(tmp_path, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_mediapipe)
     with pytest.raises(CorpusError, match=r"utterance u9: landmark tracking needs MediaPipe.*vsynth\[track\]"):
         track_mediapipe(np.zeros((2, 8, 8, 3), np.uint8), where="utterance u9")
+
+
+def test_a_damaged_track_cache_is_projected_again(small_corpus, small_aam, isolated_cache):
+    from common.corpus.cache import corpus_tracks
+    from common.files import cache_dir
+
+    ids = small_corpus.split("val")
+    first = corpus_tracks(small_corpus, small_aam, ids, log=lambda *a: None)
+    (path,) = (cache_dir() / "tracks").glob("*.npz")
+    path.write_bytes(path.read_bytes()[:100])                 # truncated
+    again = corpus_tracks(small_corpus, small_aam, ids, log=lambda *a: None)
+    assert all(np.array_equal(first[u], again[u]) for u in ids) and path.is_file()

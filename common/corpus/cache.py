@@ -18,7 +18,8 @@ import json
 import numpy as np
 
 from ..errors import ModelFileError
-from ..files import atomic_path, cache_dir
+from ..files import cache_dir
+from ..npzfile import load_checked, save_checked
 
 
 def corpus_key(corpus) -> str:
@@ -62,9 +63,8 @@ def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
     cached = {}
     if path.is_file():
         try:
-            with np.load(path) as z:
-                cached = {k: z[k] for k in z.files}
-        except (OSError, ValueError, EOFError):
+            _, cached = load_checked(path, "track cache", "it is rebuilt")
+        except ModelFileError:              # damaged, or of an earlier layout: projected again
             path.unlink()
     missing = [u for u in ids if u not in cached]
     if missing:
@@ -73,8 +73,7 @@ def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
         log(f"projecting {len(missing)} utterances onto the AAM ...")
         for u in tqdm(missing, desc="projecting", unit="utt", leave=False, disable=None):
             cached[u] = aam.project(corpus.frames(u), corpus.landmarks(u), where=f"utterance {u}")
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez(tmp, **cached)
+        save_checked(path, {"format": "vsynth-tracks"}, cached)
     return {u: cached[u] for u in ids}
 
 
