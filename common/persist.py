@@ -49,7 +49,10 @@ class Persistent:
     @classmethod
     def load(cls, path):
         """An estimator written by :meth:`save`; it must be a ``cls``."""
-        est = load(path)
+        return cls._as_own(load(path), path)
+
+    @classmethod
+    def _as_own(cls, est, path):
         if not isinstance(est, cls):
             raise ModelFileError(f"{path}: holds a {type(est).__name__}, not a {cls.__name__}")
         return est
@@ -183,6 +186,11 @@ def load(path):
     """The estimator saved at ``path`` by :func:`save`."""
     path = Path(path)
     cfg, arrays = load_checked(path, "model", "train or build it again")
+    return loaded(cfg, arrays, path)
+
+
+def loaded(cfg: dict, arrays: dict, path):
+    """The estimator of a checked file already read (``npzfile.load_checked``'s ``(config, arrays)``)."""
     if cfg.get("format") != FORMAT or cfg.get("format_version") != FORMAT_VERSION:
         raise ModelFileError(f"{path}: not a vsynth model file of format {FORMAT} v{FORMAT_VERSION} (found "
                              f"{cfg.get('format')!r} v{cfg.get('format_version')}); train or build it again")

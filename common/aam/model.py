@@ -44,13 +44,14 @@ the video's own frame). The model is saved as one ``.npz`` of arrays plus a JSON
 
 from __future__ import annotations
 
+from pathlib import Path
 
 import numpy as np
 from sklearn.base import BaseEstimator
 
 from ..errors import AAMError, ModelFileError, VsynthError
 from ..npzfile import load_checked
-from ..persist import Persistent
+from ..persist import Persistent, loaded
 from . import pose as posemod
 from . import procrustes as pr
 from .pose import Pose, PoseRegression
@@ -547,7 +548,6 @@ class AAM(Rendering, Persistent, BaseEstimator):
             rec = _gray(rec)
         return app, rec
 
-    # --- persistence -----------------------------------------------------------------------------------------
     # --- persistence (common.persist) ---------------------------------------------------------------------------
     def _get_state(self) -> dict:
         state = {"shape_mean": self.shape_mean_, "shape_components": self.shape_components_,
@@ -600,7 +600,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
         cfg, arrays = load_checked(path, "AAM", "build one with 'vsynth aam build'")
         if cfg.get("format") == "vsynth-aam":
             return cls._load_format1(path, cfg, arrays)
-        return super().load(path)
+        return cls._as_own(loaded(cfg, arrays, Path(path)), path)       # read and checked once
 
     @classmethod
     def _load_format1(cls, path, cfg, arrays) -> "AAM":
