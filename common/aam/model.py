@@ -503,27 +503,40 @@ class AAM(Rendering, Persistent, BaseEstimator):
         return self._pose_of(self._check_landmarks(landmarks, "clip"))[0]
 
     # --- inverse ------------------------------------------------------------------------------------------
-    def _unpack(self, vectors: np.ndarray, pose: Pose | None = None):
-        """Shapes (template pixels) and appearance of AAM vectors, with ``pose``'s out-of-plane effect (None:
-        the neutral pose)."""
+    def _pose_design(self, pose: Pose | None, n: int) -> np.ndarray | None:
+        """The design matrix of ``pose``'s out-of-plane effect, None for the neutral pose (``pose`` None or
+        without features) or a model without pose regression."""
+        return None if pose is None or pose.features is None else self._design(pose, n)
+
+    def _decoded(self, vectors: np.ndarray):
+        """``(b_s, b_mouth, b_jaw)`` of AAM vectors (the inverse of :meth:`_parts` and the combined PCA)."""
         vectors = np.atleast_2d(np.asarray(vectors, dtype=np.float64))
-        parts = vectors @ self.comb_components_ + self.comb_mean_
-        bs, bm, bj = self._split(parts)
+        return self._split(vectors @ self.comb_components_ + self.comb_mean_)
+
+    def _shapes(self, vectors: np.ndarray, pose: Pose | None = None) -> np.ndarray:
+        """Shapes (template pixels) of AAM vectors, with ``pose``'s out-of-plane effect (None: neutral)."""
+        bs, _, _ = self._decoded(vectors)
         flat = self.shape_mean_ + bs @ self.shape_components_
-        app = np.empty((len(bs), self.template_.n_pixels))
+        D = self._pose_design(pose, len(bs))
+        if D is not None:
+            flat = flat + D @ self.pose_shape_
+        return flat.reshape(len(bs), -1, 2)
+
+    def _pca_appearance(self, vectors: np.ndarray, pose: Pose | None = None) -> np.ndarray:
+        """The appearance PCAs' reconstruction of AAM vectors, with ``pose``'s out-of-plane effect."""
+        _, bm, bj = self._decoded(vectors)
+        app = np.empty((len(bm), self.template_.n_pixels))
         for name, b, mask in (("mouth", bm, self.template_.mouth), ("jaw", bj, ~self.template_.mouth)):
             mean_a, comp, _ = self.app_[name]
             if len(mean_a):
                 app[:, mask] = mean_a + b @ comp
-        if pose is not None and pose.features is not None and self.head_pose_ == "regression":
-            D = self._design(pose, len(bs))
-            flat, app = flat + D @ self.pose_shape_, app + D @ self.pose_app_
-        return flat.reshape(len(bs), -1, 2), app
+        D = self._pose_design(pose, len(bm))
+        return app if D is None else app + D @ self.pose_app_
 
     def inverse_transform(self, Y) -> list[np.ndarray]:
         """Shapes ``(n_frames, n_modelled, 2)`` in template pixels, neutral pose, for each AAM track."""
         self._require_fitted()
-        return [self._unpack(np.asarray(y))[0] for y in Y]
+        return [self._shapes(np.asarray(y)) for y in Y]
 
     def shapes_in_image(self, vectors, pose: Pose | None = None) -> np.ndarray:
         """Reconstructed modelled landmarks in image pixels, with each frame's pose (from :meth:`pose`; None:
@@ -534,7 +547,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
             pose = Pose.repeat(self.plate_pose_, len(vectors))
         if len(pose) != len(vectors):
             raise AAMError(f"{len(vectors)} AAM vectors but a pose of {len(pose)} frames")
-        shapes, _ = self._unpack(vectors, pose)
+        shapes = self._shapes(vectors, pose)
         s, R, t = pr.invert_batch(pose.s, pose.R, pose.t)
         return pr.apply_batch(s, R, t, shapes)
 

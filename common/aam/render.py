@@ -48,8 +48,8 @@ class Rendering:
         (RGB), from the appearance decoder (see the module docstring)."""
         vectors = np.atleast_2d(np.asarray(vectors, dtype=np.float64))
         if getattr(self, "decoder_", None) is None:        # a format-1 model: the PCA reconstruction
-            return self._unpack(vectors, pose)[1]
-        D = self._design(pose, len(vectors)) if pose is not None and pose.features is not None else None
+            return self._pca_appearance(vectors, pose)
+        D = self._pose_design(pose, len(vectors))
         out = self._decoder_inputs(vectors, D) @ self.decoder_
         if self.channels_ == 1:
             return out
@@ -68,7 +68,7 @@ class Rendering:
         ``(n, h, w, 3)`` for a colour model; ``pose`` adds each frame's out-of-plane pose effect."""
         self._require_fitted()
         vectors = np.atleast_2d(np.asarray(vectors))
-        shapes, _ = self._unpack(vectors, pose)
+        shapes = self._shapes(vectors, pose)
         values = self._appearance(vectors, pose)
         tw, th = self.template_.size
         size = (int(round(tw * scale / 2)) * 2, int(round(th * scale / 2)) * 2)
