@@ -25,10 +25,11 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
         v = aam.project(frames, lm, where=f"utterance {uid}")
         t_proj += time.perf_counter() - t0
         tracks.append(v)
-        rec = aam.shapes_in_image(v, aam.pose(lm))
+        pose = aam.pose(lm)
+        rec = aam.shapes_in_image(v, pose)
         sq += ((rec - lm[:, aam.modelled_]) ** 2).sum(-1).sum()
         se += rec.shape[0] * rec.shape[1]
-        app, rapp = aam.reconstruct_appearance(frames, lm)
+        app, rapp = aam.reconstruct_appearance(frames, lm, v, pose)
         mse = float(((app - rapp) ** 2).mean())
         psnr.append(10 * np.log10(255.0 ** 2 / max(mse, 1e-12)))
         n += len(frames)

@@ -551,12 +551,14 @@ class AAM(Rendering, Persistent, BaseEstimator):
         s, R, t = pr.invert_batch(pose.s, pose.R, pose.t)
         return pr.apply_batch(s, R, t, shapes)
 
-    def reconstruct_appearance(self, frames, landmarks):
+    def reconstruct_appearance(self, frames, landmarks, vectors=None, pose: Pose | None = None):
         """Warped luminance of frames and what the model renders of it from its AAM vector (with the frames' own
-        pose), ``(n, n_pix)`` each."""
+        pose), ``(n, n_pix)`` each; ``vectors`` and ``pose``, when the caller has them (:meth:`project`,
+        :meth:`pose` of the same frames), are not computed again."""
         frames, lm = self._checked(frames, landmarks, "clip")
         app = self._sample(frames, lm, smooth=False)
-        rec = self._appearance(self.project(frames, lm), self._pose_of(lm)[0])
+        rec = self._appearance(self.project(frames, lm) if vectors is None else vectors,
+                               self._pose_of(lm)[0] if pose is None else pose)
         if rec.ndim == 3:
             rec = _gray(rec)
         return app, rec
