@@ -247,7 +247,6 @@ class AAM(Rendering, Persistent, BaseEstimator):
         n_points = first_lm.shape[1] if first_lm.ndim == 3 else 0
         self.landmark_groups_, self.modelled_, self.reference_, self.inner_lip_ = self._groups(n_points,
                                                                                               landmark_groups)
-        self.head_pose_ = None
         method = self._pose_method()
         self.head_pose_ = method
         if method == "regression" and self.pose_smoothing and not fps:

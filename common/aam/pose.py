@@ -138,7 +138,6 @@ class PoseRegression:
         comp *= np.sign(comp[np.arange(k), np.abs(comp).argmax(1)])[:, None]   # repeatable signs
         self.components = comp
         self.explained = evals[order[:k]] / max(evals.sum(), 1e-12)
-        self.scale = np.ones(k)
         raw = np.concatenate([self._smoothed(r) for r in residuals])
         self.scale = np.maximum(raw.std(0), 1e-9)
         t = _terms(np.clip(raw / self.scale, -self.clip, self.clip), self.degree)
