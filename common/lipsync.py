@@ -74,13 +74,9 @@ def _band(pts, left, right, frac=0.2):
 
 
 def _measures(lm: np.ndarray, groups: dict) -> dict:
-    o0, o1 = groups["outer_lip"]
-    i0, i1 = groups["inner_lip"]
-    outer = lm[:, o0:o1].astype(np.float64)
-    inner = lm[:, i0:i1].astype(np.float64)
-    rows = np.arange(len(lm))
-    li, ri = outer[..., 0].argmin(1), outer[..., 0].argmax(1)
-    left, right = outer[rows, li], outer[rows, ri]             # image left = the subject's right
+    from .corpus.stats import mouth_corners
+
+    outer, inner, left, right = mouth_corners(lm, groups)       # image left = the subject's right
     mid = (left + right) / 2
     band_o, along_o = _band(outer, left, right)
     band_i, _ = _band(inner, left, right)

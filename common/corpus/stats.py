@@ -5,6 +5,17 @@ from __future__ import annotations
 import numpy as np
 
 
+def mouth_corners(landmarks: np.ndarray, groups: dict):
+    """``(outer, inner, left, right)``: the outer and inner lip points ``(n, P, 2)`` (float64) and the mouth's
+    corners ``(n, 2)``, its leftmost and rightmost outer-lip points in the image."""
+    o0, o1 = groups["outer_lip"]
+    i0, i1 = groups["inner_lip"]
+    outer = landmarks[:, o0:o1].astype(np.float64)
+    inner = landmarks[:, i0:i1].astype(np.float64)
+    rows = np.arange(len(landmarks))
+    return outer, inner, outer[rows, outer[..., 0].argmin(1)], outer[rows, outer[..., 0].argmax(1)]
+
+
 def lip_aperture(landmarks: np.ndarray, groups: dict) -> np.ndarray:
     """Inner-lip gap over mouth width, per frame, ``(n_frames,)``.
 
@@ -12,13 +23,7 @@ def lip_aperture(landmarks: np.ndarray, groups: dict) -> np.ndarray:
     that axis, of the inner-lip points within the middle 40% of the mouth's width. It needs only the
     ``outer_lip`` and ``inner_lip`` groups, not a particular point order, so it serves every corpus.
     """
-    o0, o1 = groups["outer_lip"]
-    i0, i1 = groups["inner_lip"]
-    outer = landmarks[:, o0:o1].astype(np.float64)
-    inner = landmarks[:, i0:i1].astype(np.float64)
-    rows = np.arange(len(landmarks))
-    left = outer[rows, outer[..., 0].argmin(1)]
-    right = outer[rows, outer[..., 0].argmax(1)]
+    _, inner, left, right = mouth_corners(landmarks, groups)
     axis = right - left
     width = np.linalg.norm(axis, axis=1)
     u = axis / np.maximum(width, 1e-9)[:, None]
