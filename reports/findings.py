@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from .systems import SWEEP_K
+from .systems import SWEEP_K, SWEEPS
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def _spearman(x, y):
 
 
 def _trend(model, metric, sign):
-    names = [f"SWEEP_K_{model}_{k}" for k in SWEEP_K]
+    names = SWEEPS["fig4"][model]
 
     def check(r):
         vals = [_m(r, n, metric) for n in names]
@@ -97,7 +97,7 @@ def _trend(model, metric, sign):
 
 
 def _peak_gv(model, allowed=(9, 11)):
-    names = [f"SWEEP_K_{model}_{k}" for k in SWEEP_K]
+    names = SWEEPS["fig4"][model]
 
     def check(r):
         vals = [_m(r, n, "gv") for n in names]
