@@ -150,7 +150,7 @@ def test_track_to_video_and_sklearn_params(small_aam, small_corpus, tmp_path):
     fresh = clone(small_aam)
     assert fresh.get_params() == {"template_width": 80, "variance": 0.98, "head_pose": "auto", "pose_components": 2,
                                   "pose_smoothing": 0.1, "template_shape": "mean", "face_region": "auto",
-                                  "appearance_sigma": "auto"} and not hasattr(fresh, "dims_")
+                                  "appearance_sigma": "auto", "photometric": "auto", "light_smoothing": 1.0} and not hasattr(fresh, "dims_")
 
 
 def test_not_fitted():
@@ -363,3 +363,122 @@ def test_grid_aam_models_speech_not_pose(grid_corpus):
     assert max(abs(x) for k in ("r_yaw", "r_pitch", "r_roll") for x in new[k]) < 0.3
     assert max(abs(x) for k in ("r_yaw", "r_pitch") for x in old[k][:2]) > 0.5
     assert fitted["auto"].dims_["combined"] < 40 < fitted["similarity"].dims_["combined"]
+
+
+# --- global lighting (photometric normalisation) ---------------------------------------------------------------
+
+def _lit_clips(n_clips=20, n=50, seed=3):
+    """Frontal clips of the synthetic face whose mouth opens and closes (a dark cavity behind a band of teeth
+    showing more as it opens) while each clip has its own brightness and contrast: ``frame = gain * face +
+    offset``, with gain and offset drawn per clip independently of the mouth."""
+    from common.aam.warp import point_in_polygon
+
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:160, 0:160]
+    grid = np.stack([xx.ravel(), yy.ravel()], 1).astype(np.float64)
+    skin = 150 + 30 * np.sin(xx / 6.0) * np.cos(yy / 8.0) + 0.2 * (xx - 80)
+    t = np.arange(n) / 25.0
+    clips, opening, gains, offsets = [], [], [], []
+    for k in range(n_clips):
+        gain, offset = rng.uniform(0.6, 1.3), rng.uniform(-25, 25)
+        op = 0.14 + 0.12 * np.sin(2 * np.pi * rng.uniform(2, 3.5) * t + rng.uniform(0, 2 * np.pi))
+        lm = np.stack([_head(o)[:, :2] * 40 + [80, 90] for o in op])
+        frames = []
+        for pts in lm:
+            img = skin.copy()
+            inner = point_in_polygon(pts[12:20], grid).reshape(160, 160)
+            top = pts[12:20, 1].min()
+            img[inner] = np.where(yy[inner] < top + 3, 225.0, 35.0)       # teeth, then the dark of the mouth
+            frames.append(np.clip(gain * img + offset, 0, 255).astype(np.uint8))
+        clips.append((np.stack(frames), lm, f"lit{k}"))
+        opening.append(op)
+        gains.append(np.full(n, gain))
+        offsets.append(np.full(n, offset))
+    return clips, np.concatenate(opening), np.concatenate(gains), np.concatenate(offsets)
+
+
+@pytest.fixture(scope="module")
+def lit():
+    clips, opening, gain, offset = _lit_clips()
+    fitted = {ph: AAM(head_pose="similarity", photometric=ph).fit(clips, landmark_groups=SYN_GROUPS, fps=25.0)
+              for ph in ("cootes", "none")}
+    return clips, (opening, gain, offset), fitted
+
+
+def test_light_normalisation_leaves_the_mouth_in_the_leading_appearance_mode(lit):
+    clips, (opening, gain, offset), fitted = lit
+    r = lambda a, b: abs(np.corrcoef(a, b)[0, 1])  # noqa: E731
+    lead = {}
+    for ph, aam in fitted.items():
+        params = [aam.appearance_params(f, lm) for f, lm, _ in clips]
+        lead[ph] = {reg: np.concatenate([p[reg][:, 0] for p in params]) for reg in ("mouth", "jaw")}
+    assert fitted["cootes"].photometric_ == "cootes" and fitted["none"].photometric_ == "none"
+    for reg in ("mouth", "jaw"):
+        assert r(lead["cootes"][reg], opening) > 0.95, reg
+        assert r(lead["cootes"][reg], gain) < 0.1 and r(lead["cootes"][reg], offset) < 0.1, reg
+    # without it the clips' light is what the leading appearance mode follows
+    assert max(r(lead["none"]["jaw"], gain), r(lead["none"]["jaw"], offset)) > 0.5
+    assert r(lead["none"]["jaw"], opening) < 0.5
+    # and the first combined dimension (what the mappers predict) is the mouth, not the light
+    v1 = np.concatenate([fitted["cootes"].project(f, lm)[:, 0] for f, lm, _ in clips])
+    assert r(v1, opening) > 0.95 and r(v1, gain) < 0.1
+
+
+def test_rendering_with_the_stored_light_reproduces_a_frames_intensity(lit):
+    clips, (_, gain, _), fitted = lit
+    aam = fitted["cootes"]
+    k = int(np.argmin(gain[::50]))                     # the darkest clip: far from the neutral light
+    frames, lm, _ = clips[k]
+    v, light = aam.project(frames, lm), aam.light(frames, lm)
+    assert np.allclose(light.gain, light.gain[0], atol=0.02)        # one light for the clip, measured per frame
+    own = aam.render_frames(v, pose=aam.pose(lm), light=light, background="flat")
+    neutral = aam.render_frames(v, pose=aam.pose(lm), background="flat")
+    from common.aam.warp import point_in_polygon
+
+    yy, xx = np.mgrid[0:160, 0:160]
+    grid = np.stack([xx.ravel(), yy.ravel()], 1).astype(np.float64)
+    for i in (0, 17, 33):
+        face = point_in_polygon(lm[i, 20:31], grid).reshape(160, 160)      # inside the jaw line
+        face &= yy > lm[i, :12, 1].min() - 8
+        orig = frames[i][face].mean()
+        assert abs(own[i][face].mean() - orig) < 2.0
+        assert abs(neutral[i][face].mean() - orig) > 10.0          # the neutral light is the average one
+    assert np.isfinite(v).all()
+
+
+def test_light_bad_frames(lit):
+    clips, _, fitted = lit
+    aam = fitted["cootes"]
+    frames, lm, _ = clips[0]
+    black = frames.copy()
+    black[5] = 0
+    with pytest.warns(UserWarning, match="utterance u7: frame.s. 5 have a uniform face"):
+        v = aam.project(black, lm, where="utterance u7")
+    assert np.isfinite(v).all()
+    with pytest.raises(AAMError, match="utterance bad: frame 5's face is uniform"):
+        AAM(head_pose="similarity", photometric="cootes").fit([clips[1], (black, lm, "bad")],
+                                                              landmark_groups=SYN_GROUPS, fps=25.0)
+    with pytest.raises(AAMError, match="utterance u8: no frame has a measurable light"):
+        aam.project(np.zeros_like(frames), lm, where="utterance u8")
+    with pytest.raises(AAMError, match="photometric must be"):
+        AAM(photometric="retinex").fit(clips[:2], landmark_groups=SYN_GROUPS, fps=25.0)
+
+
+def test_models_saved_before_light_normalisation_still_load(lit, tmp_path):
+    """A format-3 model (no light state) loads and works as the un-normalised model it is."""
+    from common.npzfile import load_checked, save_checked
+
+    clips, _, fitted = lit
+    aam = fitted["none"]
+    aam.save(tmp_path / "new.npz")
+    cfg, arrays = load_checked(tmp_path / "new.npz", "AAM", "")
+    est = cfg["estimator"]["$estimator"]
+    assert est["state"].pop("photometric") == "none"
+    est["params"].pop("photometric")
+    est["params"].pop("light_smoothing")
+    save_checked(tmp_path / "old.npz", cfg, arrays)
+    old = AAM.load(tmp_path / "old.npz")
+    frames, lm, _ = clips[2]
+    assert old.photometric_ == "none"
+    assert np.array_equal(old.project(frames, lm), aam.project(frames, lm))
+    assert old.render_frames(old.project(frames[:2], lm[:2])).shape == (2, 160, 160)

@@ -29,14 +29,14 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
         rec = aam.shapes_in_image(v, pose)
         sq += ((rec - lm[:, aam.modelled_]) ** 2).sum(-1).sum()
         se += rec.shape[0] * rec.shape[1]
-        app, rapp = aam.reconstruct_appearance(frames, lm, v, pose)
+        app, rapp = aam.reconstruct_appearance(frames, lm, v, pose, aam.light(frames, lm, f"utterance {uid}"))
         mse = float(((app - rapp) ** 2).mean())
         psnr.append(10 * np.log10(255.0 ** 2 / max(mse, 1e-12)))
         n += len(frames)
     out = {"dims": dict(aam.dims_), "utterances": len(ids), "frames": n,
            "shape_rms_px": float(np.sqrt(sq / se)), "appearance_psnr_db": float(np.mean(psnr)),
            "project_fps": n / t_proj if t_proj else None, "explained": dict(aam.explained_),
-           "pose": aam.head_pose_}
+           "pose": aam.head_pose_, "photometric": aam.photometric_}
     out.update(leading_dimensions(aam, corpus, ids, tracks))
     if fit_utterances:
         fitter = AAMFitter(aam)
@@ -52,10 +52,23 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
     return out
 
 
+def between_clip_share(tracks, k: int = 5) -> list[float]:
+    """For each of the first ``k`` dimensions, the share of its variance over all frames that lies between
+    clips: the variance of the per-clip means (weighted by frames) over the total. A dimension of speech has a
+    small share; one that is mostly a constant per clip (the light, the session) a large one."""
+    v = [np.asarray(t, dtype=np.float64)[:, :k] for t in tracks]
+    allv = np.concatenate(v)
+    mean = allv.mean(0)
+    between = sum(len(t) * (t.mean(0) - mean) ** 2 for t in v) / len(allv)
+    total = np.maximum(allv.var(0), 1e-300)
+    return [float(x) for x in between / total]
+
+
 def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
     """Pearson r of each of the first ``k`` AAM dimensions, over the frames of ``ids``, with lip aperture
     (:func:`common.corpus.stats.lip_aperture`) and, where the corpus has reference points, with the yaw,
-    pitch and roll proxies of :func:`common.aam.pose.pose_proxies`: ``{"r_aperture": [...], "r_yaw": ...}``."""
+    pitch and roll proxies of :func:`common.aam.pose.pose_proxies`: ``{"r_aperture": [...], "r_yaw": ...}``;
+    and ``between_clip``, each dimension's :func:`between_clip_share`."""
     from ..corpus.stats import lip_aperture
     from .pose import pose_proxies
 
@@ -74,18 +87,20 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
         a, b = a - a.mean(), b - b.mean()
         den = np.sqrt((a * a).sum() * (b * b).sum())
         return float((a * b).sum() / den) if den > 0 else 0.0
-    return {f"r_{name}": [r(v[:, j], x) for j in range(v.shape[1])] for name, x in series.items()}
+    out = {f"r_{name}": [r(v[:, j], x) for j in range(v.shape[1])] for name, x in series.items()}
+    out["between_clip"] = between_clip_share(tracks, k)
+    return out
 
 
 def side_by_side(aam, corpus, uid: str, background: str = "frame") -> np.ndarray:
     """Frames ``original | reconstruction`` (uint8, colour for a colour model): the reconstruction with the
-    utterance's own pose, drawn into the original frame (``background="frame"``: the lower face replaced),
+    utterance's own pose and light, drawn into the original frame (``background="frame"``: the lower face replaced),
     onto the model's plate (``"plate"``) or onto flat gray (``"flat"``)."""
     aam.check_corpus(corpus)
     lm, frames = corpus.landmarks(uid), corpus.frames(uid)
     v = aam.project(frames, lm, where=f"utterance {uid}")
     bg = {"frame": frames, "plate": None, "flat": "flat"}[background]
-    rec = aam.render_frames(v, pose=aam.pose(lm), background=bg)
+    rec = aam.render_frames(v, pose=aam.pose(lm), background=bg, light=aam.light(frames, lm, f"utterance {uid}"))
     left = np.stack([_match_channels(f, aam.colour) for f in frames])
     pair = np.concatenate([np.asarray(left, dtype=np.uint8), rec], 2)
     return np.ascontiguousarray(pair[:, : pair.shape[1] // 2 * 2, : pair.shape[2] // 2 * 2])

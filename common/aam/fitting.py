@@ -50,6 +50,16 @@ class AAMFitter:
         for name, mask in (("mouth", tpl.mouth), ("jaw", ~tpl.mouth)):
             if len(aam.app_[name][0]):
                 self.A0[mask] = aam.app_[name][0]
+        if getattr(aam, "photometric_", "none") == "cootes":
+            # a model normalised for light: a frame's gain and offset (its texture plus a multiple of the mean
+            # and a constant) are projected out of the error too, so the fit does not chase the light
+            extra = []
+            for v in (np.ones(tpl.n_pixels), self.A0.copy()):
+                for u in list(self.U.T) + extra:
+                    v = v - (v @ u) * u
+                if np.linalg.norm(v) > 1e-8:
+                    extra.append(v / np.linalg.norm(v))
+            self.U = np.concatenate([self.U, np.array(extra).T], 1)
         # warp basis: similarity (scale/rotation about the centroid, translations), then the shape modes
         c = mean - mean.mean(0)
         sim = [c, np.stack([-c[:, 1], c[:, 0]], 1), np.tile([1.0, 0.0], (P, 1)), np.tile([0.0, 1.0], (P, 1))]

@@ -20,14 +20,17 @@ Build (:meth:`AAM.fit`):
    video, smoothed by a Gaussian of ``appearance_sigma`` template pixels (2 by default: below that scale
    tracked video holds compression noise and the misregistration of jittering landmarks, which took 98% of
    the variance to hundreds of dimensions); the pixels of triangles inside the inner-lip contour form the
-   inner-mouth region and the rest the jaw-and-lips region; each region, its pose effect removed, gets its
-   own PCA (``variance`` kept).
+   inner-mouth region and the rest the jaw-and-lips region. For real video each frame is normalised for
+   global lighting (``photometric``, :mod:`common.aam.light`: Cootes et al.'s gain and offset, measured on the
+   skin outside the lips and applied to both regions). Each region, its pose effect removed, gets its own
+   PCA (``variance`` kept).
 6. **Combined model.** Per frame ``[r * b_s, b_mouth, b_jaw]``, with ``r^2`` the ratio of the total
    appearance variance to the total shape variance (so that shape and pixel units weigh alike), and a final
    PCA keeping ``variance``: the AAM vector, 30 numbers per frame in the paper.
 7. **Appearance decoder.** What a frame looks like is rendered from its AAM vector (and pose) by a linear
-   decoder fitted by least squares on a sample of training frames: the unsmoothed luminance and, for
-   colour video, the chroma (BT.601 Cb, Cr) of every template pixel. The PCA reconstruction of the smoothed
+   decoder fitted by least squares on a sample of training frames: the unsmoothed luminance (normalised for
+   the light, which rendering puts back: the clip's own, the plate's or the neutral one) and, for colour
+   video, the chroma (BT.601 Cb, Cr) of every template pixel. The PCA reconstruction of the smoothed
    appearance is one linear map of the same vector; the decoder is the best one for the full-resolution,
    colour image, so a predicted track renders sharp and in colour while the AAM vector stays the paper's.
 8. **Plate.** One training frame, the one nearest the average pose and the average face, is kept whole: a
@@ -54,11 +57,12 @@ from ..npzfile import load_checked
 from ..persist import Persistent, loaded
 from . import pose as posemod
 from . import procrustes as pr
+from .light import Light, LightModel
 from .pose import Pose, PoseRegression
 from .render import Rendering, _chroma, _gray
-from .warp import Template
+from .warp import Template, point_in_polygon
 
-FORMAT_VERSION = 3       # 1: vsynth-aam files; 2: never released; 3: common.persist
+FORMAT_VERSION = 4       # 1: vsynth-aam files; 2: never released; 3: common.persist; 4: photometric normalisation
 DECODER_FRAMES = 20000     # training frames (evenly spaced) from which the appearance decoder is fitted
 
 
@@ -88,6 +92,15 @@ def _solve(gram: np.ndarray, rhs: np.ndarray, ridge: float = 1e-6) -> np.ndarray
     return np.linalg.solve(gram + lam * np.eye(len(gram)), rhs)
 
 
+def _solve_decoder(gram: np.ndarray, rhs: np.ndarray, ridge: float = 1e-6) -> np.ndarray:
+    """The decoder's least squares: each input's ridge relative to its own scale and none on the intercept
+    (column 0), so that inputs of very different scales (AAM coefficients, light features) are each barely
+    regularised and the mean appearance is reproduced exactly."""
+    lam = ridge * np.maximum(np.diag(gram), 1e-12)
+    lam[0] = 0.0
+    return np.linalg.solve(gram + np.diag(lam), rhs)
+
+
 def _clip(item, k):
     """``(frames, landmarks, where)`` of one training clip, ``where`` naming it in errors."""
     if len(item) == 3:
@@ -112,6 +125,12 @@ class AAM(Rendering, Persistent, BaseEstimator):
         Out-of-plane pose features read from the reference points.
     pose_smoothing : float
         Gaussian smoothing of the pose features over time, seconds.
+    photometric : {"auto", "cootes", "none"}
+        Normalisation of each frame's global lighting (:mod:`common.aam.light`): ``cootes``, a gain and offset
+        per frame measured on the skin; ``auto`` picks it for real video (where the pose regression is used)
+        and none for rendered corpora whose light does not change (the built-in speaker).
+    light_smoothing : float
+        Gaussian smoothing of the measured light over time, seconds.
 
     Attributes
     ----------
@@ -123,12 +142,15 @@ class AAM(Rendering, Persistent, BaseEstimator):
         Share of each PCA's total variance that its kept components hold, and ``combined_first5``.
     head_pose_ : str
         The pose removal used (``similarity`` or ``regression``).
+    photometric_ : str
+        The light normalisation used (``cootes`` or ``none``).
     template_ : Template
     """
 
     def __init__(self, variance: float = 0.98, template_width: int = 80, head_pose: str = "auto",
                  pose_components: int = 2, pose_smoothing: float = 0.1, template_shape: str = "mean",
-                 face_region: str = "auto", appearance_sigma="auto"):
+                 face_region: str = "auto", appearance_sigma="auto", photometric: str = "auto",
+                 light_smoothing: float = 1.0):
         self.variance = variance
         self.template_width = template_width
         self.head_pose = head_pose
@@ -137,6 +159,8 @@ class AAM(Rendering, Persistent, BaseEstimator):
         self.template_shape = template_shape
         self.face_region = face_region
         self.appearance_sigma = appearance_sigma
+        self.photometric = photometric
+        self.light_smoothing = light_smoothing
 
     # --- input checks -------------------------------------------------------------------------------------
     def _check_landmarks(self, lm, where) -> np.ndarray:
@@ -197,6 +221,33 @@ class AAM(Rendering, Persistent, BaseEstimator):
             return "regression" if len(self.reference_) >= 3 else "similarity"
         return self.head_pose
 
+    def _photometric_method(self) -> str:
+        if self.photometric not in ("auto", "cootes", "none"):
+            raise AAMError(f"photometric must be 'auto', 'cootes' or 'none', got {self.photometric!r}")
+        try:
+            ok = float(self.light_smoothing) >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise AAMError(f"light_smoothing must be a number of seconds >= 0, got {self.light_smoothing!r}")
+        if self.photometric == "auto":
+            return "cootes" if self.head_pose_ == "regression" else "none"
+        return self.photometric
+
+    def _skin_mask(self) -> np.ndarray:
+        """Template pixels on which the light is measured: outside the outer lip contour (the jaw-and-lips
+        region without the lips where there is an ``outer_lip`` group)."""
+        tpl = self.template_
+        skin = ~tpl.mouth
+        if "outer_lip" in self.landmark_groups_:
+            a, b = self.landmark_groups_["outer_lip"]
+            poly = tpl.mean_shape[[self.modelled_.index(i) for i in range(a, b)]]
+            skin &= ~point_in_polygon(poly, tpl.pixels)
+        if skin.sum() < 16:
+            raise AAMError("photometric normalisation needs skin outside the lips in the face region; the template "
+                           "has almost none (use photometric='none')")
+        return skin
+
     # --- pose normalisation -------------------------------------------------------------------------------
     def _similarity(self, lm: np.ndarray):
         """Per-frame similarity image -> template coordinates, and the reference residuals (or None).
@@ -249,8 +300,12 @@ class AAM(Rendering, Persistent, BaseEstimator):
                                                                                               landmark_groups)
         method = self._pose_method()
         self.head_pose_ = method
+        self.photometric_ = self._photometric_method()
+        self._appearance_sigma()
         if method == "regression" and self.pose_smoothing and not fps:
             raise AAMError("the pose regression smooths over time: give the clips' frame rate (fit(..., fps=...))")
+        if self.photometric_ == "cootes" and self.light_smoothing and not fps:
+            raise AAMError("the light normalisation smooths over time: give the clips' frame rate (fit(..., fps=...))")
         lms = [self._check_landmarks(lm, where) for _, lm, where in clips]
         if any(lm.shape[1] != n_points for lm in lms):
             raise AAMError("clips have different numbers of landmarks")
@@ -317,6 +372,14 @@ class AAM(Rendering, Persistent, BaseEstimator):
             offset += len(frames)
         app = np.concatenate(apps)
         del apps
+        light = self._fit_light(app, clips, lms, fps)
+        if light is not None:
+            for c0 in range(0, len(app), 4096):
+                sl = slice(c0, c0 + 4096)
+                app[sl] = light[sl].normalise(app[sl].astype(np.float32)).astype(np.float16)
+            n_pix = tpl.n_pixels
+            for j, row in enumerate(raw_rows):
+                raw[j][:n_pix] = light[row].normalise(raw[j][None, :n_pix].astype(np.float32))[0]
         if design is not None:     # the pose effect on the appearance, from streamed normal equations
             rhs = np.zeros((design.shape[1], tpl.n_pixels))
             for c0 in range(0, len(app), 4096):      # the design is centred, so no mean is needed
@@ -368,17 +431,32 @@ class AAM(Rendering, Persistent, BaseEstimator):
 
         # the decoder: unsmoothed luminance (and chroma) as a linear function of [1, AAM vector, pose design]
         rows = np.array(raw_rows)
-        A = self._decoder_inputs(vectors(rows), design[rows] if design is not None else None)
+        A = self._decoder_inputs(vectors(rows), design[rows] if design is not None else None,
+                                 light[rows] if light is not None else None)
         rhs = np.zeros((A.shape[1], len(raw[0])))
         V = np.stack(raw)
         for c0 in range(0, len(V), 4096):
             rhs += A[c0:c0 + 4096].T @ V[c0:c0 + 4096].astype(np.float64)
-        self.decoder_ = _solve(A.T @ A, rhs).astype(np.float32)
-        self._choose_plate(clips, lms, design, vectors)
+        self.decoder_ = _solve_decoder(A.T @ A, rhs).astype(np.float32)
+        self._choose_plate(clips, lms, design, vectors, light)
         return self
 
-    def _choose_plate(self, clips, lms, design, vectors) -> None:
-        """Keep the training frame nearest the average pose and the average face (see the module docstring)."""
+    def _fit_light(self, app, clips, lms, fps) -> Light | None:
+        """The light model on the warped training frames, and each frame's light (None without normalisation)."""
+        if self.photometric_ != "cootes":
+            return None
+        self.skin_ = self._skin_mask()
+        bounds, start = [], 0
+        for (_, _, where), lm in zip(clips, lms):
+            bounds.append((start, start + len(lm), where))
+            start += len(lm)
+        skin = app[:, self.skin_]
+        self.light_model_ = LightModel(self.light_smoothing).fit(skin, bounds, fps or 1.0)
+        return self.light_model_.measure_all(skin, bounds)
+
+    def _choose_plate(self, clips, lms, design, vectors, light) -> None:
+        """Keep the training frame nearest the average pose, the average face and the average light (see the
+        module docstring)."""
         rows = np.arange(0, sum(len(lm) for lm in lms), max(1, sum(len(lm) for lm in lms) // 2000))
         v = vectors(rows) / np.sqrt(self.comb_var_)
         score = (v ** 2).mean(1)
@@ -386,6 +464,9 @@ class AAM(Rendering, Persistent, BaseEstimator):
             f = np.concatenate([self.pose_model_.features(posemod.residuals(lm[:, self.reference_],
                                                                             self.ref_mean_)[1]) for lm in lms])
             score = score + (f[rows] ** 2).mean(1)
+        if light is not None:
+            lf = light[rows].features()
+            score = score + ((lf / np.maximum(lf.std(0), 1e-9)) ** 2).mean(1)
         best = int(rows[np.argmin(score)])
         ends = np.cumsum([len(lm) for lm in lms])
         k = int(np.searchsorted(ends, best, side="right"))
@@ -394,6 +475,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
         self.plate_ = np.ascontiguousarray(frames[i]).astype(np.uint8)
         pose, _ = self._pose_of(lms[k][i:i + 1])
         self.plate_pose_ = Pose(pose.s, pose.R, pose.t, None)
+        self.plate_light_ = light[best] if light is not None else Light.neutral(1)
 
     def _template_base(self, aligned: np.ndarray, allpts: np.ndarray) -> np.ndarray:
         """The shape the frames are warped to: the mean shape, or (``template_shape="open"``) the mean of the
@@ -470,6 +552,8 @@ class AAM(Rendering, Persistent, BaseEstimator):
         pose, tshapes = self._pose_of(lm)
         flat = tshapes.reshape(len(lm), -1)
         app = self._sample(frames, lm).astype(np.float64)
+        if self.photometric_ == "cootes":
+            app = self.light_model_.measure(app[:, self.skin_], where).normalise(app)
         D = self._design(pose, len(lm))
         if D is not None:
             flat = flat - D @ self.pose_shape_
@@ -501,6 +585,22 @@ class AAM(Rendering, Persistent, BaseEstimator):
         self._require_fitted()
         return self._pose_of(self._check_landmarks(landmarks, "clip"))[0]
 
+    def light(self, frames, landmarks, where: str = "clip") -> Light:
+        """Each frame's global light (:mod:`common.aam.light`; neutral for a model without normalisation), to
+        render a track in a clip's own light."""
+        self._require_fitted()
+        frames, lm = self._checked(frames, landmarks, where)
+        if self.photometric_ != "cootes":
+            return Light.neutral(len(lm))
+        return self.light_model_.measure(self._sample(frames, lm)[:, self.skin_], where)
+
+    def appearance_params(self, frames, landmarks, where: str = "clip") -> dict[str, np.ndarray]:
+        """The two appearance models' parameters of a clip, ``{"mouth": (n, k_mouth), "jaw": (n, k_jaw)}``
+        (light and pose normalised as for :meth:`project`)."""
+        v = self.project(frames, landmarks, where)
+        _, bm, bj = self._decoded(v)
+        return {"mouth": bm, "jaw": bj}
+
     # --- inverse ------------------------------------------------------------------------------------------
     def _pose_design(self, pose: Pose | None, n: int) -> np.ndarray | None:
         """The design matrix of ``pose``'s out-of-plane effect, None for the neutral pose (``pose`` None or
@@ -521,8 +621,9 @@ class AAM(Rendering, Persistent, BaseEstimator):
             flat = flat + D @ self.pose_shape_
         return flat.reshape(len(bs), -1, 2)
 
-    def _pca_appearance(self, vectors: np.ndarray, pose: Pose | None = None) -> np.ndarray:
-        """The appearance PCAs' reconstruction of AAM vectors, with ``pose``'s out-of-plane effect."""
+    def _pca_appearance(self, vectors: np.ndarray, pose: Pose | None = None, light: Light | None = None) -> np.ndarray:
+        """The appearance PCAs' reconstruction of AAM vectors, with ``pose``'s out-of-plane effect and under
+        ``light`` (None: neutral)."""
         _, bm, bj = self._decoded(vectors)
         app = np.empty((len(bm), self.template_.n_pixels))
         for name, b, mask in (("mouth", bm, self.template_.mouth), ("jaw", bj, ~self.template_.mouth)):
@@ -530,7 +631,8 @@ class AAM(Rendering, Persistent, BaseEstimator):
             if len(mean_a):
                 app[:, mask] = mean_a + b @ comp
         D = self._pose_design(pose, len(bm))
-        return app if D is None else app + D @ self.pose_app_
+        app = app if D is None else app + D @ self.pose_app_
+        return app if light is None else light.apply(app)
 
     def inverse_transform(self, Y) -> list[np.ndarray]:
         """Shapes ``(n_frames, n_modelled, 2)`` in template pixels, neutral pose, for each AAM track."""
@@ -550,14 +652,16 @@ class AAM(Rendering, Persistent, BaseEstimator):
         s, R, t = pr.invert_batch(pose.s, pose.R, pose.t)
         return pr.apply_batch(s, R, t, shapes)
 
-    def reconstruct_appearance(self, frames, landmarks, vectors=None, pose: Pose | None = None):
+    def reconstruct_appearance(self, frames, landmarks, vectors=None, pose: Pose | None = None,
+                               light: Light | None = None):
         """Warped luminance of frames and what the model renders of it from its AAM vector (with the frames' own
-        pose), ``(n, n_pix)`` each; ``vectors`` and ``pose``, when the caller has them (:meth:`project`,
-        :meth:`pose` of the same frames), are not computed again."""
+        pose and light), ``(n, n_pix)`` each; ``vectors``, ``pose`` and ``light``, when the caller has them
+        (:meth:`project`, :meth:`pose`, :meth:`light` of the same frames), are not computed again."""
         frames, lm = self._checked(frames, landmarks, "clip")
         app = self._sample(frames, lm, smooth=False)
         rec = self._appearance(self.project(frames, lm) if vectors is None else vectors,
-                               self._pose_of(lm)[0] if pose is None else pose)
+                               self._pose_of(lm)[0] if pose is None else pose,
+                               self.light(frames, lm) if light is None else light)
         if rec.ndim == 3:
             rec = _gray(rec)
         return app, rec
@@ -580,6 +684,11 @@ class AAM(Rendering, Persistent, BaseEstimator):
         if self.head_pose_ == "regression":
             state["pose_model"] = [self.pose_model_.config(), self.pose_model_.arrays()]
             state["pose_shape"], state["pose_app"] = self.pose_shape_, self.pose_app_
+        state["photometric"] = self.photometric_
+        if self.photometric_ == "cootes":
+            state["light_model"] = [self.light_model_.config(), self.light_model_.arrays()]
+            state["skin"] = self.skin_
+            state["plate_light"] = [self.plate_light_.gain, self.plate_light_.offset]
         return state
 
     def _set_state(self, st: dict) -> None:
@@ -605,6 +714,13 @@ class AAM(Rendering, Persistent, BaseEstimator):
             self.pose_shape_, self.pose_app_ = st["pose_shape"], st["pose_app"]
         self.decoder_, self.plate_ = st["decoder"], st["plate"]
         self.plate_pose_ = Pose(*st["plate_pose"], None)
+        # models saved before photometric normalisation (format 3) have none, and work as they did
+        self.photometric_ = st.get("photometric", "none")
+        self.plate_light_ = Light.neutral(1)
+        if self.photometric_ == "cootes":
+            self.light_model_ = LightModel.from_saved(*st["light_model"])
+            self.skin_ = np.asarray(st["skin"], dtype=bool)
+            self.plate_light_ = Light(*(np.asarray(x, dtype=np.float64) for x in st["plate_light"]))
         self.n_components_ = len(self.comb_var_)
 
     @classmethod

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import AAMError
+from .light import Light
 from .pose import Pose
 from .warp import bilinear, feathered, warp_to_image
 
@@ -37,20 +38,31 @@ def _to_rgb(y: np.ndarray, cbcr: np.ndarray) -> np.ndarray:
 class Rendering:
     """The AAM's drawing methods (mixed into :class:`~common.aam.AAM`)."""
 
-    def _decoder_inputs(self, vectors: np.ndarray, design: np.ndarray | None) -> np.ndarray:
+    def _decoder_inputs(self, vectors: np.ndarray, design: np.ndarray | None, light: Light | None = None) -> np.ndarray:
         parts = [np.ones((len(vectors), 1)), np.asarray(vectors, dtype=np.float64)]
         if self.head_pose_ == "regression":
             parts.append(np.zeros((len(vectors), self.pose_model_.n_terms)) if design is None else design)
+        if self.photometric_ == "cootes":       # the chroma's response to the light (luminance: Light.apply)
+            parts.append(np.zeros((len(vectors), 2)) if light is None else light.features())
         return np.concatenate(parts, 1)
 
-    def _appearance(self, vectors: np.ndarray, pose: Pose | None) -> np.ndarray:
+    def _check_light(self, light: Light | None, n: int) -> Light | None:
+        if light is not None and len(light) != n:
+            raise AAMError(f"{n} AAM vectors but a light of {len(light)} frames")
+        return light if self.photometric_ == "cootes" else None
+
+    def _appearance(self, vectors: np.ndarray, pose: Pose | None, light: Light | None = None) -> np.ndarray:
         """What a frame looks like: template pixel values ``(n, n_pix)`` (luminance) or ``(n, n_pix, 3)``
-        (RGB), from the appearance decoder (see the module docstring)."""
+        (RGB), from the appearance decoder (see the module docstring), under ``light`` (None: neutral)."""
         vectors = np.atleast_2d(np.asarray(vectors, dtype=np.float64))
+        light = self._check_light(light, len(vectors))
         if getattr(self, "decoder_", None) is None:        # a format-1 model: the PCA reconstruction
-            return self._pca_appearance(vectors, pose)
+            return self._pca_appearance(vectors, pose, light)
         D = self._pose_design(pose, len(vectors))
-        out = self._decoder_inputs(vectors, D) @ self.decoder_
+        out = self._decoder_inputs(vectors, D, light) @ self.decoder_
+        n_pix = self.template_.n_pixels
+        if light is not None:
+            out[:, :n_pix] = light.apply(out[:, :n_pix])
         if self.channels_ == 1:
             return out
         ycc = out.reshape(len(vectors), 3, -1).transpose(0, 2, 1)
@@ -63,13 +75,14 @@ class Rendering:
     def _background_level(self) -> float:
         return float(np.median(self.app_["jaw"][0])) if len(self.app_["jaw"][0]) else 128.0
 
-    def render(self, vectors, scale: float = 1.0, pose: Pose | None = None) -> np.ndarray:
+    def render(self, vectors, scale: float = 1.0, pose: Pose | None = None, light: Light | None = None) -> np.ndarray:
         """Images of AAM vectors on the template canvas scaled by ``scale``: ``(n, h, w)`` uint8, or
-        ``(n, h, w, 3)`` for a colour model; ``pose`` adds each frame's out-of-plane pose effect."""
+        ``(n, h, w, 3)`` for a colour model; ``pose`` adds each frame's out-of-plane pose effect, ``light``
+        its lighting (None: the neutral pose and light)."""
         self._require_fitted()
         vectors = np.atleast_2d(np.asarray(vectors))
         shapes = self._shapes(vectors, pose)
-        values = self._appearance(vectors, pose)
+        values = self._appearance(vectors, pose, light)
         tw, th = self.template_.size
         size = (int(round(tw * scale / 2)) * 2, int(round(th * scale / 2)) * 2)
         bg = self._background_level()
@@ -79,7 +92,8 @@ class Rendering:
             out.append(np.clip(img + 0.5, 0, 255).astype(np.uint8))
         return np.stack(out)
 
-    def render_frames(self, vectors, pose: Pose | None = None, background=None, scale: float = 1.0) -> np.ndarray:
+    def render_frames(self, vectors, pose: Pose | None = None, background=None, scale: float = 1.0,
+                      light: Light | None = None) -> np.ndarray:
         """AAM vectors drawn into the video's own frame (its size and the face's own scale, times ``scale``).
 
         Parameters
@@ -90,16 +104,22 @@ class Rendering:
         background : None, "flat" or array ``(n, h, w[, 3])``
             What the face is drawn on: None, the stored plate (a training frame of the speaker); "flat", a
             uniform gray; or given frames (e.g. the original video).
+        light : Light, optional
+            Each frame's lighting (e.g. the utterance's own, :meth:`light`); None: the plate's own light when
+            drawing on the plate (so the face matches it), the neutral (average) light otherwise.
         """
         self._require_fitted()
         vectors = np.atleast_2d(np.asarray(vectors))
         n = len(vectors)
         shapes = self.shapes_in_image(vectors, pose)
-        values = self._appearance(vectors, pose)
+        on_plate = background is None and getattr(self, "plate_", None) is not None
+        if light is None and on_plate and self.photometric_ == "cootes":
+            light = Light.repeat(self.plate_light_, n)
+        values = self._appearance(vectors, pose, light)
         w, h = self.image_size_
         W, H = int(round(w * scale / 2)) * 2, int(round(h * scale / 2)) * 2
         chans = (3,) if self.colour else ()
-        if background is None and getattr(self, "plate_", None) is not None:
+        if on_plate:
             plate = self.plate_ if self.colour or self.plate_.ndim == 2 else _gray(self.plate_)
             if self.colour and plate.ndim == 2:
                 plate = np.repeat(plate[..., None], 3, -1)
@@ -126,7 +146,7 @@ class Rendering:
         return 2.0 if self.image_size_[0] < 256 else 1.0
 
     def write_video(self, vectors, path, fps: float, scale: float | None = None, audio=None, pose=None,
-                    background=None, chunk: int = 64):
+                    background=None, chunk: int = 64, light: Light | None = None):
         """Render an AAM track ``(n_frames, n_components)`` into the video's frame (:meth:`render_frames`) and
         write an mp4 (with optional audio, as :func:`common.video.write_video` takes it). Frames are rendered
         and encoded ``chunk`` at a time, so a long track needs memory for ``chunk`` frames, not all of them."""
@@ -142,7 +162,7 @@ class Rendering:
                 sl = slice(a, a + chunk)
                 bg = background if background is None or isinstance(background, str) else background[sl]
                 yield from self.render_frames(vectors[sl], pose=None if pose is None else pose[sl], background=bg,
-                                              scale=scale)
+                                              scale=scale, light=None if light is None else light[sl])
         return write_video(path, frames(), fps, audio=audio)
 
 

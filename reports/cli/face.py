@@ -22,12 +22,14 @@ def cmd_aam_build(args) -> int:
     ids = corpus.split("train")
     print(f"building the AAM from {len(ids)} training utterances of {corpus.info.name} ...", flush=True)
     t0 = time.perf_counter()
-    aam = AAM(variance=args.variance, template_width=args.template_width, head_pose=args.pose).fit(
+    aam = AAM(variance=args.variance, template_width=args.template_width, head_pose=args.pose,
+              photometric=args.photometric).fit(
         corpus_clips(corpus, ids), landmark_groups=corpus.info.landmark_groups, corpus_name=corpus.info.name,
         fps=corpus.info.fps)
     aam.save(args.output)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"built in {time.perf_counter() - t0:.1f} s (peak memory {peak:.0f} MB); pose removal: {aam.head_pose_}; "
+          f"light normalisation: {aam.photometric_}; "
           f"dimensions kept at {args.variance:.0%}: " + ", ".join(f"{k} {aam.dims_[k]}"
                                                               for k in ("shape", "mouth", "jaw", "combined")))
     print(f"wrote {args.output}")
@@ -46,12 +48,14 @@ def cmd_aam_eval(args) -> int:
     print(f"shape reconstruction RMS error {r['shape_rms_px']:.3f} px; appearance PSNR "
           f"{r['appearance_psnr_db']:.2f} dB; projection {r['project_fps']:.0f} frames/s")
     if "combined_first5" in r["explained"]:
-        print(f"pose removal: {r['pose']}; the first 5 combined dimensions hold "
+        print(f"pose removal: {r['pose']}; light normalisation: {r['photometric']}; the first 5 combined dimensions hold "
               f"{r['explained']['combined_first5']:.1%} of the combined variance")
     for name in ("aperture", "yaw", "pitch", "roll"):
         if f"r_{name}" in r:
             print(f"r of dimensions 1-5 with {name + (' proxy' if name != 'aperture' else ''):<12}: "
                   + " ".join(f"{x:+.2f}" for x in r[f"r_{name}"]))
+    print("between-clip share of dimensions 1-5 : " + " ".join(f"{x:.2f}" for x in r["between_clip"])
+          + "  (variance of the per-clip means over the total)")
     if "fit_rms_px" in r:
         print(f"fitting without landmarks ({r['fit_frames']} frames, each from the previous fit): landmark RMS error "
               f"{r['fit_rms_px']:.2f} px, {r['fit_fps']:.1f} frames/s")
@@ -146,6 +150,9 @@ def add_parsers(sub) -> None:
     b.add_argument("--pose", default="auto", choices=["auto", "similarity", "regression"],
                    help="head-pose removal: similarity (image plane only, the paper's), regression (out-of-plane "
                         "pose read from the reference points), auto (regression where there are reference points)")
+    b.add_argument("--photometric", default="auto", choices=["auto", "cootes", "none"],
+                   help="light normalisation of each frame (a gain and offset measured on the skin, Cootes et al. "
+                        "2001): auto (on for real video, where the pose regression is used), cootes, none")
     b.set_defaults(func=cmd_aam_build)
     e = asub.add_parser("eval", help="dimensions and reconstruction errors on a split")
     e.add_argument("model")
