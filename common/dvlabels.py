@@ -117,11 +117,15 @@ class PredictedDVs(Persistent, RegressorMixin, BaseEstimator):
             raise VsynthError("the second stage of PredictedDVs must be a Pipeline whose first step is a "
                               "DVLabeller")
 
-    def fit(self, X, y):
+    def fit(self, X, y, validation=None):
+        """Fit both stages on ``(X, y)``; ``validation = (X_val, y_val)``, where given, is what each stage's
+        mapper stops early on (:func:`common.validation.fit_validated`)."""
+        from .validation import fit_validated
+
         self._check()
         X, y = list(X), list(y)
-        self.first_ = clone(self.first).fit(X, y)
-        self.second_ = clone(self.second).fit(X, y)
+        self.first_ = fit_validated(clone(self.first), X, y, validation)
+        self.second_ = fit_validated(clone(self.second), X, y, validation)
         return self
 
     @classmethod

@@ -3,13 +3,29 @@
 With ``a`` the reference and ``â`` the prediction of one utterance, ``N`` frames and ``D`` dimensions:
 
 - ``Corr`` = mean over ``j`` of the Pearson correlation of ``a(j)`` and ``â(j)`` over the frames;
-- ``NRMSE`` = mean over ``j`` of ``sqrt(mean_t ((a(j)_t - â(j)_t) / (max_t a(j) - min_t a(j)))^2)``, printed
-  in percent (x 100) as the paper's tables do;
+- ``NRMSE`` = mean over ``j`` of ``sqrt(mean_t ((a(j)_t - â(j)_t) / (a_max(j) - a_min(j)))^2)``, printed in
+  percent (x 100) as the paper's tables do;
 - ``GV`` = mean over ``t`` and ``j`` of ``(â(j)_t - mean_t â(j))^2``: the global variance of the prediction.
 
+**Which range normalises NRMSE.** Eq. 10 divides by ``a_max(j) - a_min(j)``, "their maximum and minimum
+values", with ``N`` "the number of vectors under test". It admits two readings: the range of coefficient
+``j`` over the *whole set under test* (one normaliser per coefficient, the same for every utterance), or over
+*each utterance* alone. We use the first (``nrmse_range="set"``, the default of :func:`evaluate` and of the
+scorers): it is what "the vectors under test" names, it makes utterances comparable (a short or still
+utterance has a small range of its own, which inflates its error and made it weigh most), and its
+magnitude is the paper's on sentences like the paper's. The per-utterance reading stays available as
+``nrmse_range="utterance"``. On GRID s1's test split (fast preset, ``python bench/nrmse_readings.py``) the
+two readings give DNN_PH 19.2 (per utterance) against 9.0 (set), DNN_PH_DV 13.9 against 6.7; the paper
+prints 7.43 and 6.02 on its own corpus.
+
+Sets of utterances are summarised as mean (sd) over utterances, as the paper's tables print them; each
+utterance's NRMSE uses the set's range, so its mean and sd and the paired tests of the findings all use one
+definition. ``nrmse_pooled`` is Eq. 10 taken literally over all ``N`` frames of the set at once (the frames of
+long utterances weigh more). Corr stays per utterance: pooled over the set it would count the offsets
+between utterances as correlation.
+
 A dimension that is constant in the reference (or, for Corr, in the prediction) has no correlation: it
-counts as 0, so a constant prediction scores Corr 0 and GV 0. Sets of utterances are summarised as
-mean (sd) over utterances, as the paper's tables print them.
+counts as 0, so a constant prediction scores Corr 0 and GV 0.
 """
 
 from __future__ import annotations
@@ -41,10 +57,22 @@ def corr(ref, pred, dims: int = D, where: str = "utterance") -> float:
     return float(r.mean())
 
 
-def nrmse(ref, pred, dims: int = D, where: str = "utterance") -> float:
-    """In percent."""
+def reference_range(refs, dims: int = D) -> np.ndarray:
+    """``a_max(j) - a_min(j)`` of each of the first ``dims`` coefficients over a set of reference tracks: the
+    normaliser of Eq. 10 over the set under test."""
+    refs = [np.asarray(r, dtype=np.float64) for r in refs]
+    if not refs or any(r.ndim != 2 or r.shape[1] < dims for r in refs):
+        raise VsynthError(f"reference_range needs tracks of shape (n_frames, >= {dims})")
+    return np.max([r[:, :dims].max(0) for r in refs], 0) - np.min([r[:, :dims].min(0) for r in refs], 0)
+
+
+def nrmse(ref, pred, dims: int = D, where: str = "utterance", value_range=None) -> float:
+    """NRMSE in percent of one utterance, normalised by ``value_range`` ``(dims,)`` (the set's range:
+    :func:`reference_range`), or by this utterance's own range when it is None (the per-utterance reading)."""
     a, b = _pair(ref, pred, dims, where)
-    rng = a.max(0) - a.min(0)
+    rng = a.max(0) - a.min(0) if value_range is None else np.asarray(value_range, dtype=np.float64)[:dims]
+    if rng.shape != (dims,):
+        raise VsynthError(f"{where}: value_range must have {dims} values, got {np.shape(value_range)}")
     e = np.sqrt((((a - b) / np.where(rng > 1e-12, rng, 1)) ** 2).mean(0))
     return float(100 * np.where(rng > 1e-12, e, 0.0).mean())
 
@@ -57,18 +85,53 @@ def gv(pred, dims: int = D, where: str = "utterance") -> float:
     return float(((b - b.mean(0)) ** 2).mean())
 
 
-def evaluate(refs, preds, dims: int = D, ids=None) -> dict:
-    """Per-utterance Corr / NRMSE / GV and their mean and sd over the set."""
+NRMSE_RANGES = ("set", "utterance")
+
+
+def evaluate(refs, preds, dims: int = D, ids=None, nrmse_range="set") -> dict:
+    """Per-utterance Corr / NRMSE / GV and their mean and sd over the set.
+
+    Parameters
+    ----------
+    refs, preds : lists of arrays ``(n_frames_i, n_dims)``
+    nrmse_range : "set", "utterance" or array ``(dims,)``
+        NRMSE's normaliser (see the module docstring): each coefficient's range over these references (the
+        default), each utterance's own, or a given range (e.g. a larger set's).
+
+    Returns
+    -------
+    dict
+        ``ids``; ``corr``, ``nrmse``, ``gv`` (per utterance, arrays); their ``*_mean`` and ``*_sd``;
+        ``nrmse_pooled`` (Eq. 10 over all frames at once, with the same range) and ``nrmse_range`` (the
+        range used, or ``"utterance"``).
+    """
     refs, preds = list(refs), list(preds)
     if len(refs) != len(preds) or not refs:
         raise VsynthError(f"need as many predictions as references (got {len(preds)} and {len(refs)})")
     ids = list(ids) if ids is not None else [str(k) for k in range(len(refs))]
+    if isinstance(nrmse_range, str):
+        if nrmse_range not in NRMSE_RANGES:
+            raise VsynthError(f"nrmse_range must be one of {', '.join(NRMSE_RANGES)} or an array, got {nrmse_range!r}")
+        rng = reference_range(refs, dims) if nrmse_range == "set" else None
+    else:
+        rng = np.asarray(nrmse_range, dtype=np.float64)
     rows = {"corr": [], "nrmse": [], "gv": []}
+    sq, n = np.zeros(dims), 0
     for uid, a, b in zip(ids, refs, preds):
         rows["corr"].append(corr(a, b, dims, f"utterance {uid}"))
-        rows["nrmse"].append(nrmse(a, b, dims, f"utterance {uid}"))
+        rows["nrmse"].append(nrmse(a, b, dims, f"utterance {uid}", rng))
         rows["gv"].append(gv(b, dims, f"utterance {uid}"))
+        if rng is not None:
+            d = (np.asarray(a, dtype=np.float64)[:, :dims] - np.asarray(b, dtype=np.float64)[:, :dims])
+            sq += (d ** 2).sum(0)
+            n += len(d)
     out = {"ids": ids, **{k: np.array(v) for k, v in rows.items()}}
+    if rng is not None:
+        e = np.sqrt(sq / n) / np.where(rng > 1e-12, rng, 1)
+        out["nrmse_pooled"] = float(100 * np.where(rng > 1e-12, e, 0.0).mean())
+        out["nrmse_range"] = [float(x) for x in rng]
+    else:
+        out["nrmse_range"] = "utterance"
     for k in ("corr", "nrmse", "gv"):
         out[f"{k}_mean"] = float(np.mean(rows[k]))
         out[f"{k}_sd"] = float(np.std(rows[k], ddof=1)) if len(rows[k]) > 1 else 0.0

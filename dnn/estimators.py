@@ -28,7 +28,9 @@ anything else needs it.
 
 Presets (:data:`PRESETS`): ``paper`` is the paper's settings (with Keras's default initialisation, which its
 Keras models had: :func:`dnn.modules.keras_init`), ``fast`` is sized for the built-in corpus on 2 cores
-(Adam, PyTorch's initialisation).
+(Adam, PyTorch's initialisation) and keeps the paper's relative sizes, so that comparisons between the
+models are the paper's: all three networks 3 layers deep, each a quarter of the paper's width (DNN 3 x 750
+for 3 x 3000; both LSTMs 3 x 64 for 3 x 256, the encoder-decoder's context 192 for 768).
 """
 
 from __future__ import annotations
@@ -64,19 +66,19 @@ PRESETS = {
     "dnn": {
         "paper": dict(hidden=3000, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=0.3, momentum=0.9,
                       batch_size=128, max_epochs=150, patience=10, init="keras"),
-        "fast": dict(hidden=512, n_layers=3, dropout=0.2, optimizer="adam", learning_rate=1e-3, momentum=0.9,
+        "fast": dict(hidden=750, n_layers=3, dropout=0.2, optimizer="adam", learning_rate=1e-3, momentum=0.9,
                      batch_size=256, max_epochs=40, patience=4, init="torch"),
     },
     "many_to_one": {
         "paper": dict(hidden=256, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=3e-5, momentum=0.9,
                       batch_size=128, max_epochs=150, patience=10, init="keras"),
-        "fast": dict(hidden=128, n_layers=2, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
+        "fast": dict(hidden=64, n_layers=3, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
                      batch_size=256, max_epochs=25, patience=4, init="torch"),
     },
     "encoder_decoder": {
         "paper": dict(hidden=256, n_layers=3, context=768, dropout=0.5, optimizer="sgd", learning_rate=3e-5,
                       momentum=0.9, batch_size=128, max_epochs=150, patience=10, init="keras"),
-        "fast": dict(hidden=96, n_layers=1, context=192, dropout=0.1, optimizer="adam", learning_rate=2e-3,
+        "fast": dict(hidden=64, n_layers=3, context=192, dropout=0.1, optimizer="adam", learning_rate=2e-3,
                      momentum=0.9, batch_size=256, max_epochs=25, patience=4, init="torch"),
     },
 }
@@ -253,8 +255,17 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         return torch.autocast(self.device_.type, dtype=dtype or torch.float32, enabled=dtype is not None)
 
     # --- fit ---------------------------------------------------------------------------------------------
-    def fit(self, X, y):
+    def fit(self, X, y, validation=None):
+        """Train on utterances ``X`` (feature sequences) and tracks ``y``. ``validation``, a pair ``(X_val,
+        y_val)`` of held-out utterances (a corpus's own validation split, as the paper keeps one), is what early
+        stopping watches; without it a ``validation_fraction`` of ``X`` is held out for it."""
         X, y = self._check_xy(X, y)
+        if validation is not None:
+            try:
+                Xv, yv = validation
+            except (TypeError, ValueError):
+                raise VsynthError("validation must be a pair (X_val, y_val)") from None
+            Xv, yv = self._check_xy(Xv, yv)
         h = self._hyper()
         self.device_ = self._device()
         self.precision_ = self._precision(self.device_)
@@ -264,12 +275,16 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         self.n_onehot_, self.n_numeric_ = X[0].n_onehot, X[0].numeric.shape[1]
         rng = np.random.default_rng(self.random_state)
         order = rng.permutation(len(X))
-        n_val = int(round(self.validation_fraction * len(X))) if len(X) > 2 else 0
-        val, train = order[:n_val], order[n_val:]
         yn = [(t - self.y_mean_) / self.y_std_ for t in y]
+        if validation is None:
+            n_val = int(round(self.validation_fraction * len(X))) if len(X) > 2 else 0
+            val, train = order[:n_val], order[n_val:]
+            Xv, yvn = [X[i] for i in val], [yn[i] for i in val]
+        else:
+            train, Xv, yvn = order, Xv, [(t - self.y_mean_) / self.y_std_ for t in yv]
         tr = _Batches(self._examples([X[i] for i in train], [yn[i] for i in train]), self.device_)
-        va = _Batches(self._examples([X[i] for i in val], [yn[i] for i in val]), self.device_) if n_val else None
-        key = self._config_key(X, y, h)
+        va = _Batches(self._examples(Xv, yvn), self.device_) if Xv else None
+        key = self._config_key(X, y, h, Xv, yvn)
         dev = self.device_
         with torch.random.fork_rng(devices=[dev.index or 0] if dev.type == "cuda" else []):
             torch.manual_seed(int(rng.integers(2**31)))
@@ -395,9 +410,12 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         return evaluate(list(y), self.predict(X))["corr_mean"]
 
     # --- persistence -----------------------------------------------------------------------------------------
-    def _config_key(self, X, y, h) -> str:
+    def _config_key(self, X, y, h, Xv=(), yv=()) -> str:
         hsh = hashlib.sha256(json.dumps({"params": self.get_params(), "h": h}, sort_keys=True, default=str).encode())
-        for a, b in zip(X, y):
+        for a, b in list(zip(X, y)) + [(None, None)] + list(zip(Xv, yv)):
+            if a is None:
+                hsh.update(b"validation")
+                continue
             hsh.update(np.ascontiguousarray(a.indices[:50]).tobytes())
             hsh.update(np.ascontiguousarray(b[:50]).tobytes())
             hsh.update(str(len(a)).encode())

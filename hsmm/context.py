@@ -9,12 +9,20 @@ fields, laid out as a label string by a *layout* (``(field, prefix)`` pairs):
   utterance context; vsynth's question file applies unchanged);
 - visemes (static or dynamic): ``v1 .. v5`` the quin-viseme (two visemes before, the viseme, two after;
   ``x`` beyond the utterance) and ``vn`` the number of phones the viseme spans
-  (:func:`common.visemes.phones_spanned`, capped at 9), laid out ``v1^v2-v3+v4=v5@vn``;
+  (:func:`common.visemes.phones_spanned`, capped at 9), laid out ``v1^v2-v3+v4=v5@vn``; then the levels
+  above the segment that the linguistic features' V column has (Table 1), so the HMM over visemes is asked
+  what the DNN over visemes is told: ``vs`` the position of the viseme in its syllable (``s``, ``m``, ``e``,
+  ``single``) and ``vsn`` the visemes in that syllable (the syllable holding the viseme's middle frame), and
+  the word, phrase and utterance fields of :data:`LEVEL_FIELDS` (HTS's, of the phone at the viseme's middle:
+  the syllable's position in its word and phrase, the word's syllables and position in its phrase, the
+  phrase's syllables, words and position, the utterance's syllables, words and phrases), each behind a
+  separator of its own (``/VS:``, ``/B4:``, ...);
 - phones + visemes: the HTS fields, then the fields of the viseme that holds the phone's middle, each with
   a separator of its own (``/V1:`` .. ``/V5:``, ``/VN:``).
 
 Questions come from the unit inventory (:func:`default_questions`): vsynth's HTS phone questions for phones,
-and for visemes the identity of each of the five visemes of the quin-viseme and ``vn <= k``.
+and for visemes the identity of each of the five visemes of the quin-viseme, ``vn <= k``, the position and
+count of the viseme in its syllable, and vsynth's HTS questions on the level fields.
 
 HTS questions are globs over the whole label string. Matching ~1,600 globs against tens of thousands of
 labels by regex takes minutes, so :func:`compile_questions` turns each question whose patterns all test one
@@ -38,6 +46,9 @@ from common.labels.hts import LAYOUT, Question, context_fields, questions
 VISEME_FIELDS = ("v1", "v2", "v3", "v4", "v5", "vn")
 VISEME_LAYOUT = (("v1", ""), ("v2", "^"), ("v3", "-"), ("v4", "+"), ("v5", "="), ("vn", "@"))
 MAX_SPAN = 9
+SYLLABLE_FIELDS = ("vs", "vsn")
+LEVEL_FIELDS = ("b4", "b5", "b6", "b7", "e2", "e3", "e4", "h1", "h2", "h3", "h4", "j1", "j2", "j3")
+"""The HTS fields of the word, phrase and utterance levels that viseme units get (Table 1's V column)."""
 
 
 def layout(units: str) -> tuple[tuple[str, str], ...]:
@@ -46,7 +57,7 @@ def layout(units: str) -> tuple[tuple[str, str], ...]:
     if k == ("ph",):
         return LAYOUT
     if len(k) == 1:
-        return VISEME_LAYOUT
+        return VISEME_LAYOUT + tuple((f, f"/{f.upper()}:") for f in SYLLABLE_FIELDS + LEVEL_FIELDS)
     # separators of their own, so that no glob over the phone fields also matches a viseme field
     return LAYOUT + tuple((f, f"/{f.upper()}:") for f in VISEME_FIELDS)
 
@@ -56,7 +67,9 @@ def _symbol(label: str) -> str:
     return "".join(c for c in label if c.isalnum())
 
 
-def viseme_contexts(utt, tier) -> list[dict[str, str]]:
+def viseme_contexts(utt, tier, levels: bool = False) -> list[dict[str, str]]:
+    """The quin-viseme and span fields of each viseme of ``tier``; with ``levels``, also its syllable, word,
+    phrase and utterance fields (see the module docstring)."""
     from common.visemes import phones_spanned
 
     labels = [_symbol(iv.label) for iv in tier]
@@ -67,6 +80,20 @@ def viseme_contexts(utt, tier) -> list[dict[str, str]]:
              for d, name in zip(range(-2, 3), VISEME_FIELDS[:5])}
         f["vn"] = str(min(int(spans[i]), MAX_SPAN))
         out.append(f)
+    if levels and len(tier):
+        hts = context_fields(utt)
+        mids = np.array([(iv.start + iv.end - 1) // 2 for iv in tier])
+        phone = np.asarray(utt.phone_at_frame)[np.clip(mids, 0, utt.n_frames - 1)]
+        syl = np.asarray(utt.parents["syllable"])[phone]
+        for i, f in enumerate(out):
+            f.update({name: hts[phone[i]][name] for name in LEVEL_FIELDS})
+            if syl[i] < 0:
+                f["vs"], f["vsn"] = "x", "x"
+                continue
+            same = np.flatnonzero(syl == syl[i])
+            n, r = len(same), int(np.searchsorted(same, i))
+            f["vs"] = "single" if n == 1 else "s" if r == 0 else "e" if r == n - 1 else "m"
+            f["vsn"] = str(min(n, MAX_SPAN))
     return out
 
 
@@ -74,7 +101,7 @@ def unit_contexts(utt, units: str, viseme_map=None) -> tuple[list, list[dict[str
     """The unit intervals of ``utt`` and the context fields of each (see the module docstring)."""
     k = kinds(units)
     primary = unit_tier(utt, k[0], viseme_map)
-    ctx = context_fields(utt) if k[0] == "ph" else viseme_contexts(utt, primary)
+    ctx = context_fields(utt) if k[0] == "ph" else viseme_contexts(utt, primary, levels=len(k) == 1)
     if len(k) == 2:
         vis = unit_tier(utt, k[1], viseme_map)
         vctx = viseme_contexts(utt, vis)
@@ -143,9 +170,26 @@ def relayout(qs, src, dst) -> list[Question]:
     return out
 
 
+def level_questions(lay, phone_questions=None) -> list[Question]:
+    """Questions on the viseme's syllable (``vs``, ``vsn``) and, rewritten for ``lay``, vsynth's HTS questions
+    (or ``phone_questions``) whose patterns all test one of :data:`LEVEL_FIELDS`."""
+    f = {name: (pre, suf) for name, pre, suf in _forms(lay)}
+    out = [Question(f"VS-Pos={v}", (_pattern(f, "vs", v),)) for v in ("s", "m", "e", "single", "x")]
+    out += [Question(f"VS-Num<={k}", tuple(_pattern(f, "vsn", str(v)) for v in range(1, k + 1)))
+            for k in range(1, MAX_SPAN)]
+    src = _forms(LAYOUT)
+    keep = []
+    for q in phone_questions if phone_questions is not None else questions():
+        tests = [_field_value(p, src) for p in q.patterns]
+        if tests and all(t is not None and t[0] in LEVEL_FIELDS for t in tests):
+            keep.append(q)
+    return out + relayout(keep, LAYOUT, lay)
+
+
 def default_questions(units: str, inventories: dict, phone_questions=None) -> list[Question]:
     """The questions of a unit type: phone questions (vsynth's, or ``phone_questions``) for phones, viseme
-    questions over the viseme inventory for visemes (see the module docstring)."""
+    questions over the viseme inventory for visemes, and for viseme units alone the questions on their
+    syllable, word, phrase and utterance (see the module docstring)."""
     k, lay = kinds(units), layout(units)
     out = []
     if k[0] == "ph":
@@ -154,6 +198,8 @@ def default_questions(units: str, inventories: dict, phone_questions=None) -> li
     vkind = k[-1] if k[-1] != "ph" else None
     if vkind:
         out += viseme_questions(inventories[vkind], lay)
+    if len(k) == 1 and vkind:
+        out += level_questions(lay, phone_questions)
     return out
 
 

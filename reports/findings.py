@@ -1,30 +1,82 @@
-"""The paper's findings about its objective results (Sections 6.1-7.1), each checked on our numbers.
+"""The paper's findings about its objective results (Sections 4-7), each decided by a paired test.
 
-Every claim the text makes about Tables 3, 4, 5 and 7 and Figures 4 and 5 is one :class:`Finding`: where
-the paper says it, what it says, and a check that compares our numbers the way the claim does. Each check
-returns ``(holds, the numbers it compared)``; a finding whose systems were not run is ``None`` ("not run"),
-and one that fails is reported as failing, never dropped. ``results`` maps a system name to its metrics
-(``corr_mean``, ``nrmse_mean``, ``gv_mean``; :func:`common.metrics.evaluate`); the sweeps' systems are
-named as in :data:`reports.systems.SWEEPS`.
+Every claim the text makes about Tables 3, 4, 5 and 7, Figures 4 and 5, and the measured properties of its
+AAM and dynamic visemes, is one :class:`Finding`: where the paper says it, what it says, and the tests that
+decide it. A finding is made of one or more *components* (``A`` beats ``B`` on a metric; ``A`` and ``B``
+are similar; a metric rises along K; ...), each a paired test over the test utterances
+(:mod:`common.stats`) on per-utterance values averaged over the training seeds. All components of all
+findings form one family, corrected by Holm-Bonferroni at :data:`ALPHA`; then
 
-How we read claims that are not comparisons of two cells:
+- a component *holds* when it is significant in the paper's direction, is *contradicted* when significant
+  the other way, and is *inconclusive* otherwise (its confidence interval is printed);
+- a finding holds when all its components hold, is contradicted when any is contradicted, and is
+  inconclusive otherwise. A finding whose systems were not run is "not run"; none is ever dropped.
 
-- "similar" Corr: within 0.02 (the paper's own "similar" pairs differ by at most 0.01);
-- "substantially worse ... across all measures": lower Corr, higher NRMSE and lower GV;
-- "DVs are more effective than phonemes" / "dynamic visemes outperform": lower NRMSE (in the paper's own
-  Tables 5 and 7 the DNN's DV Corr is 0.01 below its phoneme Corr while its NRMSE is lower);
-- "reduces (improves) as K increases": Spearman rank correlation of NRMSE (GV) with K at most -0.5 (at
-  least 0.5) over K = 1, 3, ..., 23; "a peak between K = 9 and K = 11": the largest GV at K = 9 or 11.
+How we read the paper's words (its text gives no numbers for them):
+
+- "A beats B": a Wilcoxon signed-rank test of the paired differences, no minimum effect.
+- "clearly", "substantially": the effect must exceed a minimum, tested against the shifted null (``d <= delta``):
+  :data:`SUBSTANTIAL` = Corr 0.005, NRMSE 2% and GV 3% of B's mean. The smallest effects the paper calls so
+  are Corr 0.01, NRMSE 4.9% and GV 10% (HMM_DV against DNN_DV, "substantially worse ... across all
+  measures"): our minimum is a third to a half of those, so a real but tiny gain is not "substantial" while
+  each of the paper's own is.
+- "similar", "very similar": equivalence by two one-sided tests (TOST) within :data:`SIMILAR` = Corr 0.02 and
+  NRMSE 5% of the pair's mean, on both Corr and NRMSE ("similar performance in terms of correlation and
+  NRMSE"); the paper's own similar pairs differ by at most 0.01 Corr and 3% NRMSE.
+- "reduces / improves as K increases": each utterance's Spearman rho between the setting and the metric,
+  Wilcoxon-tested against 0 over utterances (:func:`common.stats.trend`).
+- "DVs are more effective than phonemes", "dynamic visemes outperform": NRMSE (in the paper's own Tables 5
+  and 7 the DNN's DV Corr is 0.01 below its phoneme Corr while its NRMSE is lower).
+- "GV is effected less" by predicted DVs: the relative worsening of GV from reference to predicted DVs is
+  smaller than that of Corr and of NRMSE, per utterance.
+- Measured properties: "the first five coefficients represent 80% of the variance" holds when the 95%
+  bootstrap interval of the test tracks' share lies within 0.75-0.85 (about 80%), is contradicted when it
+  lies wholly outside; "dynamic viseme segments are longer" (183 against 84 ms) is a paired test of each test
+  utterance's mean DV and mean phone duration. These two describe the corpus and its AAM, not the systems.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from .systems import SWEEP_K, SWEEPS
+from common import stats
+
+from .systems import SWEEP_K, SWEEP_L, SWEEPS
+
+ALPHA = 0.05
+SUBSTANTIAL = {"corr": ("abs", 0.005), "nrmse": ("rel", 0.02), "gv": ("rel", 0.03)}
+SIMILAR = {"corr": ("abs", 0.02), "nrmse": ("rel", 0.05)}
+HIGHER = {"corr": True, "nrmse": False, "gv": True}
+LABEL = {"corr": "Corr", "nrmse": "NRMSE", "gv": "GV"}
+
+
+@dataclass(frozen=True)
+class Component:
+    """One test of a finding. ``kind``: ``better`` (``a`` better than ``b`` on ``metric``; ``a``/``b`` a system
+    or a tuple of systems whose per-utterance values are averaged), ``similar``, ``trend`` (``a`` the systems
+    along ``x``, ``sign`` +1 rising / -1 falling), ``less_affected`` (GV's relative worsening from ``a`` to ``b``
+    below ``metric``'s), ``band`` (a measured share within ``band``), ``longer`` (DV segments longer than
+    phones)."""
+
+    kind: str
+    a: object = None
+    b: object = None
+    metric: str = "corr"
+    substantial: bool = False
+    x: tuple = ()
+    sign: int = 1
+    band: tuple = ()
+
+    def systems(self) -> tuple[str, ...]:
+        out = []
+        for s in (self.a, self.b):
+            if isinstance(s, str):
+                out.append(s)
+            elif isinstance(s, tuple):
+                out += list(s)
+        return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -32,191 +84,251 @@ class Finding:
     key: str
     where: str
     claim: str
-    systems: tuple[str, ...]
-    check: Callable
+    components: tuple[Component, ...]
+
+    def needed(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(s for c in self.components for s in c.systems()))
 
 
-def _m(results, name, metric):
-    return results[name][f"{metric}_mean"]
+def _name(s) -> str:
+    if isinstance(s, tuple):
+        return "mean(" + ", ".join(x.split("_")[-1] for x in s) + ")"
+    return str(s)
 
 
-def _fmt(results, name, metric):
-    v = _m(results, name, metric)
-    return f"{name} {metric.upper() if metric != 'corr' else 'Corr'} {v:.3f}" if metric == "corr" else \
-        f"{name} {metric.upper()} {v:.2f}" if metric == "nrmse" else f"{name} GV {v:.0f}"
+def _values(results, s, metric) -> np.ndarray:
+    if isinstance(s, tuple):
+        return np.mean([_values(results, x, metric) for x in s], 0)
+    return np.asarray(results[s][metric], dtype=np.float64)
 
 
-def _better(a, b, metric):
-    """``a`` better than ``b`` on ``metric`` (Corr and GV higher, NRMSE lower)."""
-    def check(r):
-        x, y = _m(r, a, metric), _m(r, b, metric)
-        return (x < y if metric == "nrmse" else x > y), f"{_fmt(r, a, metric)} vs {_fmt(r, b, metric)}"
-    return check
+def _mean(results, s, metric) -> float:
+    return float(_values(results, s, metric).mean())
 
 
-def _all(*checks):
-    def check(r):
-        out = [c(r) for c in checks]
-        return all(h for h, _ in out), "; ".join(t for _, t in out)
-    return check
+def _threshold(table, metric, base: float) -> float:
+    how, v = table[metric]
+    return v if how == "abs" else v * abs(base)
 
 
-def _similar_corr(a, b, tol=0.02):
-    def check(r):
-        x, y = _m(r, a, "corr"), _m(r, b, "corr")
-        return abs(x - y) <= tol, f"Corr {a} {x:.3f} vs {b} {y:.3f} (|diff| {abs(x - y):.3f}, similar: <= {tol})"
-    return check
+def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int = stats.BOOTSTRAP) -> dict:
+    """The test of one component: ``{"p", "direction", "effect", "ci", "text"}`` (``p`` None for the
+    measured-share ``band`` components, which are decided by their interval)."""
+    if c.kind in ("better", "similar"):
+        a, b = _values(results, c.a, c.metric), _values(results, c.b, c.metric)
+        label = LABEL[c.metric]
+        ma, mb = a.mean(), b.mean()
+        if c.kind == "better":
+            delta = _threshold(SUBSTANTIAL, c.metric, mb) if c.substantial else 0.0
+            r = stats.directional(a, b, HIGHER[c.metric], delta, what=f"{_name(c.a)} vs {_name(c.b)}", n_boot=n_boot)
+            sub = f", at least {delta:.3g}" if c.substantial else ""
+            r["text"] = f"{label} {_name(c.a)} {ma:.4g} vs {_name(c.b)} {mb:.4g}{sub}"
+        else:
+            margin = _threshold(SIMILAR, c.metric, (ma + mb) / 2)
+            r = stats.equivalence(a, b, margin, what=f"{_name(c.a)} vs {_name(c.b)}", n_boot=n_boot)
+            r["text"] = f"{label} {_name(c.a)} {ma:.4g} vs {_name(c.b)} {mb:.4g}, similar within {margin:.3g}"
+        return r
+    if c.kind == "trend":
+        v = np.stack([_values(results, n, c.metric) for n in c.a], 1)
+        r = stats.trend(v, c.x, increasing=c.sign > 0, what=f"{c.metric} along {c.x}", n_boot=n_boot)
+        means = " / ".join(f"{m:.4g}" for m in v.mean(0))
+        r["text"] = (f"{LABEL[c.metric]} {'rises' if c.sign > 0 else 'falls'} with {c.x[0]}..{c.x[-1]}: means {means}; "
+                     f"per-utterance Spearman rho")
+        r.pop("rho", None)
+        return r
+    if c.kind == "less_affected":
+        def worse(metric):
+            ref, pred = _values(results, c.a, metric), _values(results, c.b, metric)
+            d = (ref - pred) if HIGHER[metric] else (pred - ref)
+            return d / np.maximum(np.abs(ref), 1e-12)
+        w_gv, w_other = worse("gv"), worse(c.metric)
+        r = stats.directional(w_gv, w_other, higher_is_better=False, what="relative worsening", n_boot=n_boot)
+        r["text"] = (f"relative worsening from {c.a} to {c.b}: GV {w_gv.mean():+.3f} vs {LABEL[c.metric]} "
+                     f"{w_other.mean():+.3f}")
+        return r
+    if c.kind == "band":
+        share = np.asarray(corpus_facts["first5_share"], dtype=np.float64)
+        lo, hi = corpus_facts["first5_ci"]
+        inside = c.band[0] <= lo and hi <= c.band[1]
+        outside = hi < c.band[0] or lo > c.band[1]
+        return {"p": None, "direction": 1 if inside else -1 if outside else 0, "effect": float(share),
+                "ci": (lo, hi), "text": f"first 5 coefficients hold {float(share):.1%} of the AAM variance "
+                                        f"(about 80%: {c.band[0]:.0%}-{c.band[1]:.0%})"}
+    if c.kind == "longer":
+        dv, ph = (np.asarray(corpus_facts[k], dtype=np.float64) for k in ("dv_ms", "phone_ms"))
+        r = stats.directional(dv, ph, True, 0.0, what="DV vs phone duration", n_boot=n_boot)
+        r["text"] = (f"mean DV segment {dv.mean():.0f} ms vs phone {ph.mean():.0f} ms (ratio {dv.mean() / ph.mean():.2f};"
+                     f" paper 183 / 84 ms, 2.18)")
+        return r
+    raise ValueError(f"unknown component kind {c.kind!r}")
 
 
-def _best(names, metric):
-    def check(r):
-        vals = {n: _m(r, n, metric) for n in names}
-        best = (min if metric == "nrmse" else max)(vals, key=vals.get)
-        top = vals[names[0]]
-        holds = all((top <= v if metric == "nrmse" else top >= v) for v in vals.values())
-        other = _fmt(r, best, metric) if best != names[0] else "none better"
-        return holds, f"{_fmt(r, names[0], metric)}; best of the others {other}"
-    return check
+def check(results: dict, corpus_facts: dict | None = None, alpha: float = ALPHA,
+          n_boot: int = stats.BOOTSTRAP) -> list[dict]:
+    """Every finding against ``results`` (per system: per-utterance ``corr``, ``nrmse``, ``gv`` averaged over
+    seeds) and ``corpus_facts`` (``first5_share``, ``first5_ci``, ``dv_ms``, ``phone_ms``): per finding
+    ``{"finding", "verdict" ("holds" | "contradicted" | "inconclusive" | "not run"), "components": [...]}``,
+    each component with its effect, CI (``n_boot`` bootstrap resamples), raw and Holm-adjusted p and
+    verdict."""
+    corpus_facts = corpus_facts or {}
+    out, family = [], []
+    for f in FINDINGS:
+        missing = [s for s in f.needed() if s not in results]
+        needs_facts = any(c.kind in ("band", "longer") for c in f.components)
+        if missing or (needs_facts and not corpus_facts):
+            out.append({"finding": f, "verdict": "not run", "components": []})
+            continue
+        comps = [run_component(c, results, corpus_facts, n_boot) for c in f.components]
+        family += [r for r in comps if r["p"] is not None]
+        out.append({"finding": f, "verdict": None, "components": comps})
+    adjusted = stats.holm_adjusted([r["p"] for r in family]) if family else []
+    for r, pa in zip(family, adjusted):
+        r["p_holm"] = pa
+    for row in out:
+        if row["verdict"] is not None:
+            continue
+        for r in row["components"]:
+            if r["p"] is None:
+                r["verdict"] = {1: "holds", -1: "contradicted", 0: "inconclusive"}[r["direction"]]
+            elif r["p_holm"] < alpha:
+                r["verdict"] = "holds" if r["direction"] > 0 else "contradicted"
+            else:
+                r["verdict"] = "inconclusive"
+        v = [r["verdict"] for r in row["components"]]
+        row["verdict"] = ("contradicted" if "contradicted" in v else "holds" if all(x == "holds" for x in v)
+                          else "inconclusive")
+    return out
 
 
-def _spearman(x, y):
-    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
-    return float(np.corrcoef(rx, ry)[0, 1])
+# --- the findings ------------------------------------------------------------------------------------------------
+
+def _better(a, b, *metrics, substantial=False):
+    return tuple(Component("better", a, b, m, substantial) for m in metrics)
 
 
-def _trend(model, metric, sign):
-    names = SWEEPS["fig4"][model]
-
-    def check(r):
-        vals = [_m(r, n, metric) for n in names]
-        rho = _spearman(SWEEP_K, vals)
-        return (rho <= -0.5 if sign < 0 else rho >= 0.5), \
-            f"{model} {metric.upper() if metric == 'nrmse' else 'GV'} at K = 1 / 11 / 23: " \
-            f"{vals[0]:.4g} / {vals[5]:.4g} / {vals[-1]:.4g}; Spearman rho with K {rho:+.2f}"
-    return check, tuple(names)
+def _similar(a, b, *metrics):
+    return tuple(Component("similar", a, b, m) for m in metrics)
 
 
-def _peak_gv(model, allowed=(9, 11)):
-    names = SWEEPS["fig4"][model]
+def _trend(names, x, metric, sign):
+    return (Component("trend", tuple(names), None, metric, x=tuple(x), sign=sign),)
 
-    def check(r):
-        vals = [_m(r, n, "gv") for n in names]
-        k = SWEEP_K[int(np.argmax(vals))]
-        return k in allowed, (f"{model} GV largest at K = {k} ({max(vals):.0f}; K = 9 / 11: {vals[4]:.0f} / "
-                              f"{vals[5]:.0f})")
-    return check, tuple(names)
+
+def _best(names, *metrics):
+    return tuple(c for other in names[1:] for c in _better(names[0], other, *metrics))
 
 
 def _sweep_l(model, L):
     return f"SWEEP_L_{model}_{L}"
 
 
+def _sweep_k(model, k):
+    return f"SWEEP_K_{model}_{k}"
+
+
 def _findings() -> list[Finding]:
     F = []
 
-    def add(key, where, claim, systems, check):
-        F.append(Finding(key, where, claim, tuple(systems), check))
-    # --- Section 6.1, Table 3 ------------------------------------------------------------------------------
+    def add(key, where, claim, *components):
+        comps = tuple(c for group in components for c in group)
+        F.append(Finding(key, where, claim, comps))
+
+    # --- Sections 4.1.2 and 6: the corpus and its AAM -------------------------------------------------------------
+    add("s4-dv-length", "4.1.2", "Dynamic viseme segments are longer than phoneme segments (183 against 84 ms)",
+        (Component("longer"),))
+    add("s6-first5", "6", "The first five AAM coefficients represent about 80% of the variance",
+        (Component("band", band=(0.75, 0.85)),))
+    # --- Section 6.1, Table 3 --------------------------------------------------------------------------------------
     add("t3-context-a", "6.1, Table 3", "Phoneme context helps: System B (M = 11) beats System A (M = 1)",
-        ["FEAT_B", "FEAT_A"], _all(_better("FEAT_B", "FEAT_A", "corr"), _better("FEAT_B", "FEAT_A", "nrmse")))
+        _better("FEAT_B", "FEAT_A", "corr", "nrmse"))
     add("t3-context-c", "6.1, Table 3", "System C (M = 1 with the acoustic class) also performs poorly: D "
-        "(M = 11, acoustic class, span) beats it", ["FEAT_D", "FEAT_C"],
-        _all(_better("FEAT_D", "FEAT_C", "corr"), _better("FEAT_D", "FEAT_C", "nrmse")))
+        "(M = 11, acoustic class, span) beats it", _better("FEAT_D", "FEAT_C", "corr", "nrmse"))
     wide = ["FEAT_B", "FEAT_D", "FEAT_E", "FEAT_F", "FEAT_G"]
     add("t3-all-m11", "6.1, Table 3", "Every system with phoneme context (B, D-G) has a higher Corr than both "
-        "systems without (A, C)", wide + ["FEAT_A", "FEAT_C"],
-        lambda r: (min(_m(r, n, "corr") for n in wide) > max(_m(r, n, "corr") for n in ("FEAT_A", "FEAT_C")),
-                   f"least Corr with context {min(_m(r, n, 'corr') for n in wide):.3f} vs most without "
-                   f"{max(_m(r, n, 'corr') for n in ('FEAT_A', 'FEAT_C')):.3f}"))
+        "systems without (A, C)", *[_better(w, n, "corr") for w in wide for n in ("FEAT_A", "FEAT_C")])
     g = ["FEAT_G", "FEAT_A", "FEAT_B", "FEAT_C", "FEAT_D", "FEAT_E", "FEAT_F"]
     add("t3-all-features", "6.1, Table 3", "Using all frame-level features (System G) gives the best "
-        "performance: the lowest NRMSE and the highest Corr", g, _all(_best(g, "nrmse"), _best(g, "corr")))
+        "performance: a lower NRMSE than each other system (its Corr, 0.81, ties D's and F's in the paper's own "
+        "table, so Corr is not tested)", _best(g, "nrmse"))
     add("t3-acoustic", "6.1, Table 3", "Phoneme context together with acoustic class plays a crucial role: "
         "with context, the systems with the acoustic class (D, F) have a lower NRMSE than E without it",
-        ["FEAT_D", "FEAT_F", "FEAT_E"], _all(_better("FEAT_D", "FEAT_E", "nrmse"),
-                                             _better("FEAT_F", "FEAT_E", "nrmse")))
-    # --- Section 6.2.1, Table 4 ----------------------------------------------------------------------------
+        _better("FEAT_D", "FEAT_E", "nrmse"), _better("FEAT_F", "FEAT_E", "nrmse"))
+    # --- Section 6.2.1, Table 4 ------------------------------------------------------------------------------------
     add("t4-wide", "6.2.1, Table 4", "For the DNN, wide-window features clearly outperform concatenated ones",
-        ["WIN_DNN_WIDE", "WIN_DNN_CONCAT"], _all(_better("WIN_DNN_WIDE", "WIN_DNN_CONCAT", "corr"),
-                                                 _better("WIN_DNN_WIDE", "WIN_DNN_CONCAT", "nrmse")))
+        _better("WIN_DNN_WIDE", "WIN_DNN_CONCAT", "corr", "nrmse", substantial=True))
     add("t4-m2m", "6.2.1, Table 4", "For the LSTM, many-to-many outputs a more accurate AAM sequence than "
-        "many-to-one", ["WIN_LSTM_M2M", "WIN_LSTM_M2O"], _all(_better("WIN_LSTM_M2M", "WIN_LSTM_M2O", "corr"),
-                                                             _better("WIN_LSTM_M2M", "WIN_LSTM_M2O", "nrmse")))
-    add("t4-gv", "6.2.1, Table 4", "The wide DNN and the many-to-many LSTM have very similar Corr, but the "
-        "LSTM's GV is substantially higher", ["WIN_LSTM_M2M", "WIN_DNN_WIDE"],
-        _all(_similar_corr("WIN_LSTM_M2M", "WIN_DNN_WIDE"), _better("WIN_LSTM_M2M", "WIN_DNN_WIDE", "gv")))
-    # --- Section 6.2.2, Figures 4 and 5 --------------------------------------------------------------------
+        "many-to-one", _better("WIN_LSTM_M2M", "WIN_LSTM_M2O", "corr", "nrmse"))
+    add("t4-gv", "6.2.1, Table 4", "The wide DNN and the many-to-many LSTM have very similar Corr and NRMSE, "
+        "but the LSTM's GV is substantially higher", _similar("WIN_LSTM_M2M", "WIN_DNN_WIDE", "corr", "nrmse"),
+        _better("WIN_LSTM_M2M", "WIN_DNN_WIDE", "gv", substantial=True))
+    # --- Section 6.2.2, Figures 4 and 5 ----------------------------------------------------------------------------
     for model in ("DNN", "LSTM"):
-        chk, names = _trend(model, "nrmse", -1)
         add(f"f4-nrmse-{model.lower()}", "6.2.2, Figure 4", f"NRMSE reduces as the input length K increases "
-            f"({model})", names, chk)
-    chk, names = _trend("LSTM", "gv", +1)
-    add("f4-gv-lstm", "6.2.2, Figure 4", "GV improves with increasing K for the LSTM", names, chk)
-    chk, names = _peak_gv("DNN")
-    add("f4-gv-dnn-peak", "6.2.2, Figure 4", "For the DNN, GV peaks between K = 9 and K = 11", names, chk)
+            f"({model})", _trend(SWEEPS["fig4"][model], SWEEP_K, "nrmse", -1))
+    add("f4-gv-lstm", "6.2.2, Figure 4", "GV improves with increasing K for the LSTM",
+        _trend(SWEEPS["fig4"]["LSTM"], SWEEP_K, "gv", +1))
+    peak = tuple(_sweep_k("DNN", k) for k in (9, 11))
+    add("f4-gv-dnn-peak", "6.2.2, Figure 4", "For the DNN, GV peaks between K = 9 and K = 11: its GV there "
+        "(the mean of K = 9 and 11) is above that of shorter (K = 1-7) and of longer inputs (K = 13-23)",
+        _better(peak, tuple(_sweep_k("DNN", k) for k in SWEEP_K if k < 9), "gv"),
+        _better(peak, tuple(_sweep_k("DNN", k) for k in SWEEP_K if k > 11), "gv"))
+    to5 = [L for L in SWEEP_L if L <= 5]
     for model in ("DNN", "LSTM"):
         add(f"f5-nrmse-{model.lower()}", "6.2.2, Figure 5", f"NRMSE reduces as the output length L increases to "
-            f"5 ({model})", [_sweep_l(model, 5), _sweep_l(model, 1)],
-            _better(_sweep_l(model, 5), _sweep_l(model, 1), "nrmse"))
+            f"5 ({model})", _trend([_sweep_l(model, L) for L in to5], to5, "nrmse", -1))
+    from5 = [L for L in SWEEP_L if L >= 5]
     add("f5-gv-lstm", "6.2.2, Figure 5", "For the LSTM, GV reduces up to L = 5 and then increases",
-        [_sweep_l("LSTM", L) for L in (5, 1, 9)], _all(_better(_sweep_l("LSTM", 1), _sweep_l("LSTM", 5), "gv"),
-                                                     _better(_sweep_l("LSTM", 9), _sweep_l("LSTM", 5), "gv")))
-    add("f5-gv-dnn", "6.2.2, Figure 5", "For the DNN, GV decreases from L = 3", [_sweep_l("DNN", 3),
-                                                                                  _sweep_l("DNN", 9)],
-        _better(_sweep_l("DNN", 3), _sweep_l("DNN", 9), "gv"))
-    # --- Section 6.3, Table 5 ------------------------------------------------------------------------------
+        _trend([_sweep_l("LSTM", L) for L in to5], to5, "gv", -1),
+        _trend([_sweep_l("LSTM", L) for L in from5], from5, "gv", +1))
+    from3 = [L for L in SWEEP_L if L >= 3]
+    add("f5-gv-dnn", "6.2.2, Figure 5", "For the DNN, GV decreases from L = 3",
+        _trend([_sweep_l("DNN", L) for L in from3], from3, "gv", -1))
+    # --- Section 6.3, Table 5 --------------------------------------------------------------------------------------
     for model in ("DNN", "LSTM"):
         u = lambda x: f"UNIT_{model}_{x}"  # noqa: E731
-        add(f"t5-ph-sv-{model.lower()}", "6.3, Table 5", f"Phonemes are a better unit than static visemes "
-            f"({model})", [u("PH"), u("SV")], _all(_better(u("PH"), u("SV"), "corr"),
-                                                   _better(u("PH"), u("SV"), "nrmse")))
-        add(f"t5-dv-{model.lower()}", "6.3, Table 5", f"Dynamic visemes outperform both static visemes and "
-            f"phonemes ({model}, NRMSE)", [u("DV"), u("PH"), u("SV")],
-            _all(_better(u("DV"), u("PH"), "nrmse"), _better(u("DV"), u("SV"), "nrmse")))
+        m = model.lower()
+        add(f"t5-ph-sv-{m}", "6.3, Table 5", f"Phonemes are a better unit than static visemes ({model})",
+            _better(u("PH"), u("SV"), "corr", "nrmse"))
+        add(f"t5-dv-{m}", "6.3, Table 5", f"Dynamic visemes outperform both static visemes and phonemes "
+            f"({model}, NRMSE)", _better(u("DV"), u("PH"), "nrmse"), _better(u("DV"), u("SV"), "nrmse"))
+        add(f"t5-dv-smooth-{m}", "6.3, Table 5", f"Dynamic visemes alone give an over-smoothed output, which "
+            f"adding phonemes alleviates: the GV of DV below that of PH+DV ({model})",
+            _better(u("PH_DV"), u("DV"), "gv"))
         units = [u("PH_DV"), u("PH"), u("SV"), u("DV")]
-        add(f"t5-phdv-{model.lower()}", "6.3, Table 5", f"Phonemes + dynamic visemes give the best "
-            f"performance ({model}): the highest Corr and the lowest NRMSE of the four units", units,
-            _all(_best(units, "corr"), _best(units, "nrmse")))
-    # --- Section 7.1, Table 7 ------------------------------------------------------------------------------
-    for unit in ("PH", "DV", "PH_DV"):
-        add(f"t7-similar-{unit.lower()}", "7.1, Table 7", f"The DNN and the LSTM have similar Corr on the same "
-            f"units ({unit})", [f"LSTM_{unit}", f"DNN_{unit}"], _similar_corr(f"LSTM_{unit}", f"DNN_{unit}"))
+        add(f"t5-phdv-{m}", "6.3, Table 5", f"Phonemes + dynamic visemes give the best performance ({model}): a "
+            f"higher Corr and a lower NRMSE than each other unit", _best(units, "corr", "nrmse"))
+        add(f"t5-phdv-gv-{m}", "6.3, Table 5", f"Phonemes + dynamic visemes give the highest GV of the four "
+            f"units ({model})", _best(units, "gv"))
+    # --- Section 7.1, Table 7 --------------------------------------------------------------------------------------
+    for unit in ("PH", "DV", "PH_DV", "PH_DV_PRED"):
+        add(f"t7-similar-{unit.lower()}", "7.1, Table 7", f"The DNN and the LSTM have similar Corr and NRMSE on "
+            f"the same units ({unit})", _similar(f"LSTM_{unit}", f"DNN_{unit}", "corr", "nrmse"))
     for unit in ("PH", "DV", "PH_DV", "PH_DV_PRED"):
         add(f"t7-gv-{unit.lower()}", "7.1, Table 7", f"The LSTM's GV is higher than the DNN's on the same units "
-            f"({unit})", [f"LSTM_{unit}", f"DNN_{unit}"], _better(f"LSTM_{unit}", f"DNN_{unit}", "gv"))
+            f"({unit})", _better(f"LSTM_{unit}", f"DNN_{unit}", "gv"))
     for hmm, others in (("HMM_PH", ("DNN_PH", "LSTM_PH")), ("HMM_DV", ("DNN_DV", "LSTM_DV"))):
         add(f"t7-hmm-{hmm[-2:].lower()}", "7.1, Table 7", f"{hmm} is substantially worse than the DNN and LSTM "
-            f"systems across all measures", [hmm, *others],
-            _all(*[_better(o, hmm, m) for o in others for m in ("corr", "nrmse", "gv")]))
+            f"systems across all measures", *[_better(o, hmm, "corr", "nrmse", "gv", substantial=True)
+                                              for o in others])
     for model in ("HMM", "DNN", "LSTM"):
         add(f"t7-dv-ph-{model.lower()}", "7.1, Table 7", f"As a single unit, DVs are more effective than "
-            f"phonemes ({model}, NRMSE)", [f"{model}_DV", f"{model}_PH"],
-            _better(f"{model}_DV", f"{model}_PH", "nrmse"))
+            f"phonemes ({model}, NRMSE)", _better(f"{model}_DV", f"{model}_PH", "nrmse"))
     for model in ("DNN", "LSTM"):
         a, ph, pred = f"{model}_PH_DV", f"{model}_PH", f"{model}_PH_DV_PRED"
-        add(f"t7-phdv-{model.lower()}", "7.1, Table 7", f"{model}: phonemes + reference DVs substantially "
-            f"better than phonemes", [a, ph], _all(_better(a, ph, "corr"), _better(a, ph, "nrmse")))
-        add(f"t7-pred-worse-{model.lower()}", "7.1, Table 7", f"{model}: with predicted DVs Corr and NRMSE "
-            f"worsen against reference DVs", [a, pred], _all(_better(a, pred, "corr"), _better(a, pred, "nrmse")))
-        add(f"t7-ph-pred-{model.lower()}", "7.1, Table 7", f"{model}: phonemes alone beat phonemes + predicted "
-            f"DVs in Corr and NRMSE", [ph, pred], _all(_better(ph, pred, "corr"), _better(ph, pred, "nrmse")))
-        add(f"t7-pred-gv-{model.lower()}", "7.1, Table 7", f"{model}: inversely, GV is substantially better "
-            f"with predicted DVs than with phonemes alone", [pred, ph], _better(pred, ph, "gv"))
+        m = model.lower()
+        add(f"t7-phdv-{m}", "7.1, Table 7", f"{model}: phonemes + reference DVs substantially better than "
+            f"phonemes", _better(a, ph, "corr", "nrmse", substantial=True))
+        add(f"t7-pred-worse-{m}", "7.1, Table 7", f"{model}: with predicted DVs Corr and NRMSE worsen against "
+            f"reference DVs", _better(a, pred, "corr", "nrmse"))
+        add(f"t7-pred-gv-less-{m}", "7.1, Table 7", f"{model}: with predicted DVs GV is affected less than Corr "
+            f"and NRMSE", (Component("less_affected", a, pred, "corr"), Component("less_affected", a, pred, "nrmse")))
+        add(f"t7-ph-pred-{m}", "7.1, Table 7", f"{model}: phonemes alone beat phonemes + predicted DVs in Corr and "
+            f"NRMSE", _better(ph, pred, "corr", "nrmse"))
+        add(f"t7-pred-gv-{m}", "7.1, Table 7", f"{model}: inversely, GV is substantially better with predicted DVs "
+            f"than with phonemes alone", _better(pred, ph, "gv", substantial=True))
     add("t7-pred-gv-up-dnn", "7.1, Table 7", "With predicted DVs the GV actually increases for the DNN",
-        ["DNN_PH_DV_PRED", "DNN_PH_DV"], _better("DNN_PH_DV_PRED", "DNN_PH_DV", "gv"))
+        _better("DNN_PH_DV_PRED", "DNN_PH_DV", "gv"))
     return F
 
 
 FINDINGS = _findings()
-
-
-def check(results: dict) -> list[tuple[Finding, bool | None, str]]:
-    """Every finding against ``results``: ``(finding, holds or None if not run, the numbers compared)``."""
-    out = []
-    for f in FINDINGS:
-        if any(s not in results for s in f.systems):
-            out.append((f, None, "not run"))
-            continue
-        holds, numbers = f.check(results)
-        out.append((f, bool(holds), numbers))
-    return out

@@ -31,21 +31,18 @@ def context_search(corpus, system: str = "DNN_PH", grid: dict | None = None, pre
                    overrides: dict | None = None, split: str = "train", log=print):
     """GridSearchCV of ``system``'s estimator over ``grid`` (default: ``features__context`` 1, 5, 11, 17)
     on ``corpus``'s ``split``; returns ``(DataFrame of cv_results_, seconds)``."""
-    import joblib
     import pandas as pd
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
     from common.corpus.cache import corpus_data
     from common.metrics import corr_scorer, nrmse_scorer
 
+    from . import parallel
     from .systems import estimator
 
-    if backend not in ("loky", "threading", "dask"):
-        raise VsynthError(f"backend must be loky, threading or dask, got {backend!r}")
+    parallel.check(backend, n_jobs)
     if not isinstance(cv, int) or cv < 2:
         raise VsynthError(f"--cv must be at least 2 folds (one to train on, one to test), got {cv!r}")
-    if n_jobs == 0 or n_jobs < -1:
-        raise VsynthError(f"--jobs must be a positive number of workers (or -1 for all cores), got {n_jobs}")
     grid = grid or {"features__context": [1, 5, 11, 17]}
     est = estimator(system, preset, **(overrides or {}))
     valid = est.get_params(deep=True)
@@ -67,22 +64,8 @@ def context_search(corpus, system: str = "DNN_PH", grid: dict | None = None, pre
     n_fits = cv * len(list(_combinations(grid)))
     log(f"grid search: {n_fits} fits of {system} on {len(ids)} utterances, {cv} folds by utterance, "
         f"backend {backend}")
-    if backend == "dask":
-        from distributed import Client, LocalCluster
-
-        cluster = None if scheduler else LocalCluster(n_workers=max(n_jobs, 1), threads_per_worker=1,
-                                                      processes=True, dashboard_address=None)
-        client = Client(scheduler or cluster)
-        try:
-            with joblib.parallel_backend("dask"):
-                search.fit(X, y, groups=ids)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    else:
-        with joblib.parallel_backend(backend, n_jobs=n_jobs):
-            search.fit(X, y, groups=ids)
+    with parallel.backend(backend, n_jobs, scheduler):
+        search.fit(X, y, groups=ids)
     res = pd.DataFrame(search.cv_results_)
     res["mean_test_nrmse"] = -res["mean_test_nrmse"]
     keep = [c for c in res.columns if c.startswith("param_")] + ["mean_test_corr", "std_test_corr",

@@ -55,62 +55,131 @@ def test_model_keys_follow_settings_not_names(small_corpus):
     assert [n for n in before if before[n] != after[n]] == ["UNIT_DNN_SV", "UNIT_DNN_PH_SV"]
 
 
-def paper_results():
-    """The paper's own numbers (reports/paper.json) as results of our systems."""
+N_UTT = 60
+
+
+def paper_means():
+    """The paper's own mean cells (reports/paper.json), system -> {metric: (mean, sd)}."""
     paper = json.loads((Path(__file__).parents[1] / "reports" / "paper.json").read_text())
     res = {}
     for t in ("table3", "table4", "table5", "table7"):
         for name, row in paper[t]["rows"].items():
-            res[name] = {f"{k}_{s}": row[k][i] for k in ("corr", "nrmse", "gv") for i, s in enumerate(("mean", "sd"))}
+            res[name] = {k: tuple(row[k]) for k in ("corr", "nrmse", "gv")}
     return res
 
 
-def sweeps(dnn_peak=9):
+def sweep_means(dnn_peak=9):
     """Made-up sweeps shaped as the paper's Figures 4 and 5 describe them."""
     r = {}
     for i, k in enumerate(SWEEP_K):
-        r[f"SWEEP_K_DNN_{k}"] = {"corr_mean": 0.8, "nrmse_mean": 9 - 0.1 * i, "gv_mean": 1300 - 10 * abs(k - dnn_peak)}
-        r[f"SWEEP_K_LSTM_{k}"] = {"corr_mean": 0.8, "nrmse_mean": 9 - 0.12 * i, "gv_mean": 1200 + 20 * i}
+        r[f"SWEEP_K_DNN_{k}"] = {"corr": (0.8,), "nrmse": (9 - 0.1 * i,), "gv": (1300 - 10 * abs(k - dnn_peak),)}
+        r[f"SWEEP_K_LSTM_{k}"] = {"corr": (0.8,), "nrmse": (9 - 0.12 * i,), "gv": (1200 + 20 * i,)}
     for L, lstm_gv, dnn_gv in zip(SWEEP_L, (1500, 1450, 1400, 1450, 1500), (1300, 1310, 1290, 1270, 1250)):
-        r[f"SWEEP_L_DNN_{L}"] = {"corr_mean": 0.8, "nrmse_mean": 7 - 0.1 * min(L, 5), "gv_mean": dnn_gv}
-        r[f"SWEEP_L_LSTM_{L}"] = {"corr_mean": 0.8, "nrmse_mean": 7 - 0.1 * min(L, 5), "gv_mean": lstm_gv}
+        r[f"SWEEP_L_DNN_{L}"] = {"corr": (0.8,), "nrmse": (7 - 0.1 * min(L, 5),), "gv": (dnn_gv,)}
+        r[f"SWEEP_L_LSTM_{L}"] = {"corr": (0.8,), "nrmse": (7 - 0.1 * min(L, 5),), "gv": (lstm_gv,)}
     return r
 
 
-def test_table_has_the_papers_cells():
-    res = paper_results()
-    md, csv = table("table7", {n: res[n] for n in TABLES["table7"]})
-    assert "| HMM_PH | HMM_PH | 0.780 (0.080) | 0.78 (0.08) | 8.17 (1.88) | 8.17 (1.88) | 849 (166) | 849 (166) |" in md
-    assert csv.splitlines()[1].startswith('HMM_PH,"HMM_PH",0.78,0.08,8.17,1.88,849.22,165.91,0.78,0.08')
-    md5, _ = table("table5", {n: {**res.get(n, res["DNN_PH"])} for n in TABLES["table5"]})
-    assert "| UNIT_DNN_PH_SV | ours, not in the paper |" in md5
+def per_utterance(means: dict, seed=0) -> dict:
+    """Per-utterance values around each system's mean: an utterance effect shared by every system (so the
+    comparisons are paired, relative for NRMSE and GV) plus a little noise of each system's own."""
+    rng = np.random.default_rng(seed)
+    shared = {"corr": rng.normal(0, 0.04, N_UTT), "nrmse": rng.normal(0, 0.1, N_UTT), "gv": rng.normal(0, 0.1, N_UTT)}
+    noise = {"corr": 0.002, "nrmse": 0.02, "gv": 2.0}
+    out = {}
+    for name, cells in means.items():
+        row = {}
+        for k in ("corr", "nrmse", "gv"):
+            m = cells[k][0]
+            centre = m + shared[k] if k == "corr" else m * (1 + shared[k])
+            row[k] = centre + rng.normal(0, noise[k], N_UTT)
+        out[name] = row
+    return out
 
 
-def test_every_finding_holds_on_the_papers_numbers_and_flips_when_swapped():
-    """Our reading of each claim holds on the paper's own numbers (and on sweeps shaped as it describes them);
-    swapping the numbers a finding compares makes it fail."""
+FACTS = {"first5_share": 0.80, "first5_ci": [0.78, 0.82], "dv_ms": list(np.linspace(160, 200, N_UTT)),
+         "phone_ms": list(np.linspace(80, 90, N_UTT))}
+
+
+def _reversed(f, base):
+    """``base`` changed so that finding ``f`` should be contradicted, and the corpus facts to go with it."""
+    r = {k: dict(v) for k, v in base.items()}
+    facts = dict(FACTS)
+    kinds = {c.kind for c in f.components}
+    if kinds == {"band"}:
+        facts.update(first5_share=0.6, first5_ci=[0.55, 0.65])
+    elif kinds == {"longer"}:
+        facts.update(dv_ms=FACTS["phone_ms"], phone_ms=FACTS["dv_ms"])
+    elif kinds == {"trend"}:                                  # reverse every trend the finding tests
+        for c in f.components:
+            for a, b in zip(c.a, c.a[::-1]):
+                r[a] = dict(base[b])
+    elif f.key == "f4-gv-dnn-peak":                           # the peak moved to the longest inputs
+        r.update({k: v for k, v in per_utterance(sweep_means(dnn_peak=21)).items() if "DNN" in k})
+    elif kinds == {"similar"}:                                # move one of the two far apart
+        a = f.components[0].a
+        r[a] = {**r[a], "corr": r[a]["corr"] + 0.1}
+    elif kinds == {"less_affected"}:                          # GV falls far with predicted DVs
+        pred = f.components[0].b
+        r[pred] = {**r[pred], "gv": r[pred]["gv"] * 0.2}
+    elif f.key == "t4-gv":                                    # the similar part stays, the GV is swapped
+        r["WIN_LSTM_M2M"] = {**r["WIN_LSTM_M2M"], "gv": base["WIN_DNN_WIDE"]["gv"]}
+        r["WIN_DNN_WIDE"] = {**r["WIN_DNN_WIDE"], "gv": base["WIN_LSTM_M2M"]["gv"]}
+    else:                                                     # the winner becomes clearly worse than the rest
+        first = f.components[0].a
+        others = [x for c in f.components for x in (c.b,) if isinstance(x, str)]
+        for m in {c.metric for c in f.components}:
+            worst = max(others, key=lambda n: base[n][m].mean() * (1 if m == "nrmse" else -1))
+            r[first][m] = base[worst][m] * (1.1 if m == "nrmse" else 0.8 if m == "gv" else 1) - \
+                (0.05 if m == "corr" else 0)
+    return r, facts
+
+
+def test_every_finding_holds_on_the_papers_numbers_and_is_contradicted_when_reversed():
+    """Our test of each claim holds on data shaped as the paper's own numbers (and sweeps shaped as it describes
+    them); reversing what a finding compares makes it contradicted."""
     from reports.findings import FINDINGS, check
 
-    base = {**paper_results(), **sweeps()}
-    assert all(holds for _, holds, _ in check(base)), [f.key for f, h, _ in check(base) if not h]
+    base = per_utterance({**paper_means(), **sweep_means()})
+    verdicts = {row["finding"].key: row["verdict"] for row in check(base, FACTS, n_boot=100)}
+    assert all(v == "holds" for v in verdicts.values()), {k: v for k, v in verdicts.items() if v != "holds"}
     for f in FINDINGS:
-        r = {k: dict(v) for k, v in base.items()}
-        if f.key.startswith("f4-") and "peak" not in f.key:       # a trend: reverse the sweep
-            names = list(f.systems)
-            for a, b in zip(names, names[::-1]):
-                r[a] = dict(base[b])
-        elif f.key == "f4-gv-dnn-peak":
-            r = {**r, **{k: v for k, v in sweeps(dnn_peak=21).items() if "DNN" in k}}
-        elif "similar" in f.key:                                   # symmetric: move one of the two apart
-            r[f.systems[0]]["corr_mean"] += 0.05
-        else:
-            a, b = f.systems[0], f.systems[-1]
-            r[a], r[b] = dict(base[b]), dict(base[a])
-        holds = {g.key: h for g, h, _ in check(r)}[f.key]
-        assert holds is False, f.key
-    res = paper_results()
-    del res["HMM_PH"]
-    assert {f.key: h for f, h, _ in check(res)}["t7-hmm-ph"] is None
+        r, facts = _reversed(f, base)
+        got = {row["finding"].key: row["verdict"] for row in check(r, facts, n_boot=100)}[f.key]
+        assert got == "contradicted", (f.key, got)
+    # a finding whose systems were not run says so
+    del base["HMM_PH"]
+    assert {row["finding"].key: row["verdict"] for row in check(base, FACTS, n_boot=100)}["t7-hmm-ph"] == "not run"
+
+
+def test_findings_are_inconclusive_on_noise_and_holm_counts_the_family():
+    from reports.findings import check
+
+    rng = np.random.default_rng(5)
+    # every system the same plus noise: no directional finding may hold or be contradicted
+    same = {n: {"corr": 0.8 + rng.normal(0, 0.01, N_UTT), "nrmse": 7 + rng.normal(0, 0.1, N_UTT),
+                "gv": 1000 + rng.normal(0, 10, N_UTT)} for n in {**paper_means(), **sweep_means()}}
+    rows = check(same, FACTS, n_boot=100)
+    directional = [row for row in rows if all(c.kind == "better" for c in row["finding"].components)]
+    assert directional and all(row["verdict"] == "inconclusive" for row in directional)
+    comps = [c for row in rows for c in row["components"] if c["p"] is not None]
+    assert all(c["p_holm"] >= c["p"] for c in comps)
+
+
+def test_table_has_the_papers_cells():
+    res = {n: {f"{k}_{s}": v[i] for k, v in cells.items() for i, s in enumerate(("mean", "sd"))}
+           for n, cells in paper_means().items()}
+    md, csv = table("table7", {n: res[n] for n in TABLES["table7"]})
+    assert "| HMM_PH | HMM_PH | 0.780 (0.080) | 0.78 (0.08) | 8.17 (1.88) | 8.17 (1.88) | 849 (166) | 849 (166) |" in md
+    assert csv.splitlines()[1].startswith('HMM_PH,"HMM_PH",0.78,0.08,0,8.17,1.88,0,849.22,165.91,0,1,0.78,0.08')
+    md5, _ = table("table5", {n: {**res.get(n, res["DNN_PH"])} for n in TABLES["table5"]})
+    assert "| UNIT_DNN_PH_SV | ours, not in the paper |" in md5
+    # several seeds: the sd over seeds follows each cell
+    seeded = {n: {**r, "n_seeds": 3, "corr_seed_sd": 0.004, "nrmse_seed_sd": 0.05, "gv_seed_sd": 12.0}
+              for n, r in res.items()}
+    md3, _ = table("table7", {n: seeded[n] for n in TABLES["table7"]})
+    assert "| HMM_PH | HMM_PH | 0.780 (0.080) ±0.004 | 0.78 (0.08) | 8.17 (1.88) ±0.05 |" in md3
+    assert "mean over 3 seeds" in md3
 
 
 def test_table3_context_ordering_on_a_small_corpus(small_corpus, isolated_cache):
@@ -146,21 +215,48 @@ def test_report_end_to_end_and_cached(small_corpus, isolated_cache, tmp_path):
         assert np.isfinite(res["corr_mean"]), name
         assert len(res["corr"]) == len(small_corpus.split("test"))
     # FEAT_G is DNN_PH: one model, so one training
-    assert summary["timing"]["FEAT_G"]["model"] == summary["timing"]["DNN_PH"]["model"]
+    assert summary["timing"]["FEAT_G"]["0"]["model"] == summary["timing"]["DNN_PH"]["0"]["model"]
     readme = (out / "README.md").read_text()
-    assert "The paper's findings, checked here" in readme and "| LSTM_PH_DV_PRED |" in readme
+    assert "The paper's findings, tested here" in readme and "| LSTM_PH_DV_PRED |" in readme
     assert "| t7-hmm-ph | 7.1, Table 7 |" in readme and "not run" in readme      # the sweeps were not run
+    verdicts = {k: f["verdict"] for k, f in summary["findings"].items()}
+    assert verdicts["f4-nrmse-dnn"] == "not run" and verdicts["t3-context-a"] in ("holds", "inconclusive",
+                                                                                     "contradicted")
+    assert all(np.isfinite(c["p"]) for c in summary["findings"]["t7-phdv-dnn"]["components"])
+    assert 0 < summary["corpus_facts"]["first5_share"] <= 1
     assert "Table 6 gives DNN as the model of LSTM_PH_DV_PRED" in readme
     # a rerun trains nothing and gives the same numbers
     again = Report(small_corpus, "fast", tmp_path / "rep2", overrides=TINY, log=lambda *a: None, progress=False)
     again.run(["table7"], figures=[])
     s2 = json.loads((tmp_path / "rep2" / "results.json").read_text())
-    assert all(t["cached"] for t in s2["timing"].values() if "cached" in t)
+    assert all(t["cached"] for seeds in s2["timing"].values() for t in seeds.values() if "cached" in t)
     assert s2["results"]["DNN_PH"]["corr_mean"] == summary["results"]["DNN_PH"]["corr_mean"]
     with pytest.raises(VsynthError, match="unknown table 'table9'"):
         again.run(["table9"])
     with pytest.raises(VsynthError, match="unknown figure '6'"):
         again.run(["table7"], figures=["6"])
+
+
+@pytest.mark.slow
+def test_report_over_seeds_in_parallel(small_corpus, isolated_cache, tmp_path):
+    """Two seeds, two worker processes: each stochastic system is trained once per seed (different models,
+    different numbers), HMM_PH once for both; tables print the sd over seeds."""
+    rep = Report(small_corpus, "fast", tmp_path / "seeds", overrides=TINY, log=lambda *a: None, progress=False,
+                 seeds=(0, 1), n_jobs=2)
+    rep.run(["table4"], figures=[])
+    summary = json.loads((tmp_path / "seeds" / "results.json").read_text())
+    assert summary["seeds"] == [0, 1]
+    for name in TABLES["table4"]:
+        res, tm = summary["results"][name], summary["timing"][name]
+        assert res["n_seeds"] == 2 and res["corr_by_seed"][0] != res["corr_by_seed"][1], name
+        assert tm["0"]["model"] != tm["1"]["model"] and res["corr_seed_sd"] > 0, name
+    assert "±" in (tmp_path / "seeds" / "table4.md").read_text()
+    keys = {s: model_key("HMM_PH", "fast", small_corpus, TINY, seed=s) for s in (0, 1)}
+    assert keys[0] == keys[1]                        # no random element: one model serves every seed
+    assert model_key("DNN_PH", "fast", small_corpus, TINY, seed=0) != model_key("DNN_PH", "fast", small_corpus,
+                                                                                TINY, seed=1)
+    with pytest.raises(VsynthError, match="seeds must be distinct"):
+        Report(small_corpus, seeds=(1, 1))
 
 
 def test_grid_search_over_contexts(small_corpus, isolated_cache):

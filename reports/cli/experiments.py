@@ -34,10 +34,34 @@ def cmd_report(args) -> int:
     tables = [f"table{t.strip().removeprefix('table')}" for t in args.tables.split(",") if t.strip()]
     figures = [] if args.no_figures else [f.strip() for f in args.figures.split(",") if f.strip()]
     device = _device(args.device)
+    seeds = parse_seeds(args.seeds)
     out = Report(load_corpus(args.corpus), args.preset, args.out, progress=not args.no_progress,
-                 device=device).run(tables, figures=figures)
+                 device=device, seeds=seeds, n_jobs=args.jobs, backend=args.backend,
+                 scheduler=args.scheduler).run(tables, figures=figures)
     print(f"report: {out / 'README.md'}")
     return 0
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``--seeds``: a count N (seeds 0 .. N-1), a list ``3,4,5`` or a range ``3-5``."""
+    text = str(text).strip()
+    try:
+        if "," in text:
+            seeds = [int(x) for x in text.split(",") if x.strip()]
+        elif "-" in text.lstrip("-"):
+            a, b = (int(x) for x in text.split("-", 1))
+            seeds = list(range(a, b + 1))
+        else:
+            n = int(text)
+            if n < 1:
+                raise ValueError
+            seeds = list(range(n))
+    except ValueError:
+        raise VsynthError(f"--seeds takes a count (3), a list (3,4,5) or a range (3-5) of non-negative seeds, "
+                          f"got {text!r}") from None
+    if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise VsynthError(f"--seeds must name distinct non-negative seeds, got {text!r}")
+    return seeds
 
 
 def cmd_gridsearch(args) -> int:
@@ -76,6 +100,13 @@ def add_parsers(sub) -> None:
     rp.add_argument("--no-progress", action="store_true", help="no progress bar")
     rp.add_argument("--device", default="auto", help="where the DNN/LSTM mappers train: auto, cpu, cuda, cuda:N, "
                     "mps (models are cached whatever the device)")
+    rp.add_argument("--seeds", default="1", help="train every system with N seeds (0..N-1), or the seeds listed "
+                    "(3,4,5) or in a range (3-5); default 1 (seed 0)")
+    rp.add_argument("--jobs", type=int, default=1, help="(system, seed) jobs at a time (default 1; -1: one per core)")
+    rp.add_argument("--backend", default="loky", choices=["loky", "dask"],
+                    help="loky: worker processes here; dask: a dask.distributed cluster (--scheduler)")
+    rp.add_argument("--scheduler", help="dask scheduler address tcp://HOST:8786 (default: a LocalCluster of --jobs "
+                    "workers); the workers must share the cache folder and see the corpus at the same path")
     rp.set_defaults(func=cmd_report)
     gs = sub.add_parser("gridsearch", help="GridSearchCV over contexts (folds by utterance; joblib or dask)")
     gs.add_argument("--corpus", default="builtin")

@@ -18,7 +18,10 @@ def cmd_train(args) -> int:
     device = _device(args.device)         # refused before anything is written
     overrides = _overrides(args.system, args.preset, args.set or [])
     writable(args.output / "system.json")
-    train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output, device=device, **overrides)
+    if args.seed is not None and args.seed < 0:
+        raise VsynthError(f"--seed must be a non-negative integer, got {args.seed}")
+    train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output, device=device, seed=args.seed,
+          **overrides)
     return 0
 
 
@@ -139,6 +142,8 @@ def add_parsers(sub) -> None:
     t.add_argument("--set", action="append", metavar="PARAM=VALUE",
                    help="a parameter of the system's model step, e.g. max_epochs=20 or patience=5 (repeatable; "
                    "recorded in system.json)")
+    t.add_argument("--seed", type=int, help="every random_state of the system (mapper initialisation and data "
+                   "order, the DV inventory's k-means); default: the estimators' own (0)")
     t.set_defaults(func=cmd_train)
     ev = sub.add_parser("evaluate", help="Corr / NRMSE / GV of a trained system on a corpus split")
     ev.add_argument("model")

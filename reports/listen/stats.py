@@ -10,6 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from common.errors import VsynthError
+from common.stats import holm
+
+__all__ = ["binomial_p", "holm", "preference_table"]
 
 
 def binomial_p(k: int, n: int) -> float:
@@ -19,19 +22,6 @@ def binomial_p(k: int, n: int) -> float:
     if n <= 0 or not 0 <= k <= n:
         raise VsynthError(f"a binomial test needs 0 <= k <= n and n > 0, got k={k}, n={n}")
     return float(binomtest(int(k), int(n), 0.5, alternative="two-sided").pvalue)
-
-
-def holm(pvalues, alpha: float = 0.01) -> list[bool]:
-    """Holm-Bonferroni decisions (True: reject "no preference") in the order of ``pvalues``."""
-    p = np.asarray(list(pvalues), dtype=float)
-    m = len(p)
-    reject = [False] * m
-    for rank, i in enumerate(np.argsort(p, kind="stable")):
-        if p[i] < alpha / (m - rank):
-            reject[i] = True
-        else:
-            break
-    return reject
 
 
 def preference_table(counts, alpha: float = 0.01) -> list[dict]:

@@ -1,0 +1,45 @@
+"""Fitting with a held-out validation set: early stopping on a corpus's own validation split.
+
+The paper tunes and stops its networks on a validation set kept apart from training (254 of KB-2k's 2,543
+sentences). :func:`fit_validated` fits any vsynth estimator on the training utterances and, where its final
+model watches a validation set (the DNN and LSTM mappers' ``fit(X, y, validation=(X_val, y_val))``), hands it
+the validation utterances, transformed by the pipeline's own fitted steps (the DV labelling, the features).
+Estimators that do not stop early (the HSMM) are fitted as usual.
+
+>>> from common.validation import fit_validated
+>>> model = fit_validated(estimator, X_train, y_train, validation=(X_val, y_val))   # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import inspect
+
+
+def takes_validation(est) -> bool:
+    """Whether ``est.fit`` accepts a ``validation`` argument."""
+    fit = getattr(est, "fit", None)
+    return fit is not None and "validation" in inspect.signature(fit).parameters
+
+
+def fit_validated(est, X, y, validation=None):
+    """``est`` fitted on ``(X, y)``, early-stopping on ``validation = (X_val, y_val)`` where its model can (see
+    the module docstring); returns ``est``."""
+    from sklearn.pipeline import Pipeline
+
+    if validation is None:
+        return est.fit(X, y)
+    if isinstance(est, Pipeline):
+        final = est.steps[-1][1]
+        if not takes_validation(final):
+            return est.fit(X, y)
+        X, y = list(X), list(y)
+        Xv, yv = validation
+        Xv = list(Xv)
+        if len(est.steps) > 1:
+            head = est[:-1]
+            X, Xv = head.fit_transform(X, y), head.transform(Xv)
+        final.fit(X, y, validation=(Xv, list(yv)))
+        return est
+    if takes_validation(est):
+        return est.fit(X, y, validation=validation)
+    return est.fit(X, y)
