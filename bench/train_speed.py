@@ -103,7 +103,7 @@ def run_ours(est, F, y, Fv, yv, n_updates, batch):
     """The estimator's own training step (``_loss`` under its autocast, its optimiser), for ``n_updates``."""
     est.set_params(batch_size=batch, max_epochs=1, validation_fraction=0.0)
     h = est._hyper()
-    est.device_, est.precision_ = est._device(), est._precision(est._device())
+    est.device_, est.precision_ = est._device(), est._precision(est._device(), est._hyper())
     est.n_dims_, est.n_onehot_, est.n_numeric_ = y[0].shape[1], F[0].n_onehot, F[0].numeric.shape[1]
     from dnn.estimators import _Batches
 
@@ -148,7 +148,7 @@ def main(n_updates=200):
     for batch in (128, 512):
         est = DNNRegressor(preset="paper", n_output_frames=3, learning_rate=0.3 * batch / 128)
         speed, val = run_ours(est, F, ytr, Fv, yva, n_updates, batch)
-        print(f"  vsynth ({est._precision(est._device())}, batch {batch}, lr {0.3 * batch / 128:g}): {speed:,.0f} "
+        print(f"  vsynth ({est._precision(est._device(), est._hyper())}, batch {batch}, lr {0.3 * batch / 128:g}): {speed:,.0f} "
               f"windows/s, {speed / base:.2f}x; validation loss {val:.4f} ({100 * (val / base_val - 1):+.1f}%)")
     # --- the encoder-decoder --------------------------------------------------------------------------------------
     feats = LinguisticFeatures(units="ph+dv", context=1).fit(Xtr)
@@ -165,7 +165,7 @@ def main(n_updates=200):
         lr = 1e-3 * math.sqrt(batch / 128)
         est = LSTMRegressor(preset="paper", window=17, n_output_frames=3, optimizer="adam", learning_rate=lr)
         speed, val = run_ours(est, F, ytr, Fv, yva, n_updates, batch)
-        print(f"  vsynth ({est._precision(est._device())}, batch {batch}, lr {lr:.2g}): {speed:,.0f} windows/s, "
+        print(f"  vsynth ({est._precision(est._device(), est._hyper())}, batch {batch}, lr {lr:.2g}): {speed:,.0f} windows/s, "
               f"{speed / base:.2f}x; validation loss {val:.4f} ({100 * (val / base_val - 1):+.1f}%)")
 
 

@@ -36,8 +36,12 @@ def fit_validated(est, X, y, validation=None):
         Xv, yv = validation
         Xv = list(Xv)
         if len(est.steps) > 1:
-            head = est[:-1]
-            X, Xv = head.fit_transform(X, y), head.transform(Xv)
+            # the steps before the model, ended by a passthrough so that a Pipeline memory caches every one of
+            # them (a Pipeline never caches its last step); the fitted steps go back into ``est``
+            head = Pipeline(est.steps[:-1] + [("end", "passthrough")], memory=est.memory)
+            X = head.fit_transform(X, y)
+            est.steps[:-1] = head.steps[:-1]
+            Xv = head.transform(Xv)
         final.fit(X, y, validation=(Xv, list(yv)))
         return est
     if takes_validation(est):

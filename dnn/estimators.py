@@ -29,8 +29,12 @@ anything else needs it.
 Presets (:data:`PRESETS`): ``paper`` is the paper's settings (with Keras's default initialisation, which its
 Keras models had: :func:`dnn.modules.keras_init`), ``fast`` is sized for the built-in corpus on 2 cores
 (Adam, PyTorch's initialisation) and keeps the paper's relative sizes, so that comparisons between the
-models are the paper's: all three networks 3 layers deep, each a quarter of the paper's width (DNN 3 x 750
-for 3 x 3000; both LSTMs 3 x 64 for 3 x 256, the encoder-decoder's context 192 for 768).
+models are the paper's: all three networks 2 layers deep (the paper's 3), each an eighth of the paper's
+width (DNN 2 x 375 for 3 x 3000; both LSTMs 2 x 32 for 3 x 256, the encoder-decoder's context 96 for 768).
+It trains in fp32 (on this CPU, at these sizes, bf16 autocast measured 2.2x slower for the DNN and 1.9x
+for the encoder-decoder: its casts cost more than its matrix units save) and each epoch on every other
+frame's window (``subsample=2``, alternating the half epoch by epoch: neighbouring frames' windows are
+nearly the same example), so that the report's 49 models x 3 seeds fit on 2 cores.
 """
 
 from __future__ import annotations
@@ -65,21 +69,23 @@ torch = _Torch()
 PRESETS = {
     "dnn": {
         "paper": dict(hidden=3000, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=0.3, momentum=0.9,
-                      batch_size=128, max_epochs=150, patience=10, init="keras"),
-        "fast": dict(hidden=750, n_layers=3, dropout=0.2, optimizer="adam", learning_rate=1e-3, momentum=0.9,
-                     batch_size=256, max_epochs=40, patience=4, init="torch"),
+                      batch_size=128, max_epochs=150, patience=10, init="keras", precision="auto", subsample=1),
+        "fast": dict(hidden=375, n_layers=2, dropout=0.2, optimizer="adam", learning_rate=1e-3, momentum=0.9,
+                     batch_size=256, max_epochs=40, patience=4, init="torch", precision="fp32", subsample=2),
     },
     "many_to_one": {
         "paper": dict(hidden=256, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=3e-5, momentum=0.9,
-                      batch_size=128, max_epochs=150, patience=10, init="keras"),
-        "fast": dict(hidden=64, n_layers=3, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
-                     batch_size=256, max_epochs=25, patience=4, init="torch"),
+                      batch_size=128, max_epochs=150, patience=10, init="keras", precision="auto", subsample=1),
+        "fast": dict(hidden=32, n_layers=2, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
+                     batch_size=256, max_epochs=40, patience=4, init="torch", precision="fp32", subsample=2),
     },
     "encoder_decoder": {
         "paper": dict(hidden=256, n_layers=3, context=768, dropout=0.5, optimizer="sgd", learning_rate=3e-5,
-                      momentum=0.9, batch_size=128, max_epochs=150, patience=10, init="keras"),
-        "fast": dict(hidden=64, n_layers=3, context=192, dropout=0.1, optimizer="adam", learning_rate=2e-3,
-                     momentum=0.9, batch_size=256, max_epochs=25, patience=4, init="torch"),
+                      momentum=0.9, batch_size=128, max_epochs=150, patience=10, init="keras", precision="auto",
+                      subsample=1),
+        "fast": dict(hidden=32, n_layers=2, context=96, dropout=0.1, optimizer="adam", learning_rate=2e-3,
+                     momentum=0.9, batch_size=256, max_epochs=40, patience=4, init="torch", precision="fp32",
+                     subsample=2),
     },
 }
 
@@ -167,9 +173,13 @@ class _Batches:
         else:
             self.tensors = tuple(t.pin_memory() for t in tensors)
 
-    def shuffled(self, batch: int):
+    def shuffled(self, batch: int, subsample: int = 1, epoch: int = 0):
+        """Shuffled batches of the examples; with ``subsample`` k > 1 only every k-th example, starting at
+        ``epoch`` mod k, so k epochs together see every example once."""
         perm = torch.randperm(self.n, device=self.device if self.on_device else "cpu")
-        return [perm[b0:b0 + batch] for b0 in range(0, self.n, batch)]
+        if subsample > 1:
+            perm = perm[perm % subsample == epoch % subsample]
+        return [perm[b0:b0 + batch] for b0 in range(0, len(perm), batch)]
 
     def ordered(self, batch: int):
         idx = torch.arange(self.n, device=self.device if self.on_device else "cpu")
@@ -216,7 +226,7 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         h = dict(preset)
         for k in h:
             v = getattr(self, k, None)
-            if v is not None:
+            if v is not None and not (k == "precision" and v == "auto"):
                 h[k] = v
         return h
 
@@ -247,8 +257,9 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
     def _device(self) -> torch.device:
         return resolve_device(self.device)
 
-    def _precision(self, device: torch.device) -> str:
-        return resolve_precision(self.precision, device)
+    def _precision(self, device: torch.device, h: dict) -> str:
+        """``precision``, or with ``auto`` the preset's (``auto`` again: the device's choice)."""
+        return resolve_precision(h.get("precision", "auto"), device)
 
     def _autocast(self):
         dtype = {"bf16": torch.bfloat16, "fp16": torch.float16}.get(self.precision_)
@@ -268,7 +279,7 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
             Xv, yv = self._check_xy(Xv, yv)
         h = self._hyper()
         self.device_ = self._device()
-        self.precision_ = self._precision(self.device_)
+        self.precision_ = self._precision(self.device_, h)
         Y = np.concatenate(y)
         self.y_mean_, self.y_std_ = Y.mean(0), np.maximum(Y.std(0), 1e-6)
         self.n_dims_ = Y.shape[1]
@@ -300,7 +311,7 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
             for epoch in range(start, h["max_epochs"]):
                 self.module_.train()
                 total = torch.zeros((), device=dev)
-                for sel in tr.shuffled(h["batch_size"]):
+                for sel in tr.shuffled(h["batch_size"], h.get("subsample", 1), epoch):
                     loss = self._loss(tr, sel)
                     opt.zero_grad(set_to_none=True)
                     if scaler is not None:
@@ -311,7 +322,7 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
                         loss.backward()
                         opt.step()
                     total += loss.detach() * len(sel)
-                self.loss_curve_.append(float(total) / tr.n)
+                self.loss_curve_.append(float(total) / max(1, -(-tr.n // h.get("subsample", 1))))
                 if va is not None:
                     v = self._evaluate(va)
                     self.validation_curve_.append(v)
@@ -519,15 +530,15 @@ class DNNRegressor(_Mapper):
     preset : {"fast", "paper"}
     n_output_frames : int
         L (odd).
-    hidden, n_layers, dropout, optimizer, learning_rate, momentum, batch_size, max_epochs, patience :
-        Override the preset where not None.
+    hidden, n_layers, dropout, optimizer, learning_rate, momentum, batch_size, max_epochs, patience, subsample :
+        Override the preset where not None (``subsample`` k: each epoch trains on every k-th example).
     validation_fraction : float
     device : {"auto", "cpu", "cuda", "cuda:N", "mps"}
         Where to train and predict; ``auto`` picks CUDA, then MPS, then the CPU. An explicit device that is
         not available is an error.
     precision : {"auto", "fp32", "bf16", "fp16"}
-        Autocast dtype: ``auto`` is bf16 where the device computes it natively (this CPU does), fp16 with
-        gradient scaling on GPUs without bf16, else fp32.
+        Autocast dtype: ``auto`` is the preset's (``fast``: fp32; ``paper``: the device's, bf16 where it
+        computes it natively (this CPU does), fp16 with gradient scaling on GPUs without bf16, else fp32).
     checkpoint_dir : str or None
         Where training checkpoints go (a killed fit resumes from one); None: none are written.
     checkpoint_every : int
@@ -541,7 +552,7 @@ class DNNRegressor(_Mapper):
     def __init__(self, preset="fast", n_output_frames=3, hidden=None, n_layers=None, dropout=None, optimizer=None,
                  learning_rate=None, momentum=None, batch_size=None, max_epochs=None, patience=None,
                  validation_fraction=0.1, device="auto", precision="auto", checkpoint_dir=None, checkpoint_every=5,
-                 keep_checkpoints=False, random_state=0):
+                 keep_checkpoints=False, random_state=0, subsample=None):
         self.preset = preset
         self.n_output_frames = n_output_frames
         self.hidden = hidden
@@ -560,6 +571,7 @@ class DNNRegressor(_Mapper):
         self.checkpoint_every = checkpoint_every
         self.keep_checkpoints = keep_checkpoints
         self.random_state = random_state
+        self.subsample = subsample
 
     def _build(self, h):
         from .modules import FeedForward
@@ -599,7 +611,8 @@ class LSTMRegressor(_Mapper):
     def __init__(self, architecture="encoder_decoder", preset="fast", window=17, n_output_frames=3, hidden=None,
                  n_layers=None, context=None, dropout=None, optimizer=None, learning_rate=None, momentum=None,
                  batch_size=None, max_epochs=None, patience=None, validation_fraction=0.1, device="auto",
-                 precision="auto", checkpoint_dir=None, checkpoint_every=5, keep_checkpoints=False, random_state=0):
+                 precision="auto", checkpoint_dir=None, checkpoint_every=5, keep_checkpoints=False, random_state=0,
+                 subsample=None):
         self.architecture = architecture
         self.preset = preset
         self.window = window
@@ -621,6 +634,7 @@ class LSTMRegressor(_Mapper):
         self.checkpoint_every = checkpoint_every
         self.keep_checkpoints = keep_checkpoints
         self.random_state = random_state
+        self.subsample = subsample
 
     @property
     def kind(self):

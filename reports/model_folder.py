@@ -28,11 +28,12 @@ FORMAT_VERSION = 2
 
 
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, device: str | None = None,
-          seed: int | None = None, **overrides) -> Path:
+          seed: int | None = None, memory=None, **overrides) -> Path:
     """Fit ``estimator(system, preset)`` on ``corpus``'s training split, the deep mappers stopping early on its
     validation split (on a share of the training split if it has none) and training on ``device``, and
     write the model folder ``out``. ``seed`` sets every ``random_state`` of the estimator (mapper
-    initialisation and data order, the DV inventory's k-means)."""
+    initialisation and data order, the DV inventory's k-means); ``memory`` (a ``joblib.Memory``) caches the
+    DV labelling and features for other systems that share them."""
     from common.corpus.cache import corpus_aam, corpus_data
     from common.persist import save
     from common.validation import fit_validated
@@ -43,7 +44,8 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
     aam, _ = corpus_aam(corpus, log)
     X, y = corpus_data(corpus, "train", aam, log)
     validation = corpus_data(corpus, "val", aam, log) if corpus.split("val") else None
-    est = estimator(system, preset, checkpoint_dir=str(out / "checkpoints"), device=device, **overrides)
+    est = estimator(system, preset, checkpoint_dir=str(out / "checkpoints"), device=device, memory=memory,
+                    **overrides)
     if seed is not None:
         est.set_params(**{k: seed for k in est.get_params(deep=True) if k.endswith("random_state")})
     log(f"training {system} (preset {preset}{'' if seed is None else f', seed {seed}'}) on {len(X)} utterances"
@@ -53,7 +55,8 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
     seconds = time.perf_counter() - t0
     # where it trained is recorded below, not kept in the model: a loaded model predicts where it is loaded
     # (a DNN with NumPy when torch is not imported)
-    est.set_params(**{k: "auto" for k in est.get_params() if k.endswith("device")})
+    est.set_params(**{k: "auto" for k in est.get_params() if k.endswith("device")},
+                   **{k: None for k in est.get_params() if k.endswith("memory")})
     info = {"format": FORMAT, "format_version": FORMAT_VERSION, "system": system, "preset": preset,
             "corpus": corpus.info.name, "corpus_path": str(corpus.root), "fps": corpus.info.fps,
             "train_utterances": len(X), "train_seconds": round(seconds, 1), "overrides": overrides, "seed": seed,

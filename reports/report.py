@@ -166,6 +166,10 @@ class Report:
         self.out = Path(out) if out is not None else Path("reports") / f"{corpus.info.name}-{preset}"
         self.cache_root = cache_dir()
         self.cache = self.cache_root / "models" / "report"
+        from joblib import Memory
+
+        # the DV labelling and features of the training split, shared by the systems (and seeds) that use the same
+        self.memory = Memory(self.cache_root / "pipeline-steps", verbose=0)
         self.progress = progress
         self.device = device          # where the deep mappers train; not part of a model's cache key
         self.seeds = _seeds(seeds)
@@ -205,7 +209,8 @@ class Report:
                     shutil.rmtree(folder)
             if sysobj is None:
                 train(name, self.corpus, self.preset, folder, log=self.log, device=self.device,
-                      seed=seed if stochastic(name) else None, **self.overrides.get(s["model"][0], {}))
+                      seed=seed if stochastic(name) else None, memory=self.memory,
+                      **self.overrides.get(s["model"][0], {}))
                 sysobj = TrainedSystem.load(folder)
             self.timing[name, seed] = {"train_seconds": float(sysobj.info.get("train_seconds", 0.0)),
                                        "cached": cached, "model": folder.name}

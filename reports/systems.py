@@ -147,10 +147,12 @@ def uses_dvs(s: dict) -> bool:
 
 
 def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None, device: str | None = None,
-              **overrides):
+              memory=None, **overrides):
     """The unfitted estimator of system ``name`` at ``preset`` (see the module docstring). ``overrides``
     replace parameters of the model step; ``checkpoint_dir`` is where the deep mappers checkpoint and
-    ``device`` where they train (``auto``, ``cpu``, ``cuda[:N]``, ``mps``; the HSMM runs on the CPU)."""
+    ``device`` where they train (``auto``, ``cpu``, ``cuda[:N]``, ``mps``; the HSMM runs on the CPU);
+    ``memory`` (a ``joblib.Memory``) caches the fitted steps before the model, as ``Pipeline(memory=...)``
+    does, so systems that share their DV labelling and features compute them once."""
     from sklearn.pipeline import Pipeline
 
     from common.dvlabels import DVLabeller, PredictedDVs
@@ -159,7 +161,7 @@ def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None
     if preset not in PRESETS:
         raise VsynthError(f"unknown preset {preset!r}; available: {', '.join(PRESETS)}")
     if "stages" in s:
-        first, second = (estimator(n, preset, checkpoint_dir, device, **overrides) for n in s["stages"])
+        first, second = (estimator(n, preset, checkpoint_dir, device, memory, **overrides) for n in s["stages"])
         return PredictedDVs(first=first, second=second)
     cls, params = s["model"]
     steps = [("dvs", DVLabeller())] if uses_dvs(s) else []
@@ -176,7 +178,7 @@ def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None
         model = mapper(**{**params, "preset": preset, "checkpoint_dir": checkpoint_dir,
                           **({"device": device} if device is not None else {}), **overrides})
         steps += [("features", LinguisticFeatures(**s["features"])), ("model", model)]
-    return Pipeline(steps)
+    return Pipeline(steps, memory=memory)
 
 
 def describe(name: str) -> str:

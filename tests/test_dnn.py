@@ -70,6 +70,26 @@ def test_same_seed_same_weights_and_global_rng_untouched(data):
     assert not all(torch.equal(sa[k], sc[k]) for k in sa)
 
 
+def test_early_stopping_on_a_given_validation_split(data):
+    """With ``validation`` the curve early stopping watches is measured on those utterances (the best epoch's
+    loss is the kept model's loss on them), and every training utterance is trained on; a Pipeline gets its
+    validation utterances through its own fitted steps (common.validation.fit_validated)."""
+    from common.validation import fit_validated
+
+    X, y = data
+    f = LinguisticFeatures(context=3).fit(X)
+    F = f.transform(X)
+    m = DNNRegressor(random_state=0, **{**TINY, "max_epochs": 4}).fit(F[:-3], y[:-3], validation=(F[-3:], y[-3:]))
+    pred = m.predict(F[-3:])
+    loss = np.mean(np.concatenate([((p - t) / m.y_std_) ** 2 for p, t in zip(pred, y[-3:])]))
+    assert np.isclose(loss, min(m.validation_curve_), rtol=2e-2)
+    pipe = Pipeline([("features", LinguisticFeatures(context=3)), ("model", DNNRegressor(random_state=0, **TINY))])
+    fit_validated(pipe, X[:-3], y[:-3], validation=(X[-3:], y[-3:]))
+    assert len(pipe.named_steps["model"].validation_curve_) == pipe.named_steps["model"].n_epochs_
+    with pytest.raises(VsynthError, match="validation must be a pair"):
+        DNNRegressor(**TINY).fit(F, y, validation=F)
+
+
 def test_checkpoints_are_removed_after_a_fit_unless_kept(data, tmp_path):
     import stat
 
