@@ -1,8 +1,15 @@
 """Where vsynth keeps what it builds, and how it writes files.
 
 Every file vsynth writes goes through :func:`atomic_path`: it is written under a temporary name in the
-same folder and renamed when complete, so a crash or a Ctrl-C never leaves half a file where a whole one is
-expected, and it ends readable by everyone (0644, whatever the process's umask made of the temporary).
+same folder and renamed when complete, so a crash, a Ctrl-C or a SIGTERM never leaves half a file where a
+whole one is expected; it ends with the permissions the process's umask gives a new file (0644 under the
+usual 022, 0600 under 077), not the temporary's 0600.
+
+Output folders (a model folder, a report, a study, a folder of lip-sync cues) are claimed before any work
+starts (:func:`claim_output_dir`): a new or empty folder, or one that vsynth wrote before (its marker file
+says so); a folder holding anything else is refused, never emptied or replaced. Into a folder of ours only
+our own files are replaced (:func:`replace_files`), one rename each, the marker last; whatever else the
+user put there stays.
 """
 
 from __future__ import annotations
@@ -41,11 +48,22 @@ def writable(path) -> Path:
     return path
 
 
+def _umask() -> int:
+    mask = os.umask(0o22)
+    os.umask(mask)
+    return mask
+
+
+def file_mode() -> int:
+    """The mode a new file gets under this process's umask (0644 under 022)."""
+    return 0o666 & ~_umask()
+
+
 @contextmanager
-def atomic_path(path, suffix: str | None = None):
-    """A temporary path beside ``path`` to write to; renamed onto ``path`` (mode 0644) when the block ends
-    without an exception, removed otherwise. ``suffix`` (default: ``path``'s own) matters to writers that
-    choose a format by extension."""
+def atomic_path(path, suffix: str | None = None, mode: int | None = None):
+    """A temporary path beside ``path`` to write to; renamed onto ``path`` when the block ends without an
+    exception (with ``mode``, by default what the umask gives a new file), removed otherwise. ``suffix``
+    (default: ``path``'s own) matters to writers that choose a format by extension."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
@@ -53,32 +71,77 @@ def atomic_path(path, suffix: str | None = None):
     os.close(fd)
     try:
         yield Path(tmp)
-        os.chmod(tmp, 0o644)
+        os.chmod(tmp, file_mode() if mode is None else mode)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
 
 
-def atomic_write_text(path, text: str) -> None:
-    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` atomically."""
-    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
+def claim_output_dir(path, is_ours, what: str) -> Path:
+    """Check, before any work, that folder ``path`` may receive ``what``: it does not exist, is empty, or
+    ``is_ours(path)`` (vsynth's marker file is there). Raises :class:`~common.errors.VsynthError` naming the
+    user's path otherwise (a file, or a folder holding files vsynth did not write: nothing of it is touched)."""
+    from .errors import VsynthError
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise VsynthError(f"{path}: exists and is not a folder; {what} is a folder: choose another output path")
+    if path.is_dir():
+        entries = sorted(e.name for e in path.iterdir())
+        if entries and not is_ours(path):
+            shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+            raise VsynthError(f"{path}: the folder holds files vsynth did not write ({shown}); {what} goes into a "
+                              f"new or empty folder, or one vsynth wrote before: choose another output path")
+    writable(path / "probe")
+    return path
+
+
+def replace_files(staged, dest, names, last: str) -> None:
+    """Move the files ``names`` (``last`` among them, moved last: the marker that makes the folder whole) from
+    folder ``staged`` into ``dest``, each by one atomic rename, and remove ``staged``. Other files in ``dest``
+    are left as they are."""
+    staged, dest = Path(staged), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in [n for n in names if n != last] + [last]:
+        os.replace(staged / name, dest / name)
+    shutil.rmtree(staged, ignore_errors=True)
+
+
+@contextmanager
+def staging_dir(dest):
+    """A temporary folder beside ``dest`` to write a set of files into (for :func:`replace_files`); removed
+    when the block ends, whatever happened."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def atomic_write_text(path, text: str, mode: int | None = None) -> None:
+    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` atomically (``mode``: as :func:`atomic_path`)."""
+    with atomic_path(path, mode=mode) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
         f.write(text)
 
 
 @contextmanager
 def atomic_dir(path):
-    """A temporary folder beside ``path`` to fill; it replaces ``path`` (folders 0755, files 0644) when the
-    block ends without an exception, and is removed otherwise."""
+    """A temporary folder beside ``path`` to fill; it replaces ``path`` (modes as the umask gives new folders
+    and files) when the block ends without an exception, and is removed otherwise. Only for folders wholly
+    vsynth's own (an utterance of a corpus it writes)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
     try:
         yield tmp
+        fmode = file_mode()
         for d, _, files in os.walk(tmp):
-            os.chmod(d, 0o755)
+            os.chmod(d, 0o777 & ~_umask())
             for f in files:
-                os.chmod(os.path.join(d, f), 0o644)
+                os.chmod(os.path.join(d, f), fmode)
         if path.exists():
             old = path.with_name(f".{path.name}.old")
             if old.exists():

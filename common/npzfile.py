@@ -31,6 +31,16 @@ def save_checked(path, config: dict, arrays: dict) -> None:
         np.savez(tmp, config=np.array(cfg), checksum=np.array(_digest(cfg, arrays)), **arrays)
 
 
+def stored_checksum(path) -> str | None:
+    """The checksum a file written by :func:`save_checked` records (read alone, without the arrays), or None
+    if it has none or cannot be read."""
+    try:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
+            return str(z["checksum"])
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, zlib.error):
+        return None
+
+
 def load_checked(path, what: str, remedy: str) -> tuple[dict, dict]:
     """``(config, arrays)`` of a file written by :func:`save_checked`; ``what`` names the kind of file and
     ``remedy`` how to make a new one, for the error messages."""

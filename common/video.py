@@ -165,18 +165,25 @@ def read_audio(path, rate: int = 16000) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
-    proc = subprocess.run([ffmpeg_exe(), "-v", "error", "-i", str(path), "-vn", "-f", "s16le", "-ac", "1",
+    proc = subprocess.run([ffmpeg_exe(), "-v", "error", "-i", str(path), "-vn", "-f", "f32le", "-ac", "1",
                            "-ar", str(rate), "-"], capture_output=True)
     if proc.returncode != 0:
         msg = proc.stderr.decode(errors="replace").strip().splitlines()
         raise MediaError(f"{path}: cannot read audio ({msg[-1] if msg else 'ffmpeg failed'})")
-    return np.frombuffer(proc.stdout, dtype=np.int16).copy()
+    x = np.frombuffer(proc.stdout, dtype="<f4")
+    bad = ~np.isfinite(x)
+    if bad.any():
+        raise MediaError(f"{path}: the audio holds NaN or infinite samples ({int(bad.sum())} of {len(x)}, the first "
+                         f"at {np.flatnonzero(bad)[0] / rate:.2f} s): not a usable recording")
+    return np.round(np.clip(x, -1.0, 32767 / 32768) * 32768).astype(np.int16)
 
 
 def write_wav(path, samples, rate: int) -> None:
     """Mono 16-bit wav; float samples are taken to lie in [-1, 1]."""
     x = np.asarray(samples)
     if x.dtype.kind == "f":
+        if not np.isfinite(x).all():
+            raise MediaError(f"{path}: the samples to write hold NaN or infinite values")
         x = np.clip(x, -1, 1) * 32767
     x = x.astype("<i2")
     with wave.open(str(path), "wb") as f:

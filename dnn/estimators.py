@@ -10,8 +10,11 @@ outputs are standardised with the training tracks' mean and deviation; a ``valid
 training utterances (whole utterances) is held out for early stopping after ``patience`` epochs without
 improvement, and the best epoch's weights are kept; ``loss_curve_`` and ``validation_curve_`` hold the
 per-epoch losses. Every ``checkpoint_every`` epochs the state (weights, optimiser, epoch, curves, random
-states) is written to ``checkpoint_dir`` through a temporary file; a fit that finds a checkpoint of the same
-configuration and data resumes from it, and a fit that ends removes it (unless ``keep_checkpoints``).
+states) is written to ``checkpoint_dir`` through a temporary file, named by a digest of everything the fit
+depends on (the parameters and every value of the training and validation inputs and targets); only a fit
+asked to (``resume=True``, ``vsynth train --resume``) goes on from a checkpoint, and only from one of the
+same digest, so by default ``fit(X2)`` after an interrupted ``fit(X1)`` is a fresh ``fit(X2)``, as
+scikit-learn requires. A fit that ends removes its checkpoint (unless ``keep_checkpoints``).
 Fitted mappers are saved with :mod:`common.persist` (weights as float32 arrays, no pickle).
 Device and precision: ``device="auto"`` trains on CUDA, then MPS, then the CPU; every tensor and module
 lives there and the training examples are moved there once (:class:`_Batches`). ``precision="auto"`` runs
@@ -304,7 +307,7 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
             scaler = torch.amp.GradScaler(dev.type) if self.precision_ == "fp16" else None
             start, best, best_state, self.loss_curve_, self.validation_curve_ = 0, np.inf, None, [], []
             bad = 0
-            ck = self._load_checkpoint(key, opt)
+            ck = self._load_checkpoint(key, opt) if self.resume else None
             if ck is not None:
                 start, best, bad, best_state = ck
             t0 = time.perf_counter()
@@ -422,15 +425,18 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
 
     # --- persistence -----------------------------------------------------------------------------------------
     def _config_key(self, X, y, h, Xv=(), yv=()) -> str:
-        hsh = hashlib.sha256(json.dumps({"params": self.get_params(), "h": h}, sort_keys=True, default=str).encode())
-        for a, b in list(zip(X, y)) + [(None, None)] + list(zip(Xv, yv)):
-            if a is None:
-                hsh.update(b"validation")
-                continue
-            hsh.update(np.ascontiguousarray(a.indices[:50]).tobytes())
-            hsh.update(np.ascontiguousarray(b[:50]).tobytes())
-            hsh.update(str(len(a)).encode())
-        return hsh.hexdigest()[:20]
+        """A digest of everything a fit depends on: the parameters (but ``resume`` and where checkpoints go),
+        the preset's values, and every input and target value of the training and validation utterances."""
+        params = {k: v for k, v in self.get_params().items() if k not in ("resume", "checkpoint_dir", "keep_checkpoints")}
+        hsh = hashlib.sha256(json.dumps({"params": params, "h": h}, sort_keys=True, default=str).encode())
+        for part, (xs, ys) in (("train", (X, y)), ("validation", (Xv, yv))):
+            hsh.update(part.encode())
+            for a, b in zip(xs, ys):
+                for arr in (a.indices, a.numeric, b):
+                    arr = np.ascontiguousarray(arr)
+                    hsh.update(f"{arr.dtype}{arr.shape}".encode())
+                    hsh.update(arr.tobytes())
+        return hsh.hexdigest()[:24]
 
     def _ck_paths(self, key):
         d = Path(self.checkpoint_dir)
@@ -543,8 +549,11 @@ class DNNRegressor(_Mapper):
         Where training checkpoints go (a killed fit resumes from one); None: none are written.
     checkpoint_every : int
     keep_checkpoints : bool
-        Keep the last checkpoint after a successful fit (mode 0644); by default it is removed.
+        Keep the last checkpoint after a successful fit; by default it is removed.
     random_state : int
+    resume : bool
+        Go on from a checkpoint of this very fit (same parameters and data) if ``checkpoint_dir`` holds one;
+        by default every fit starts afresh.
     """
 
     kind = "dnn"
@@ -552,7 +561,7 @@ class DNNRegressor(_Mapper):
     def __init__(self, preset="fast", n_output_frames=3, hidden=None, n_layers=None, dropout=None, optimizer=None,
                  learning_rate=None, momentum=None, batch_size=None, max_epochs=None, patience=None,
                  validation_fraction=0.1, device="auto", precision="auto", checkpoint_dir=None, checkpoint_every=5,
-                 keep_checkpoints=False, random_state=0, subsample=None):
+                 keep_checkpoints=False, random_state=0, subsample=None, resume=False):
         self.preset = preset
         self.n_output_frames = n_output_frames
         self.hidden = hidden
@@ -572,6 +581,7 @@ class DNNRegressor(_Mapper):
         self.keep_checkpoints = keep_checkpoints
         self.random_state = random_state
         self.subsample = subsample
+        self.resume = resume
 
     def _build(self, h):
         from .modules import FeedForward
@@ -612,7 +622,7 @@ class LSTMRegressor(_Mapper):
                  n_layers=None, context=None, dropout=None, optimizer=None, learning_rate=None, momentum=None,
                  batch_size=None, max_epochs=None, patience=None, validation_fraction=0.1, device="auto",
                  precision="auto", checkpoint_dir=None, checkpoint_every=5, keep_checkpoints=False, random_state=0,
-                 subsample=None):
+                 subsample=None, resume=False):
         self.architecture = architecture
         self.preset = preset
         self.window = window
@@ -635,6 +645,7 @@ class LSTMRegressor(_Mapper):
         self.keep_checkpoints = keep_checkpoints
         self.random_state = random_state
         self.subsample = subsample
+        self.resume = resume
 
     @property
     def kind(self):

@@ -12,6 +12,10 @@ system, and turned into the chosen format (:mod:`common.lipsync`):
 
 Files are processed by ``jobs`` worker processes, each loading the model once; one failing file is reported
 (one line naming it) and the others are still written.
+
+A folder ``-o`` must be new, empty, or one this command wrote before: its :data:`MANIFEST` lists the files
+it wrote, and only those are ever replaced (a file of the same name that vsynth did not write is refused
+before any work).
 """
 
 from __future__ import annotations
@@ -28,6 +32,29 @@ from common.errors import VsynthError
 FORMATS = {"tsv": ".tsv", "json": ".json", "xml": ".xml", "dat": ".dat", "csv": ".csv", "blendshapes": ".json",
            "landmarks": ".json"}
 CLIP_LEVEL = 32000
+MANIFEST = ".vsynth-lipsync.json"
+
+
+def _manifest(folder: Path) -> dict | None:
+    try:
+        m = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError, UnicodeDecodeError):
+        return None
+    return m if isinstance(m, dict) and isinstance(m.get("files"), list) else None
+
+
+def _claim_folder(out: Path, targets) -> dict:
+    """Refuse, before any work, a folder ``out`` that holds files vsynth did not write, or a target among
+    them; returns the folder's manifest (empty for a new folder)."""
+    from common.files import claim_output_dir
+
+    claim_output_dir(out, lambda p: _manifest(p) is not None, "a folder of lip-sync outputs")
+    manifest = _manifest(out) or {"format": "vsynth-lipsync", "files": []}
+    ours = set(manifest["files"])
+    for t in targets:
+        if t.exists() and t.name not in ours:
+            raise VsynthError(f"{t}: exists and was not written by vsynth lipsync; remove it or choose another -o")
+    return manifest
 
 
 @dataclass
@@ -202,8 +229,20 @@ def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, prog
         seen[target] = p
         text = None if text_dir is None else Path(text_dir) / f"{p.stem}.txt"
         tasks.append((p, target, text, opts))
-    if not single:
-        out.mkdir(parents=True, exist_ok=True)
+    if single:
+        if out.is_dir():
+            raise VsynthError(f"{out}: is a folder; give a file name for one recording's output, or a folder name "
+                              f"without the {FORMATS[opts.fmt]} suffix")
+        from common.files import writable
+
+        writable(out)
+    else:
+        from common.files import atomic_write_text
+
+        manifest = _claim_folder(out, [t[1] for t in tasks])
+        # listed before any is written, so that an interrupted batch's files are still known as ours
+        manifest["files"] = sorted(set(manifest["files"]) | {t[1].name for t in tasks})
+        atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     from tqdm import tqdm
 
     bar = tqdm(total=len(tasks), desc="lip-sync", unit="file", disable=not progress or None)

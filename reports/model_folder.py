@@ -6,8 +6,12 @@
       model.npz       the fitted estimator of reports.systems.estimator(name) (common.persist)
       aam.npz         the AAM of the training corpus: the model's output space, and how to draw it
 
-The folder is written whole or not at all (:func:`common.files.atomic_dir`); the deep mappers checkpoint
-into ``MODEL_DIR/checkpoints`` while they train, so a killed ``vsynth train`` resumes when run again.
+``-o`` must be a new or empty folder, or a model folder vsynth wrote (a valid ``system.json``): a folder
+holding anything else is refused before training starts (:func:`common.files.claim_output_dir`). Only the
+three files are replaced, each by one rename, ``system.json`` last; it records the checksums of the two
+``.npz`` files, so a folder caught half-replaced is refused on loading, never used with mixed parts. The deep
+mappers checkpoint into ``MODEL_DIR/checkpoints`` while they train; ``vsynth train --resume`` goes on from
+one after a kill.
 """
 
 from __future__ import annotations
@@ -19,27 +23,43 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import ModelFileError, VsynthError
-from common.files import atomic_dir, atomic_write_text, cache_dir
+from common.files import atomic_write_text, cache_dir, claim_output_dir, replace_files, staging_dir
 
 from .systems import describe, estimator, spec
 
 FORMAT = "vsynth-system"
 FORMAT_VERSION = 2
+FILES = ("model.npz", "aam.npz", "system.json")
+
+
+def is_model_folder(path) -> bool:
+    """Whether ``path`` holds a ``system.json`` of vsynth's (the marker of a model folder)."""
+    try:
+        info = json.loads((Path(path) / "system.json").read_text())
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(info, dict) and info.get("format") == FORMAT
+
+
+def claim(out) -> Path:
+    """Refuse ``out`` before any training unless it can take a model folder (see the module docstring)."""
+    return claim_output_dir(out, is_model_folder, "a model folder")
 
 
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, device: str | None = None,
-          seed: int | None = None, memory=None, **overrides) -> Path:
+          seed: int | None = None, memory=None, resume: bool = False, **overrides) -> Path:
     """Fit ``estimator(system, preset)`` on ``corpus``'s training split, the deep mappers stopping early on its
     validation split (on a share of the training split if it has none) and training on ``device``, and
     write the model folder ``out``. ``seed`` sets every ``random_state`` of the estimator (mapper
     initialisation and data order, the DV inventory's k-means); ``memory`` (a ``joblib.Memory``) caches the
-    DV labelling and features for other systems that share them."""
+    DV labelling and features for other systems that share them; ``resume``: the deep mappers go on from a
+    checkpoint of this very training in ``out/checkpoints`` (after a kill)."""
     from common.corpus.cache import corpus_aam, corpus_data
     from common.persist import save
     from common.validation import fit_validated
 
     spec(system)
-    out = Path(out)
+    out = claim(out)
     t0 = time.perf_counter()
     aam, _ = corpus_aam(corpus, log)
     X, y = corpus_data(corpus, "train", aam, log)
@@ -48,25 +68,39 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
                     **overrides)
     if seed is not None:
         est.set_params(**{k: seed for k in est.get_params(deep=True) if k.endswith("random_state")})
+    if resume:
+        est.set_params(**{k: True for k in est.get_params(deep=True) if k.endswith("__resume")})
+    from common.validation import takes_validation
+
+    stops = validation is not None and any(takes_validation(v) for k, v in est.get_params(deep=True).items()
+                                           if k.endswith("model"))
     log(f"training {system} (preset {preset}{'' if seed is None else f', seed {seed}'}) on {len(X)} utterances"
-        f"{'' if validation is None else f', stopping on {len(validation[0])} validation utterances'}: "
+        f"{f', stopping early on {len(validation[0])} validation utterances' if stops else ''}: "
         f"{describe(system)} ...")
     fit_validated(est, X, y, validation)
     seconds = time.perf_counter() - t0
     # where it trained is recorded below, not kept in the model: a loaded model predicts where it is loaded
     # (a DNN with NumPy when torch is not imported)
     est.set_params(**{k: "auto" for k in est.get_params() if k.endswith("device")},
-                   **{k: None for k in est.get_params() if k.endswith("memory")})
+                   **{k: None for k in est.get_params() if k.endswith("memory")},
+                   **{k: False for k in est.get_params() if k.endswith("__resume")})
     info = {"format": FORMAT, "format_version": FORMAT_VERSION, "system": system, "preset": preset,
             "corpus": corpus.info.name, "corpus_path": str(corpus.root), "fps": corpus.info.fps,
             "train_utterances": len(X), "train_seconds": round(seconds, 1), "overrides": overrides, "seed": seed,
             "validation_utterances": 0 if validation is None else len(validation[0]),
             "device": device or "auto",
             **learnt(est)}
-    with atomic_dir(out) as tmp:
+    from common.npzfile import stored_checksum
+
+    with staging_dir(out) as tmp:
         save(est, tmp / "model.npz")
         aam.save(tmp / "aam.npz")
+        info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
         atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+        replace_files(tmp, out, FILES, last="system.json")
+    ck = out / "checkpoints"
+    if ck.is_dir() and not any(ck.iterdir()):
+        ck.rmdir()
     log(f"trained in {seconds:.1f} s ({summary(info)}); wrote {out}")
     return out
 
@@ -96,6 +130,53 @@ def summary(info: dict) -> str:
     return ""
 
 
+INFO_TYPES = {"system": str, "preset": str, "corpus": str, "fps": (int, float), "train_seconds": (int, float)}
+
+
+def read_info(meta: Path) -> dict:
+    """``system.json`` of a model folder, checked: JSON of the right shape and types (a crafted or damaged
+    file is one clear error, never a traceback)."""
+    import math
+
+    try:
+        info = json.loads(meta.read_text(encoding="utf-8"))
+    except (ValueError, RecursionError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"{meta}: unreadable ({type(exc).__name__}: {str(exc)[:80]}); train the system "
+                             f"again") from None
+    if not isinstance(info, dict):
+        raise ModelFileError(f"{meta}: not a model description (a JSON object was expected, got "
+                             f"{type(info).__name__}); train the system again")
+    if info.get("format") != FORMAT or info.get("format_version") != FORMAT_VERSION:
+        raise ModelFileError(f"{meta.parent}: not a model folder of this vsynth; train it again with "
+                             f"'vsynth train {info.get('system', 'SYSTEM')!s:.40} -o {meta.parent}'")
+    for key, kind in INFO_TYPES.items():
+        v = info.get(key)
+        if not isinstance(v, kind) or isinstance(v, bool) or (isinstance(v, float) and not math.isfinite(v)):
+            raise ModelFileError(f"{meta}: field {key!r} is missing or not a {getattr(kind, '__name__', 'number')}; "
+                                 f"train the system again")
+    if not info["fps"] > 0:
+        raise ModelFileError(f"{meta}: fps must be positive, got {info['fps']}; train the system again")
+    spec(info["system"])
+    return info
+
+
+def _check_checksums(path: Path, info: dict) -> None:
+    """The ``.npz`` files must be the ones ``system.json`` was written with (a folder caught while its files
+    were being replaced is refused)."""
+    from common.npzfile import stored_checksum
+
+    want = info.get("checksums")
+    if want is None:                      # folders written before checksums were recorded
+        return
+    if not isinstance(want, dict):
+        raise ModelFileError(f"{path / 'system.json'}: field 'checksums' is not an object; train the system again")
+    for name in ("model.npz", "aam.npz"):
+        have = stored_checksum(path / name)
+        if have is not None and want.get(name) != have:      # an unreadable file: its loading says what is wrong
+            raise ModelFileError(f"{path}: {name} is not the file system.json was written with (a training was "
+                                 f"interrupted while it replaced the folder's files?); train the system again")
+
+
 class TrainedSystem:
     """A trained system: its estimator, its AAM and what ``system.json`` says (see the module docstring).
     :meth:`load` reads a model folder; the report also builds them from estimators it assembled."""
@@ -113,17 +194,11 @@ class TrainedSystem:
         if not meta.is_file():
             raise ModelFileError(f"{path}: not a trained system (missing system.json); train one with "
                                  f"'vsynth train SYSTEM -o {path}'")
-        try:
-            info = json.loads(meta.read_text())
-        except ValueError as exc:
-            raise ModelFileError(f"{meta}: unreadable ({exc}); train the system again") from None
-        if info.get("format") != FORMAT or info.get("format_version") != FORMAT_VERSION:
-            raise ModelFileError(f"{path}: a model folder of an older vsynth; train it again with "
-                                 f"'vsynth train {info.get('system', 'SYSTEM')} -o {path}'")
+        info = read_info(meta)
         for name in ("model.npz", "aam.npz"):
             if not (path / name).is_file():
                 raise ModelFileError(f"{path}: not a trained system (missing {name}); train it again")
-        spec(info.get("system", "?"))
+        _check_checksums(path, info)
         return cls(info, load(path / "model.npz"), AAM.load(path / "aam.npz"), path)
 
     @property

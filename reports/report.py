@@ -83,6 +83,19 @@ NOTES = [
 ]
 
 
+REPORT_FORMAT = "vsynth-report"
+
+
+def is_report_folder(path) -> bool:
+    """Whether ``path`` holds a report of vsynth's (its ``results.json``; reports written before the format
+    field are recognised by their keys)."""
+    try:
+        res = json.loads((Path(path) / "results.json").read_text())
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(res, dict) and (res.get("format") == REPORT_FORMAT or {"results", "findings", "corpus"} <= set(res))
+
+
 def _paper() -> dict:
     return json.loads((Path(__file__).parent / "paper.json").read_text())
 
@@ -208,9 +221,14 @@ class Report:
                     self.log(f"cached model {folder} is unusable ({exc}); training it again")
                     shutil.rmtree(folder)
             if sysobj is None:
-                train(name, self.corpus, self.preset, folder, log=self.log, device=self.device,
-                      seed=seed if stochastic(name) else None, memory=self.memory,
-                      **self.overrides.get(s["model"][0], {}))
+                import warnings
+
+                with warnings.catch_warnings():
+                    # joblib notes when hashing the shared steps' inputs takes over half a second: expected here
+                    warnings.filterwarnings("ignore", message="Persisting input arguments took", category=UserWarning)
+                    train(name, self.corpus, self.preset, folder, log=self.log, device=self.device,
+                          seed=seed if stochastic(name) else None, memory=self.memory, resume=True,
+                          **self.overrides.get(s["model"][0], {}))
                 sysobj = TrainedSystem.load(folder)
             self.timing[name, seed] = {"train_seconds": float(sysobj.info.get("train_seconds", 0.0)),
                                        "cached": cached, "model": folder.name}
@@ -297,6 +315,9 @@ class Report:
         for f in figures:
             if f not in FIGURES:
                 raise VsynthError(f"unknown figure {f!r}; available: {', '.join(FIGURES)}")
+        from common.files import claim_output_dir
+
+        claim_output_dir(self.out, is_report_folder, "a report")      # before any training
         aam, _ = corpus_aam(self.corpus, self.log)
         for split in ("train", "val", "test"):          # projected once here, not by every worker
             if self.corpus.split(split):
@@ -327,7 +348,7 @@ class Report:
             timing.setdefault(name, {})[str(seed)] = tm
         models = {tm["model"]: tm.get("train_seconds", 0.0) for tm in self.timing.values()
                   if "model" in tm and not tm["model"].startswith("stages ")}
-        summary = {"model_train_seconds": sum(models.values()), "n_models": len(models),
+        summary = {"format": REPORT_FORMAT, "model_train_seconds": sum(models.values()), "n_models": len(models),
                    "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus), "preset": self.preset,
                    "overrides": self.overrides, "seeds": self.seeds, "tables": list(tables), "figures": figures,
                    "seconds": seconds, "jobs": self.n_jobs, "backend": self.backend,

@@ -122,10 +122,27 @@ def test_killed_training_resumes_from_checkpoint(data, tmp_path, monkeypatch):
     monkeypatch.setattr(DNNRegressor, "_evaluate", real)
     state = torch.load(next((tmp_path / "b").glob("checkpoint-*.pt")), weights_only=True)
     assert state["epoch"] == 2
-    resumed = DNNRegressor(**params, checkpoint_dir=str(tmp_path / "b")).fit(F, y)
+    resumed = DNNRegressor(**params, checkpoint_dir=str(tmp_path / "b"), resume=True).fit(F, y)
     assert np.allclose(resumed.loss_curve_, full.loss_curve_)
     assert all(torch.allclose(resumed.module_.state_dict()[k], full.module_.state_dict()[k])
                for k in full.module_.state_dict())
+
+
+def test_a_fit_resumes_only_when_asked_and_only_its_own_checkpoint(data, tmp_path):
+    """By default a fit after an interrupted one is a fresh fit; with resume=True a checkpoint made from other
+    features (same shapes, other values) is not taken up either."""
+    from dataclasses import replace
+
+    X, y = data
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    other = [replace(f, numeric=f.numeric + 0.5) for f in F]
+    params = dict(TINY, max_epochs=3, patience=100, checkpoint_every=1, keep_checkpoints=True)
+    first = DNNRegressor(**params, checkpoint_dir=str(tmp_path)).fit(F, y)       # leaves its last checkpoint
+    assert len(list(tmp_path.glob("checkpoint-*.pt"))) == 1
+    fresh = DNNRegressor(**params).fit(other, y)
+    for resume in (False, True):
+        m = DNNRegressor(**params, checkpoint_dir=str(tmp_path), resume=resume).fit(other, y)
+        assert np.allclose(m.loss_curve_, fresh.loss_curve_) and not np.allclose(m.loss_curve_, first.loss_curve_)
 
 
 def test_sklearn_contract(data):
@@ -227,7 +244,7 @@ def test_a_checkpoint_of_another_precision_resumes_and_says_so(data, tmp_path, m
     state["loss_curve"], state["validation_curve"] = state["loss_curve"][:1], state["validation_curve"][:1]
     torch.save(state, ck)
     with pytest.warns(Warning, match="a checkpoint of a cpu / bf16 run resumed on cpu / fp32"):
-        m = DNNRegressor(**params, precision="fp32", checkpoint_dir=str(tmp_path)).fit(F, y)
+        m = DNNRegressor(**params, precision="fp32", checkpoint_dir=str(tmp_path), resume=True).fit(F, y)
     assert m.n_epochs_ == 3
 
 

@@ -89,7 +89,7 @@ def test_pairs_parsing():
 
 # --- a study on disk ---------------------------------------------------------------------------------------------
 
-def make_study(root) -> Study:
+def make_study(root, codes=None, seconds=0.0) -> Study:
     from common.video import write_video
 
     (root / "stimuli").mkdir(parents=True)
@@ -102,9 +102,9 @@ def make_study(root) -> Study:
         for u in SENTENCES:
             key = f"{s.lower()}{u}x" + "0" * 10
             shutil.copy(clip, root / "stimuli" / f"{key}.mp4")
-            stimuli[key] = {"system": s, "sentence": u, "file": f"stimuli/{key}.mp4"}
+            stimuli[key] = {"system": s, "sentence": u, "file": f"stimuli/{key}.mp4", "seconds": seconds}
     clip.unlink()
-    return write_study(root, PAIRS, SENTENCES, 4, stimuli)
+    return write_study(root, PAIRS, SENTENCES, 4, stimuli, codes=codes)
 
 
 @pytest.fixture()
@@ -186,10 +186,16 @@ def test_participant_flow_and_refusals(study):
                           "participants p ON p.id = j.participant ORDER BY j.participant, j.idx").fetchall()
         assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     assert len(rows) == 33
-    rows_table, out = results(study.root)
-    assert sum(r["n"] for r in rows_table) == 33
+    rows_table, out, kept = results(study.root, complete_only=False)
+    assert sum(r["n"] for r in rows_table) == 33 and kept["counted"] == 2
     assert (out / "table8.md").read_text().startswith("| Pair |")
     assert len((out / "responses.csv").read_text().splitlines()) == 34
+    # by default only complete sessions count: the second participant stopped after one answer, the first
+    # fetched the videos of one trial only
+    rows_table, _, kept = results(study.root)
+    assert sum(r["n"] for r in rows_table) == 0 and kept["removed"] == {
+        "finished every trial": 1, "fetched both videos of every trial answered": 1,
+        "no answer faster than its videos play": 0}
 
 
 def test_results_need_responses(study):
@@ -267,8 +273,8 @@ def _start_server(study_root, port):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     log = study_root / "server.log"
     with open(log, "ab") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "reports.listen.server", str(study_root), str(port)], env=env,
-                                stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen([sys.executable, "-m", "reports.listen.server", str(study_root), str(port), "10000"],
+                                env=env, stdout=subprocess.DEVNULL, stderr=err)
     deadline = time.time() + 30
     while time.time() < deadline:
         try:
@@ -282,8 +288,9 @@ def _start_server(study_root, port):
 
 
 class Participant(threading.Thread):
-    def __init__(self, port, seed):
+    def __init__(self, port, seed, code=None):
         super().__init__(daemon=True)
+        self.code = code
         self.base = f"http://127.0.0.1:{port}"
         self.opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(http.cookiejar.CookieJar()))
         self.rng = random.Random(seed)
@@ -300,6 +307,10 @@ class Participant(threading.Thread):
                         return r.status, json.loads(r.read())
                 except urllib.error.HTTPError as e:
                     with e:
+                        if e.code == 503:         # the database is busy: wait as Retry-After says, as the page does
+                            self.retries += 1
+                            time.sleep(float(e.headers.get("Retry-After", 1)))
+                            continue
                         return e.code, json.loads(e.read() or b"{}")
             except (urllib.error.URLError, http.client.HTTPException, OSError, ValueError):
                 # the server is down, or was killed in the middle of a reply (a cut status line or body):
@@ -309,7 +320,7 @@ class Participant(threading.Thread):
 
     def run(self):
         try:
-            self.call("POST", "/api/start")
+            self.call("POST", "/api/start", {"code": self.code})
             while True:
                 status, t = self.call("GET", "/api/trial")
                 if t.get("done"):
@@ -326,12 +337,14 @@ class Participant(threading.Thread):
 
 
 @pytest.mark.slow
-def test_fifty_participants_with_a_server_crash(study, capsys):
+def test_fifty_participants_with_a_server_crash(tmp_path, capsys):
+    codes = [f"CODE-{k:04d}" for k in range(50)]
+    study = make_study(tmp_path / "study", codes=codes)
     port = _free_port()
     proc = _start_server(study.root, port)
     db = study.root / "responses.sqlite"
     t0 = time.time()
-    people = [Participant(port, k) for k in range(50)]
+    people = [Participant(port, k, codes[k]) for k in range(50)]
     for p in people:
         p.start()
     try:
@@ -358,9 +371,9 @@ def test_fifty_participants_with_a_server_crash(study, capsys):
         rows = c.execute("SELECT participant, idx, chosen_side FROM judgments").fetchall()
         distinct = c.execute("SELECT COUNT(DISTINCT participant || '/' || idx) FROM judgments").fetchone()[0]
         tokens = c.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
-    # a start whose reply is lost (server killed, or slow) is retried and leaves a participant without answers,
-    # as a participant who closes the page would; it holds no judgment, so none is lost or doubled by it
-    assert tokens >= 50 and len({pid for pid, _, _ in rows}) == 50, (tokens, len({pid for pid, _, _ in rows}))
+    # a start whose reply is lost (server killed, or slow) is retried with the same code, which resumes the
+    # participant it started: with codes on there is exactly one participant per code
+    assert tokens == 50 and len({pid for pid, _, _ in rows}) == 50, (tokens, len({pid for pid, _, _ in rows}))
     assert len(rows) == 50 * 32 and distinct == len(rows)           # 0 lost, 0 duplicated
     stored = {}
     for pid, idx, side in rows:
@@ -371,7 +384,7 @@ def test_fifty_participants_with_a_server_crash(study, capsys):
     with capsys.disabled():
         print(f"\nload test: 50 participants x 32 trials = {len(rows)} judgments in {elapsed:.1f} s "
               f"({len(rows) / elapsed:.0f}/s), server killed after {killed_at} and restarted; "
-              f"{sum(p.retries for p in people)} requests retried; 0 lost, 0 duplicated")
+              f"{sum(p.retries for p in people)} requests retried; 0 lost, 0 duplicated; participant codes on")
 
 
 def test_prepare_renders_a_study(small_corpus, tmp_path, monkeypatch):
@@ -398,3 +411,155 @@ def test_prepare_renders_a_study(small_corpus, tmp_path, monkeypatch):
     assert main(["listen", "prepare", "--systems", "ORIG,DNN_PH_DV", "--corpus", str(small_corpus.root),
                  "--sentences", "2", "--per-pair", "1", "-o", str(tmp_path / "y")]) == 0
     assert Study.load(tmp_path / "y").pairs == [("ORIG", "DNN_PH_DV")]
+
+
+# --- the study's integrity (issue: nothing lost, nothing stale, no one let in) --------------------------------------
+
+def _finish(client, fetch=True, wait=0.0):
+    """Answer every trial of the participant behind ``client`` (fetching both videos first, if ``fetch``)."""
+    while True:
+        t = client.get("/api/trial").json
+        if t["done"]:
+            return
+        if fetch:
+            for side in ("left", "right"):
+                client.get(t[side]).close()
+        time.sleep(wait)
+        assert client.post("/api/answer", json={"index": t["index"], "choice": "left"}).status_code == 200
+
+
+def test_codes_admit_only_their_holders_and_are_stored_hashed(tmp_path):
+    from reports.listen.server import create_app
+
+    study = make_study(tmp_path / "st", codes=["ALPHA-1234", "BRAVO-5678"])
+    text = (study.root / "study.json").read_text()
+    assert "ALPHA-1234" not in text and "BRAVO-5678" not in text and len(study.codes["hashes"]) == 2
+    app = create_app(study.root)
+    c = app.test_client()
+    assert c.get("/api/study").json == {"needs_code": True}
+    assert c.post("/api/start").status_code == 403
+    assert c.post("/api/start", json={"code": "NOT-A-CODE"}).status_code == 403
+    first = c.post("/api/start", json={"code": "alpha-1234"})               # codes are read case-insensitively
+    assert first.status_code == 200
+    # the code again (a lost reply, another browser) resumes the same participant: one participant per code
+    again = app.test_client().post("/api/start", json={"code": "ALPHA-1234"})
+    assert again.json["participant"] == first.json["participant"]
+    assert app.test_client().post("/api/start", json={"code": "BRAVO-5678"}).json["participant"] != \
+        first.json["participant"]
+    with sqlite3.connect(study.root / "responses.sqlite") as db:
+        assert db.execute("SELECT COUNT(*) FROM participants").fetchone()[0] == 2
+        stored = {r[0] for r in db.execute("SELECT code FROM participants")}
+    assert stored <= set(study.codes["hashes"])
+
+
+def test_open_studies_rate_limit_new_participants(study):
+    from reports.listen.server import create_app
+
+    app = create_app(study.root, start_rate=3)
+    codes = [app.test_client().post("/api/start").status_code for _ in range(5)]
+    assert codes[:3] == [200, 200, 200] and codes[3] == 429
+    r = app.test_client().post("/api/start")
+    assert r.status_code == 429 and int(r.headers["Retry-After"]) >= 1 and "too many" in r.json["error"]
+
+
+def test_a_stuffed_study_counts_no_vote(tmp_path):
+    """Scripted sessions that answer without fetching the videos, or faster than the videos play, count for
+    nothing under --complete-only; an honest participant's votes count."""
+    from reports.listen.server import create_app
+
+    study = make_study(tmp_path / "st", seconds=0.05)
+    app = create_app(study.root, start_rate=100)
+    for _ in range(6):                                  # ballot stuffing: no video fetched
+        bot = app.test_client()
+        bot.post("/api/start")
+        _finish(bot, fetch=False)
+    fast = app.test_client()                            # fetches, but answers at once
+    fast.post("/api/start")
+    _finish(fast, fetch=True)
+    rows, _, kept = results(study.root)
+    assert sum(r["n"] for r in rows) == 0 and kept["counted"] == 0
+    assert kept["removed"]["fetched both videos of every trial answered"] == 6
+    assert kept["removed"]["no answer faster than its videos play"] == 1
+    honest = app.test_client()
+    honest.post("/api/start")
+    _finish(honest, fetch=True, wait=0.06)
+    rows, _, kept = results(study.root)
+    assert sum(r["n"] for r in rows) == 32 and kept["counted"] == 1
+    assert oct(os.stat(study.root / "responses.csv").st_mode & 0o777) == "0o600"
+
+
+def test_votes_are_matched_by_the_pairs_systems_and_studies_keep_their_responses(tmp_path):
+    from reports.listen.results import counts
+    from reports.listen.store import Store
+
+    study = make_study(tmp_path / "st")
+    votes = [{"pair": 0, "system_a": "S0", "system_b": "S2", "chosen_system": "S2"}] * 3
+    # pair index 0 is S0-S1 in this study; the votes are of S0 vs S2, the study's pair 1
+    c = {(a, b): (na, nb) for a, b, na, nb in counts(study, votes)}
+    assert c[("S0", "S1")] == (0, 0) and c[("S0", "S2")] == (0, 3)
+    Store(study.root / "responses.sqlite", study.study_id)
+    with pytest.raises(VsynthError, match="belong to another study"):
+        Store(study.root / "responses.sqlite", "another-id")
+
+
+def test_preparing_over_a_study_with_responses_or_a_foreign_folder_is_refused(tmp_path):
+    from reports.listen.server import create_app
+    from reports.listen.study import claim
+
+    study = make_study(tmp_path / "st")
+    assert claim(study.root) == study.root              # ours, no responses yet: may be prepared again
+    create_app(study.root).test_client().post("/api/start")
+    with pytest.raises(VsynthError, match="holds the responses of its study .1 participants"):
+        claim(study.root)
+    foreign = tmp_path / "thesis"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("...")
+    with pytest.raises(VsynthError, match="thesis: the folder holds files vsynth did not write .thesis.tex."):
+        claim(foreign)
+    assert (foreign / "thesis.tex").read_text() == "..."
+
+
+def test_hostile_inputs_get_clear_answers(study, tmp_path):
+    from reports.listen.server import create_app
+
+    app = create_app(study.root)
+    c = app.test_client()
+    c.post("/api/start")
+    r = c.post("/api/answer", json={"index": 99999999999999999999999, "choice": "left"})
+    assert r.status_code == 400 and "index" in r.json["error"]
+    assert c.post("/api/answer", json={"index": 0, "choice": "left"},
+                  headers={"Origin": "http://evil.example"}).status_code == 403
+    page = c.get("/")
+    csp = page.headers["Content-Security-Policy"]
+    assert "frame-ancestors 'none'" in csp and "script-src 'sha256-" in csp and page.headers["X-Frame-Options"] == "DENY"
+    # a study.json whose stimulus points outside the stimuli folder, or with an absurd per_pair, is refused
+    cfg = json.loads((study.root / "study.json").read_text())
+    key = next(iter(cfg["stimuli"]))
+    bad = dict(cfg, stimuli={**cfg["stimuli"], key: {**cfg["stimuli"][key], "file": "../../../../etc/passwd"}})
+    (study.root / "study.json").write_text(json.dumps(bad))
+    with pytest.raises(VsynthError, match="is not an .mp4 in the study's stimuli folder"):
+        Study.load(study.root)
+    (study.root / "study.json").write_text(json.dumps(dict(cfg, per_pair=1e999)))
+    with pytest.raises(VsynthError, match="per_pair must be a whole number"):
+        Study.load(study.root)
+    (study.root / "study.json").write_text("[" * 100000)
+    with pytest.raises(VsynthError, match="not valid JSON"):
+        Study.load(study.root)
+
+
+def test_a_locked_database_is_a_quick_503(study):
+    from reports.listen.server import create_app
+
+    app = create_app(study.root)
+    c = app.test_client()
+    lock = sqlite3.connect(study.root / "responses.sqlite", isolation_level=None)
+    lock.execute("BEGIN IMMEDIATE")                     # another process holds the write lock
+    try:
+        t0 = time.time()
+        r = c.post("/api/start")
+        assert r.status_code == 503 and r.headers["Retry-After"] == "2" and "try again" in r.json["error"]
+        assert time.time() - t0 < 6
+    finally:
+        lock.execute("ROLLBACK")
+        lock.close()
+    assert c.post("/api/start").status_code == 200

@@ -59,7 +59,7 @@ def test_model_dir_errors(trained, tmp_path, capsys):
     shutil.copytree(trained, old)
     info = json.loads((old / "system.json").read_text())
     (old / "system.json").write_text(json.dumps({**info, "format_version": 1}))
-    with pytest.raises(ModelFileError, match="an older vsynth; train it again"):
+    with pytest.raises(ModelFileError, match="not a model folder of this vsynth; train it again"):
         TrainedSystem.load(old)
     broken = tmp_path / "b"
     shutil.copytree(trained, broken)

@@ -196,7 +196,7 @@ def test_table3_context_ordering_on_a_small_corpus(small_corpus, isolated_cache)
     Xh, yh = held[0][0] + held[1][0], held[0][1] + held[1][1]
     diffs = []
     for seed in (0, 1):
-        c = {n: evaluate(yh, estimator(n, "fast", hidden=64, n_layers=2, max_epochs=15, random_state=seed)
+        c = {n: evaluate(yh, estimator(n, "fast", hidden=64, n_layers=2, max_epochs=15, subsample=1, random_state=seed)
                          .fit(X, y).predict(Xh))["corr"] for n in ("FEAT_A", "FEAT_B")}
         diffs += list(np.asarray(c["FEAT_B"]) - np.asarray(c["FEAT_A"]))
     assert np.mean(diffs) > 0.02 and sum(d > 0 for d in diffs) >= 7, diffs

@@ -6,8 +6,11 @@ utterances, under ``cache_dir()``; and :func:`corpus_data`, the utterances and t
 >>> corpus = load_corpus("builtin")
 >>> X, y = corpus_data(corpus, "train")      # utterances (with their reference tracks) and AAM tracks
 
-Cache keys: a corpus is known by its path, its splits and its ``corpus.json``; an AAM by the AAM's
-parameters and a digest of its fitted components, so a change of either builds anew.
+Cache keys are what the cached thing is made from: a corpus by its content manifest (``corpus.json``,
+``splits.json`` and every utterance file's name, size and modification time:
+:meth:`common.corpus.store.Corpus.manifest`), so a corpus changed in place at the same path builds anew; an
+AAM by the corpus's key and the AAM's parameters; tracks by the corpus's key and a digest of the AAM's
+parameters and fitted components.
 """
 
 from __future__ import annotations
@@ -23,10 +26,14 @@ from ..npzfile import load_checked, save_checked
 
 
 def corpus_key(corpus) -> str:
-    h = hashlib.sha256(str(corpus.root.resolve()).encode())
-    h.update(json.dumps(corpus.splits, sort_keys=True).encode())
-    h.update((corpus.root / "corpus.json").read_bytes())
-    return h.hexdigest()[:16]
+    """A digest of a corpus's content manifest (see the module docstring), computed once per loaded corpus."""
+    key = getattr(corpus, "_content_key", None)
+    if key is None:
+        h = hashlib.sha256(json.dumps(corpus.manifest()).encode())
+        h.update(json.dumps(corpus.splits, sort_keys=True).encode())
+        h.update((corpus.root / "corpus.json").read_bytes())
+        key = corpus._content_key = h.hexdigest()[:16]
+    return key
 
 
 def aam_key(aam) -> str:

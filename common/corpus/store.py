@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -199,6 +200,28 @@ class Corpus:
 
     def __len__(self) -> int:
         return len(self.ids)
+
+    def manifest(self) -> list[tuple[str, int, int]]:
+        """``(relative path, size, modification time in ns)`` of corpus.json, splits.json and every file of the
+        corpus's utterances, sorted: what the caches built from the corpus are keyed by
+        (:func:`common.corpus.cache.corpus_key`), so a file changed in place (its size or time changes, as
+        make and rsync assume) makes them build anew."""
+        out = []
+        for name in ("corpus.json", "splits.json"):
+            st = (self.root / name).stat()
+            out.append((name, st.st_size, st.st_mtime_ns))
+        for uid in self.ids:
+            d = self.root / "utterances" / uid
+            try:
+                entries = sorted(os.scandir(d), key=lambda e: e.name)
+            except OSError:
+                out.append((f"utterances/{uid}", -1, -1))      # missing: its loading will say so
+                continue
+            for e in entries:
+                if e.is_file():
+                    st = e.stat()
+                    out.append((f"utterances/{uid}/{e.name}", st.st_size, st.st_mtime_ns))
+        return out
 
     def __repr__(self) -> str:
         return f"Corpus({self.info.name!r}, {len(self)} utterances, {self.root})"

@@ -10,13 +10,17 @@
 
 Every subcommand has ``--help``. An error the user can cause (bad input, a missing or unwritable file, a
 value scikit-learn refuses) is printed as one line, ``vsynth: error: ...``, with exit status 2; warnings are
-printed as they happen, ``vsynth: warning: ...``; Ctrl-C stops with status 130. Nothing is written unless
-the command succeeds (files go through a temporary name and a rename).
+printed as they happen, ``vsynth: warning: ...``; Ctrl-C stops with status 130 and SIGTERM with 143, both
+cleaning up as they go (temporary files removed). Nothing is written unless the command succeeds (files go
+through a temporary name and a rename). A closed output pipe (``vsynth frontend ... | head -1``) ends the
+command quietly with status 0, as Unix tools do.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import warnings
 
@@ -50,9 +54,30 @@ def _from_library(exc: BaseException) -> str | None:
     return None
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is, so that what cleans up after Ctrl-C cleans up after it too."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe: send what is left of stdout nowhere, so the interpreter's final flush is silent."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    try:
+        previous_term = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:                  # not the main thread (an embedding application): leave signals alone
+        previous_term = None
     fps = getattr(args, "fps", None)
     if fps is not None and not fps > 0:                  # zero, negative or NaN
         parser.error(f"--fps must be positive, got {args.fps}")
@@ -64,6 +89,9 @@ def main(argv=None) -> int:
             return args.func(args)
     except VsynthError as exc:
         print(f"vsynth: error: {exc}", file=sys.stderr)
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 0
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         print(f"vsynth: error: {where}{exc.strerror or exc}; check the path and its permissions", file=sys.stderr)
@@ -73,12 +101,14 @@ def main(argv=None) -> int:
             raise
         print(f"vsynth: error: {lib} refused the input ({exc}); check the command's values (--help)",
               file=sys.stderr)
-    except KeyboardInterrupt:
-        print("vsynth: interrupted; what was complete is kept (files are written whole or not at all)",
-              file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        print(f"vsynth: {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; what was complete is kept "
+              f"(files are written whole or not at all)", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     finally:
         warnings.showwarning = old
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
     return 2
 
 

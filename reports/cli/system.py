@@ -9,19 +9,17 @@ from common.errors import VsynthError
 
 def cmd_train(args) -> int:
     from common.corpus import load_corpus
-    from reports.model_folder import train
-
-    from common.files import writable
+    from reports.model_folder import claim, train
 
     from reports.cli.experiments import _device
 
-    device = _device(args.device)         # refused before anything is written
-    overrides = _overrides(args.system, args.preset, args.set or [])
-    writable(args.output / "system.json")
     if args.seed is not None and args.seed < 0:
         raise VsynthError(f"--seed must be a non-negative integer, got {args.seed}")
+    device = _device(args.device)         # refused before anything is written
+    overrides = _overrides(args.system, args.preset, args.set or [])
+    claim(args.output)
     train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output, device=device, seed=args.seed,
-          **overrides)
+          resume=args.resume, **overrides)
     return 0
 
 
@@ -69,9 +67,31 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+MAX_SAY_WORDS = 3000
+"""The longest text ``vsynth say`` takes at once (about 17 minutes of speech): one utterance is synthesised
+whole, its features and track held in memory; longer texts are refused with this limit named."""
+
+
+def _check_output(path, what: str) -> None:
+    """An output file the user named: refused now, before any work, if it is a folder or cannot be written."""
+    from common.files import writable
+
+    if path is None:
+        return
+    if Path(path).is_dir():
+        raise VsynthError(f"{path}: is a folder; {what} is a file: give a file name (e.g. {Path(path) / 'out.mp4'})")
+    writable(path)
+
+
 def cmd_say(args) -> int:
     from reports.model_folder import TrainedSystem, default_model_dir, train
 
+    _check_output(args.output, "the video")
+    _check_output(args.export, "the export")
+    text = args.text_arg or args.text
+    if text and len(text.split()) > MAX_SAY_WORDS:
+        raise VsynthError(f"the text has {len(text.split())} words; vsynth say takes at most {MAX_SAY_WORDS} at once "
+                          f"(about 17 minutes of speech): split it into parts")
     model_dir = args.model
     if model_dir is None:
         model_dir = default_model_dir()
@@ -144,6 +164,8 @@ def add_parsers(sub) -> None:
                    "recorded in system.json)")
     t.add_argument("--seed", type=int, help="every random_state of the system (mapper initialisation and data "
                    "order, the DV inventory's k-means); default: the estimators' own (0)")
+    t.add_argument("--resume", action="store_true", help="go on from the checkpoint a killed run of this very "
+                   "training left in MODEL_DIR/checkpoints (by default a training starts afresh)")
     t.set_defaults(func=cmd_train)
     ev = sub.add_parser("evaluate", help="Corr / NRMSE / GV of a trained system on a corpus split")
     ev.add_argument("model")

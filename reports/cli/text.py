@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
+from common.errors import VsynthError
+
 
 def _frontend_table(utt) -> str:
     fps = utt.fps
@@ -39,11 +41,22 @@ def _frontend_json(utt) -> str:
                        "syllables": tier(utt.syllables), "phones": tier(utt.phones)}, indent=1)
 
 
+def read_stdin_text() -> str:
+    """Standard input as UTF-8 text; any other encoding is refused with the offending byte's position (guessing
+    an encoding would silently drop or change letters)."""
+    data = sys.stdin.buffer.read()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise VsynthError(f"standard input is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+                          f"convert it first, e.g. iconv -f latin1 -t utf-8") from None
+
+
 def cmd_frontend(args) -> int:
     from common.frontend import FrontEnd
     from common.labels import format_htk, format_hts, format_textgrid, atomic_write_text
 
-    text = args.text if args.text != "-" else sys.stdin.read()
+    text = args.text if args.text != "-" else read_stdin_text()
     utt = FrontEnd(fps=args.fps)(text, id=args.id)
     fmt = {"table": _frontend_table, "json": _frontend_json, "textgrid": format_textgrid,
            "hts": format_hts, "htk": format_htk}[args.format]

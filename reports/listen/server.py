@@ -1,61 +1,143 @@
 """``vsynth listen serve``: the preference test as a web application (Flask, served by waitress).
 
-Why Flask and waitress: the application is a page and four JSON endpoints over SQLite, which is synchronous
-by nature, so a small, long-maintained WSGI framework (Flask, Pallets) fits better than an async stack;
-waitress is a pure-Python production WSGI server with a thread pool, no C build, on every platform, so a
-researcher can run the study on a laptop or a lab server alike.
+Why Flask and waitress: the application is a page and a few JSON endpoints over SQLite, which is
+synchronous by nature, so a small, long-maintained WSGI framework (Flask, Pallets) fits better than an async
+stack; waitress is a pure-Python production WSGI server with a thread pool, no C build, on every platform, so
+a researcher can run the study on a laptop or a lab server alike.
 
 Endpoints (the participant is identified only by the token cookie that ``/api/start`` sets; nothing in a
 request body can name another participant):
 
 - ``GET /``: the page;
-- ``POST /api/start``: a new anonymous participant (or the current one, if the cookie is valid);
-- ``GET /api/trial``: progress and the next trial (two opaque stimulus URLs), or ``done``;
+- ``GET /api/study``: whether the study needs a participant code;
+- ``POST /api/start`` ``{"code": str?}``: a new participant (or the current one, if the cookie is valid; or
+  the one a code already started). A study with codes admits only a valid code's holder (403 otherwise); new
+  participants are rate-limited per client address (429 with Retry-After);
+- ``GET /api/trial``: progress and the next trial (two opaque stimulus URLs), or ``done``; the trial's first
+  serving time is recorded;
 - ``POST /api/answer`` ``{"index": int, "choice": "left" | "right", "response_ms": int?}``: 200 when stored,
-  409 if that trial is already answered or is not the current one, 400 for a malformed body, 401 without a
-  participant;
-- ``GET /stimuli/KEY.mp4``: only the study's own stimuli (looked up by key, never joined to a path taken from
-  the request), with range requests for the video element.
+  409 if that trial is already answered or is not the current one, 400 for a malformed or out-of-range body,
+  401 without a participant;
+- ``GET /stimuli/KEY.mp4``: only the study's own stimuli (looked up by key, resolved inside the study's
+  stimuli folder), with range requests for the video element; each participant's first fetch is recorded.
+
+A database that cannot be written now (another process's lock, a full disk) is a JSON 503 with Retry-After,
+never a hang or an HTML 500. Responses carry a Content-Security-Policy (the page's own inline script and
+style by hash, media from this origin only, no framing), and POSTs from another origin are refused (403).
 """
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import ipaddress
+import re
+import threading
+import time
 from importlib import resources
 from pathlib import Path
 
-from .store import AlreadyAnswered, NotYourTrial, Store
+from .store import AlreadyAnswered, NotYourTrial, Store, StorageError
 from .study import Study
 
 COOKIE = "vsynth_participant"
+MAX_INDEX = 2 ** 31 - 1
 
 
-def create_app(study_dir):
+class RateLimit:
+    """At most ``per_minute`` events per key in any minute (a token bucket refilled continuously)."""
+
+    def __init__(self, per_minute: float):
+        self.rate = float(per_minute) / 60.0
+        self.capacity = max(1.0, float(per_minute))
+        self.buckets: dict[str, tuple[float, float]] = {}
+        self.lock = threading.Lock()
+
+    def take(self, key: str) -> float:
+        """0 if an event of ``key`` may happen now (and count it), else the seconds until one may."""
+        now = time.monotonic()
+        with self.lock:
+            tokens, last = self.buckets.get(key, (self.capacity, now))
+            tokens = min(self.capacity, tokens + (now - last) * self.rate)
+            if tokens >= 1:
+                self.buckets[key] = (tokens - 1, now)
+                return 0.0
+            self.buckets[key] = (tokens, now)
+            return (1 - tokens) / self.rate if self.rate > 0 else 60.0
+
+
+def _csp(page: str) -> str:
+    """The page's Content-Security-Policy: its own inline script and style allowed by their SHA-256, media,
+    requests and images from this origin only, no framing."""
+    def hashes(tag):
+        found = re.findall(rf"<{tag}>(.*?)</{tag}>", page, re.S)
+        return " ".join("'sha256-" + base64.b64encode(hashlib.sha256(b.encode()).digest()).decode() + "'"
+                        for b in found) or "'none'"
+    return (f"default-src 'none'; script-src {hashes('script')}; style-src {hashes('style')}; media-src 'self'; "
+            f"connect-src 'self'; img-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+
+
+def create_app(study_dir, start_rate: float = 10.0):
+    """The Flask app of a study; ``start_rate``: new participants per minute per client address."""
     from flask import Flask, Response, jsonify, request, send_file
 
     study = Study.load(study_dir)
-    store = Store(Path(study_dir) / "responses.sqlite")
+    store = Store(Path(study_dir) / "responses.sqlite", study.study_id)
     page = resources.files("reports.listen").joinpath("static/index.html").read_text()
+    csp = _csp(page)
+    starts = RateLimit(start_rate)
     app = Flask(__name__, static_folder=None)
     app.config["MAX_CONTENT_LENGTH"] = 4096
 
-    def error(status, message):
-        return jsonify({"error": message}), status
+    def error(status, message, retry: float | None = None):
+        resp = jsonify({"error": message})
+        resp.status_code = status
+        if retry is not None:
+            resp.headers["Retry-After"] = str(max(1, int(retry + 0.999)))
+        return resp
+
+    @app.errorhandler(StorageError)
+    def storage(exc):
+        app.logger.warning("storage: %s", exc)
+        return error(503, "the study cannot store answers right now; try again in a moment", retry=2)
 
     def current():
         return store.participant(request.cookies.get(COOKIE))
+
+    @app.before_request
+    def same_origin():
+        if request.method == "POST":
+            origin = request.headers.get("Origin")
+            if origin is not None and origin.split("://", 1)[-1] != request.host:
+                return error(403, "requests from another site are refused")
+        return None
 
     @app.get("/")
     def index():
         return Response(page, mimetype="text/html")
 
+    @app.get("/api/study")
+    def about():
+        return jsonify({"needs_code": study.codes is not None})
+
     @app.post("/api/start")
     def start():
         pid = current()
-        if pid is None:
-            pid, token = store.new_participant(study)
-        else:
+        if pid is not None:
             token = request.cookies.get(COOKIE)
+        else:
+            body = request.get_json(silent=True) if request.data else {}
+            if not isinstance(body, dict):
+                return error(400, "expected a JSON object {code}")
+            code_hash = None
+            if study.codes is not None:
+                code_hash = study.code_hash(body.get("code"))
+                if code_hash is None:
+                    return error(403, "that participant code is not valid for this study")
+            wait = starts.take(request.remote_addr or "?")
+            if wait:
+                return error(429, "too many new participants from this address; wait a little", retry=wait)
+            pid, token = store.new_participant(study, code_hash)
         done, total, _ = store.progress(pid)
         resp = jsonify({"participant": pid, "answered": done, "total": total})
         resp.set_cookie(COOKIE, token, httponly=True, samesite="Strict", max_age=60 * 60 * 24 * 30)
@@ -66,7 +148,7 @@ def create_app(study_dir):
         pid = current()
         if pid is None:
             return error(401, "no participant: start the study first")
-        done, total, nxt = store.progress(pid)
+        done, total, nxt = store.progress(pid, serve=True)
         if nxt is None:
             return jsonify({"done": True, "answered": done, "total": total})
         return jsonify({"done": False, "answered": done, "total": total, "index": nxt["index"],
@@ -81,8 +163,8 @@ def create_app(study_dir):
         if not isinstance(body, dict):
             return error(400, "expected a JSON object {index, choice}")
         idx, choice, ms = body.get("index"), body.get("choice"), body.get("response_ms")
-        if not isinstance(idx, int) or isinstance(idx, bool) or idx < 0:
-            return error(400, "index must be a non-negative integer")
+        if not isinstance(idx, int) or isinstance(idx, bool) or not 0 <= idx <= MAX_INDEX:
+            return error(400, "index must be a non-negative integer (a trial of this participant)")
         if choice not in ("left", "right"):
             return error(400, "choice must be 'left' or 'right'")
         if ms is not None and (not isinstance(ms, int) or isinstance(ms, bool) or not 0 <= ms < 10 ** 8):
@@ -100,32 +182,43 @@ def create_app(study_dir):
         path = study.file_of(key) if key else None
         if path is None or not path.is_file():
             return error(404, "no such stimulus")
+        pid = current()
+        if pid is not None:
+            store.fetched(pid, key)
         return send_file(path, mimetype="video/mp4", conditional=True, max_age=3600)
 
     @app.after_request
     def headers(resp):
         resp.headers["X-Content-Type-Options"] = "nosniff"
+        resp.headers["Content-Security-Policy"] = csp
+        resp.headers["X-Frame-Options"] = "DENY"
+        resp.headers["Referrer-Policy"] = "no-referrer"
         resp.headers["Cache-Control"] = resp.headers.get("Cache-Control", "no-store")
         return resp
 
     return app
 
 
-def serve(study_dir, host: str = "127.0.0.1", port: int = 8000, threads: int = 16, log=print) -> None:
+def serve(study_dir, host: str = "127.0.0.1", port: int = 8000, threads: int = 16, start_rate: float = 10.0,
+          log=print) -> None:
     from waitress import serve as waitress_serve
 
-    app = create_app(study_dir)
+    app = create_app(study_dir, start_rate)
     try:
         loopback = ipaddress.ip_address(host).is_loopback
     except ValueError:
         loopback = host == "localhost"
     if not loopback:
         log(f"warning: serving on {host}, reachable from other machines")
+    if Study.load(study_dir).codes is None:
+        log("warning: this study has no participant codes: anyone who reaches the page can take part (prepare it "
+            "with --codes N to admit only code holders)")
     log(f"study {study_dir}: http://{host}:{port}/  (Ctrl-C stops; answers are kept in responses.sqlite)")
     waitress_serve(app, host=host, port=port, threads=threads, ident="vsynth-listen", _quiet=True)
 
 
-if __name__ == "__main__":   # python -m reports.listen.server STUDY_DIR PORT (used by the load test)
+if __name__ == "__main__":   # python -m reports.listen.server STUDY_DIR PORT [START_RATE] (used by the load test)
     import sys
 
-    serve(sys.argv[1], port=int(sys.argv[2]), log=lambda *a: None)
+    serve(sys.argv[1], port=int(sys.argv[2]), start_rate=float(sys.argv[3]) if len(sys.argv) > 3 else 10.0,
+          log=lambda *a: None)

@@ -2,10 +2,17 @@
 
 Layout of ``STUDY_DIR``::
 
-    study.json         pairs, sentences, trials per pair per participant, and the stimuli
+    study.json         the study id, pairs, sentences, trials per pair per participant, the stimuli (with
+                       their durations) and, for a study with participant codes, the codes' salted hashes
     stimuli/KEY.mp4    one rendered animation per (system, sentence); KEY is an opaque hash, so neither the
                        page nor its URLs tell a participant which system made a video
-    responses.sqlite   written by ``vsynth listen serve`` (see :mod:`reports.listen.store`)
+    responses.sqlite   written by ``vsynth listen serve`` (see :mod:`reports.listen.store`), stamped with the
+                       study id: responses are never counted for another study
+
+``prepare`` writes into a new or empty folder, or a study folder of its own without responses (a folder
+with ``responses.sqlite`` holding participants is refused: its votes belong to that study). Participant codes
+(``--codes N``, or a file of codes): each starts one participant; the codes are printed (or written to a
+file) once and stored only as salted SHA-256 hashes.
 
 Design (the paper's Table 8 test): each participant judges ``per_pair`` (4) sentences of every pair, drawn
 at random without replacement from the study's sentences; all trials in random order; which system plays on
@@ -21,6 +28,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import secrets
 import time
 from pathlib import Path
@@ -49,57 +57,113 @@ def parse_pairs(text: str) -> list[tuple[str, str]]:
     return pairs
 
 
+def _strings(v, what, where):
+    if not isinstance(v, list) or not all(isinstance(x, str) and 0 < len(x) <= 200 for x in v):
+        raise VsynthError(f"{where}: {what} must be a list of names")
+    return v
+
+
 class Study:
-    """A loaded ``study.json`` (validated)."""
+    """A loaded ``study.json`` (validated: a crafted or damaged file is one clear error)."""
 
     def __init__(self, root, config: dict):
         self.root = Path(root)
+        where = self.root / "study.json"
         self.config = config
-        self.pairs = [tuple(p) for p in config["pairs"]]
-        self.sentences = list(config["sentences"])
-        self.per_pair = int(config["per_pair"])
-        self.stimuli = config["stimuli"]            # key -> {"system", "sentence", "file"}
+        pairs = config["pairs"]
+        if not isinstance(pairs, list) or not all(isinstance(p, list) and len(_strings(p, "a pair", where)) == 2
+                                                  for p in pairs):
+            raise VsynthError(f"{where}: pairs must be a list of [system, system]")
+        self.pairs = [tuple(p) for p in pairs]
+        self.sentences = list(_strings(config["sentences"], "sentences", where))
+        per_pair = config["per_pair"]
+        if not isinstance(per_pair, int) or isinstance(per_pair, bool) or not 1 <= per_pair <= 10 ** 4:
+            raise VsynthError(f"{where}: per_pair must be a whole number from 1 to 10000, got {str(per_pair)[:40]}")
+        self.per_pair = per_pair
+        stimuli = config["stimuli"]
+        if not isinstance(stimuli, dict) or not all(isinstance(v, dict) for v in stimuli.values()):
+            raise VsynthError(f"{where}: stimuli must map keys to {{system, sentence, file}}")
+        self.stimuli = stimuli            # key -> {"system", "sentence", "file", "seconds"}
         self.key_of = {(v["system"], v["sentence"]): k for k, v in self.stimuli.items()}
+        self.study_id = config.get("study_id")
+        codes = config.get("codes")
+        if codes is not None and not (isinstance(codes, dict) and isinstance(codes.get("salt"), str)
+                                      and isinstance(codes.get("hashes"), list)):
+            raise VsynthError(f"{where}: codes must be {{salt, hashes}}")
+        self.codes = codes
 
     @classmethod
     def load(cls, root) -> "Study":
         root = Path(root)
         path = root / "study.json"
         try:
-            cfg = json.loads(path.read_text())
+            cfg = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise VsynthError(f"{root}: not a study (no study.json); make one with 'vsynth listen prepare'") from None
-        except ValueError as exc:
-            raise VsynthError(f"{path}: not valid JSON ({exc})") from None
+        except (ValueError, RecursionError, UnicodeDecodeError) as exc:
+            raise VsynthError(f"{path}: not valid JSON ({type(exc).__name__}: {str(exc)[:80]})") from None
         if not isinstance(cfg, dict) or cfg.get("format") != FORMAT:
             raise VsynthError(f"{path}: not a vsynth study file")
         try:
             study = cls(root, cfg)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise VsynthError(f"{path}: incomplete study definition ({exc})") from None
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:
+            if isinstance(exc, VsynthError):
+                raise
+            raise VsynthError(f"{path}: incomplete study definition ({type(exc).__name__}: {str(exc)[:80]})") from None
         study.check()
         return study
 
+    @property
+    def stimuli_dir(self) -> Path:
+        return (self.root / "stimuli").resolve()
+
+    def _resolved(self, item) -> Path | None:
+        """The file of a stimulus entry, resolved; None unless it lies inside the study's stimuli folder."""
+        f = item.get("file") if isinstance(item, dict) else None
+        if not isinstance(f, str) or not f:
+            return None
+        path = (self.root / f).resolve()
+        return path if path.parent == self.stimuli_dir and path.suffix == ".mp4" else None
+
     def check(self) -> None:
         where = self.root / "study.json"
-        if not self.pairs or self.per_pair < 1:
-            raise VsynthError(f"{where}: a study needs at least one pair and per_pair >= 1")
+        if not self.pairs:
+            raise VsynthError(f"{where}: a study needs at least one pair")
         if self.per_pair > len(self.sentences):
             raise VsynthError(f"{where}: per_pair = {self.per_pair} but only {len(self.sentences)} sentences")
+        for key, item in self.stimuli.items():
+            if self._resolved(item) is None:
+                raise VsynthError(f"{where}: stimulus {key}'s file {str(item.get('file'))[:80]!r} is not an .mp4 in "
+                                  f"the study's stimuli folder")
+            sec = item.get("seconds", 0.0)
+            if not isinstance(sec, (int, float)) or isinstance(sec, bool) or not (math.isfinite(sec) and sec >= 0):
+                raise VsynthError(f"{where}: stimulus {key}'s seconds must be a duration, got {str(sec)[:40]}")
         for a, b in self.pairs:
             for s in (a, b):
                 for u in self.sentences:
                     key = self.key_of.get((s, u))
                     if key is None:
                         raise VsynthError(f"{where}: no stimulus of system {s} for sentence {u}")
-                    f = self.root / self.stimuli[key]["file"]
+                    f = self._resolved(self.stimuli[key])
                     if not f.is_file():
                         raise VsynthError(f"{where}: stimulus {f} is missing; prepare the study again")
 
     def file_of(self, key: str) -> Path | None:
-        """The stimulus file of ``key``, or None (only the study's own stimuli can be served)."""
+        """The stimulus file of ``key``, or None (only the study's own stimuli, inside its stimuli folder,
+        can be served)."""
         item = self.stimuli.get(key) if isinstance(key, str) else None
-        return None if item is None else self.root / item["file"]
+        return None if item is None else self._resolved(item)
+
+    def seconds(self, key: str) -> float:
+        """How long stimulus ``key`` plays (0 where the study does not say)."""
+        return float(self.stimuli.get(key, {}).get("seconds", 0.0))
+
+    def code_hash(self, code) -> str | None:
+        """The stored hash of participant code ``code``, or None if it is not one of the study's codes."""
+        if self.codes is None or not isinstance(code, str) or not 0 < len(code) <= 64:
+            return None
+        h = hash_code(self.codes["salt"], code)
+        return h if h in set(self.codes["hashes"]) else None
 
     def assign(self, seed: int) -> list[dict]:
         """The trials of one participant (see the module docstring)."""
@@ -115,12 +179,17 @@ class Study:
         return [trials[i] for i in order]
 
 
-def write_study(root, pairs, sentences, per_pair: int, stimuli: dict, extra: dict | None = None) -> Study:
-    """Write ``study.json`` for stimuli already under ``root`` and return the loaded study."""
+def write_study(root, pairs, sentences, per_pair: int, stimuli: dict, extra: dict | None = None,
+                study_id: str | None = None, codes: list[str] | None = None) -> Study:
+    """Write ``study.json`` for stimuli already under ``root`` and return the loaded study; ``codes``, the
+    participant codes, are stored as salted hashes."""
     root = Path(root)
-    cfg = {"format": FORMAT, "pairs": [list(p) for p in pairs], "sentences": list(sentences),
-           "per_pair": int(per_pair), "stimuli": stimuli, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
-           **(extra or {})}
+    cfg = {"format": FORMAT, "study_id": study_id or secrets.token_hex(8), "pairs": [list(p) for p in pairs],
+           "sentences": list(sentences), "per_pair": int(per_pair), "stimuli": stimuli,
+           "created": time.strftime("%Y-%m-%d %H:%M:%S"), **(extra or {})}
+    if codes:
+        salt = secrets.token_hex(8)
+        cfg["codes"] = {"salt": salt, "hashes": sorted(hash_code(salt, c) for c in codes)}
     atomic_write_text(root / "study.json", json.dumps(cfg, indent=1) + "\n")
     return Study.load(root)
 
@@ -129,11 +198,81 @@ def stimulus_key(salt: str, system: str, sentence: str) -> str:
     return hashlib.sha256(f"{salt}/{system}/{sentence}".encode()).hexdigest()[:16]
 
 
+def hash_code(salt: str, code: str) -> str:
+    return hashlib.sha256(f"{salt}:{code.strip().upper()}".encode()).hexdigest()
+
+
+CODE_ALPHABET = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789"       # no 0/O or 1/I: codes are read and typed by people
+
+
+def make_codes(n: int) -> list[str]:
+    """``n`` distinct random participant codes (10 characters, about 50 bits each)."""
+    if not isinstance(n, int) or not 1 <= n <= 100000:
+        raise VsynthError(f"--codes must be a number of participants from 1 to 100000, got {n}")
+    out: set[str] = set()
+    while len(out) < n:
+        out.add("".join(secrets.choice(CODE_ALPHABET) for _ in range(10)))
+    return sorted(out)
+
+
+def read_codes(path) -> list[str]:
+    """Participant codes from a file, one per line (blank lines and ``#`` comments skipped)."""
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VsynthError(f"{path}: cannot read the codes ({exc})") from None
+    codes = [ln.strip() for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
+    bad = next((k + 1 for k, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")
+                and not 4 <= len(ln.strip()) <= 64), None)
+    if bad is not None:
+        raise VsynthError(f"{path}:{bad}: a code must be 4 to 64 characters")
+    if not codes or len({c.upper() for c in codes}) != len(codes):
+        raise VsynthError(f"{path}: needs at least one code and no code twice")
+    return codes
+
+
+def _old_stimuli(out: Path) -> dict:
+    """The stimuli a study folder's previous study.json lists (ours to remove once unused), if it has one."""
+    try:
+        cfg = json.loads((out / "study.json").read_text(encoding="utf-8"))
+        st = cfg["stimuli"] if cfg.get("format") == FORMAT else {}
+    except (OSError, ValueError, RecursionError, UnicodeDecodeError, KeyError, AttributeError, TypeError):
+        return {}
+    return st if isinstance(st, dict) else {}
+
+
+def is_study_folder(path) -> bool:
+    try:
+        cfg = json.loads((Path(path) / "study.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError, UnicodeDecodeError):
+        return False
+    return isinstance(cfg, dict) and cfg.get("format") == FORMAT
+
+
+def claim(out) -> Path:
+    """Refuse ``out`` before any rendering unless it can take a study: a new or empty folder, or a study folder
+    of ours holding no responses (those belong to the study that collected them)."""
+    from common.files import claim_output_dir
+
+    out = claim_output_dir(out, is_study_folder, "a study")
+    db = out / "responses.sqlite"
+    if db.exists():
+        from .store import Store
+
+        people, votes = Store(db).counts()
+        if people:
+            raise VsynthError(f"{out}: holds the responses of its study ({people} participants, {votes} judgments "
+                              f"in responses.sqlite); a new study would count them for other pairs: prepare it "
+                              f"in another folder (or move responses.sqlite away first)")
+    return out
+
+
 def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per_pair: int = 4, seed: int = 0,
-            overrides: dict | None = None, scale: float | None = None, log=print) -> Study:
+            overrides: dict | None = None, scale: float | None = None, log=print, codes: list[str] | None = None
+            ) -> Study:
     """Render every system of ``pairs`` on ``n_sentences`` test sentences of ``corpus`` (with the corpus's
     audio where it has some) into a study folder. Systems come from the report's model cache (trained there
-    if missing)."""
+    if missing). ``codes``: participant codes (the study then admits only their holders)."""
     from common.corpus.cache import corpus_tracks
     from reports.report import Report
     from reports.systems import SYSTEMS
@@ -147,7 +286,8 @@ def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per
         raise VsynthError(f"the test split has {len(test)} sentences; a study needs at least per_pair={per_pair}")
     rng = np.random.default_rng(seed)
     chosen = [test[i] for i in sorted(rng.choice(len(test), size=min(n_sentences, len(test)), replace=False))]
-    out = Path(out)
+    out = claim(out)
+    old = _old_stimuli(out)
     (out / "stimuli").mkdir(parents=True, exist_ok=True)
     report = Report(corpus, preset, overrides=overrides, log=log, progress=False)
     trained = {s: report.system(s) for s in systems if s != "ORIG"}
@@ -166,11 +306,17 @@ def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per
             key = stimulus_key(salt, s, u)
             path = out / "stimuli" / f"{key}.mp4"
             aam.write_video(track, path, corpus.info.fps, scale=scale, audio=audio)
-            stimuli[key] = {"system": s, "sentence": u, "file": f"stimuli/{key}.mp4"}
+            stimuli[key] = {"system": s, "sentence": u, "file": f"stimuli/{key}.mp4",
+                            "seconds": round(len(track) / corpus.info.fps, 3)}
         log(f"rendered {len(systems)} systems for {u}")
-    return write_study(out, pairs, chosen, per_pair, stimuli,
-                       {"corpus": corpus.info.name, "corpus_path": str(corpus.root), "preset": preset,
-                        "fps": corpus.info.fps, "seed": seed})
+    study = write_study(out, pairs, chosen, per_pair, stimuli,
+                        {"corpus": corpus.info.name, "corpus_path": str(corpus.root), "preset": preset,
+                         "fps": corpus.info.fps, "seed": seed}, study_id=salt, codes=codes)
+    for key, item in old.items():           # the previous study's stimuli (ours), now unused
+        f = study._resolved(item) if key not in stimuli else None
+        if f is not None:
+            f.unlink(missing_ok=True)
+    return study
 
 
 def _audio(corpus, uid):
