@@ -31,15 +31,18 @@ B      slightly open, clenched teeth (most consonants, EE)          otherwise
 ====== =========================================================== =============================
 
 H and X need the tongue and the pauses, which geometry does not show: they come from the utterance's phones.
-Hold rule: a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer
+A pause of at least :data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's mouth drifts in
+silence; a character's should be at rest), a shorter one only with the lips not apart. Hold rule: a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer
 to it in openness, except closures (A, G), which are kept (a bilabial that the mouth never closes for
 looks wrong, however short).
 
-Formats (:func:`export_cues`): Rhubarb's TSV (a start time and a shape per line; the last line is the end,
-closed), JSON (``metadata`` with ``soundFile`` and ``duration``, ``mouthCues`` of ``start``, ``end``,
-``value``), XML (``rhubarbResult``) and Moho switch data (``.dat``: ``MohoSwitch1``, then ``frame shape``
-lines at a frame rate of 24-100, frames counted from 1, a closed mouth at the end), times truncated to
-0.01 s as Rhubarb does; :func:`read_cues` reads all four back.
+Formats (:func:`export_cues`), byte for byte the layouts of Rhubarb Lip Sync 1.13: TSV (a start time and a
+shape per line; the last line is the end, at rest), JSON (``metadata`` with ``soundFile`` and ``duration``,
+``mouthCues`` of ``start``, ``end``, ``value``, one cue per line, two decimals), XML (``rhubarbResult``,
+indented by two spaces) and Moho switch data (``.dat``: ``MohoSwitch1``, then ``frame shape`` lines at a frame
+rate of 24-100, frames counted from 1, the rest shape at the end), times truncated to 0.01 s as Rhubarb does.
+Shapes outside the rig's set (``shapes``: A-F and any of G, H, X, Rhubarb's ``--extendedShapes``) take
+Rhubarb's fallbacks, G -> A, H -> C, X -> A. :func:`read_cues` reads all four back.
 
 Blendshapes (:func:`blendshapes`): ARKit's names, each weight in [0, 1], from the geometry (see
 :data:`BLENDSHAPES` for the formula of each).
@@ -55,6 +58,10 @@ import numpy as np
 from .errors import VsynthError
 
 SHAPES = "ABCDEFGHX"
+BASIC = {"G": "A", "H": "C", "X": "A"}
+"""Rhubarb's fallback of each extended shape for a rig without it."""
+REST_PAUSE = 0.1
+"""Seconds of pause from which the mouth is at rest (X), whatever the predicted lips do."""
 THRESHOLDS = {"closed": 0.035, "open": 0.075, "wide": 0.13, "round": 0.94, "pucker": 0.86, "tucked": 0.65}
 OPENNESS = {"X": 0, "A": 0, "G": 0, "B": 1, "H": 2, "F": 1, "E": 2, "C": 2, "D": 3}
 
@@ -138,17 +145,23 @@ def geometry(landmarks: np.ndarray, groups: dict, rest: np.ndarray) -> dict:
 
 # --- mouth shapes ------------------------------------------------------------------------------------------
 
-def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | None = None) -> list[str]:
+def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | None = None,
+                 fps: float | None = None) -> list[str]:
     """The Rhubarb shape of every frame (see the module docstring); ``phones`` the frame's phone (for X and
-    H), or None."""
+    H), or None; with ``fps`` a pause of :data:`REST_PAUSE` or more is X whatever the lips do."""
     t = {**THRESHOLDS, **(thresholds or {})}
     n = len(g["opening"])
     out = []
     l_run = _runs_of(phones, "l") if phones is not None else np.zeros(n, int)
+    pause_run = np.zeros(n, int)
+    if phones is not None:
+        is_pause = ["pause" if p in ("sil", "sp") else "speech" for p in phones]
+        pause_run = _runs_of(is_pause, "pause")
+    long_pause = pause_run >= (REST_PAUSE * fps - 1e-9) if fps else np.zeros(n, bool)
     for k in range(n):
         op, w = g["opening"][k], g["width"][k]
-        pause = phones is not None and phones[k] in ("sil", "sp")
-        if pause and op < t["open"]:
+        pause = pause_run[k] > 0
+        if long_pause[k] or (pause and op < t["open"]):
             s = "X"
         elif op < t["closed"]:
             s = "G" if g["lower_thick"][k] < t["tucked"] else "A"
@@ -225,18 +238,46 @@ def _t(x: float) -> str:
     return f"{int(x * 100 + 1e-6) / 100:.2f}"
 
 
+def limit_shapes(cue_list, shapes: str = "GHX"):
+    """Cues with each extended shape outside ``shapes`` replaced by its fallback (:data:`BASIC`), and
+    neighbouring cues of one shape joined."""
+    keep = set("ABCDEF") | set(shapes)
+    bad = sorted(set(shapes) - set("GHX"))
+    if bad:
+        raise LipSyncError(f"{bad[0]} is not a valid extended shape (G, H and X are)")
+    out = []
+    for a, b, s in cue_list:
+        s = s if s in keep else BASIC.get(s, s)
+        if out and out[-1][2] == s:
+            out[-1] = (out[-1][0], b, s)
+        else:
+            out.append((a, b, s))
+    return out
+
+
+def clip_cues(cue_list, duration: float):
+    """Cues within ``[0, duration]``: the last one ends at the duration, none starts at or after it."""
+    out = [(a, min(b, duration), s) for a, b, s in cue_list if a < duration - 1e-9]
+    if out and out[-1][1] < duration:
+        out[-1] = (out[-1][0], duration, out[-1][2])
+    return out
+
+
 def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None = None, dat_fps: float = 24.0,
-                preston_blair: bool = False) -> str:
-    """Cues as Rhubarb's ``tsv``, ``json``, ``xml`` or Moho ``dat`` text (see the module docstring)."""
-    if not cue_list:
-        raise LipSyncError("no mouth cues to export")
-    duration = cue_list[-1][1] if duration is None else duration
+                preston_blair: bool = False, shapes: str = "GHX") -> str:
+    """Cues as Rhubarb's ``tsv``, ``json``, ``xml`` or Moho ``dat`` text (see the module docstring); ``shapes``
+    the extended shapes the rig has (Rhubarb's ``--extendedShapes``)."""
+    rest = "X" if "X" in shapes else BASIC["X"]
+    cue_list = limit_shapes(cue_list, shapes)
+    duration = (cue_list[-1][1] if cue_list else 0.0) if duration is None else duration
     if fmt == "tsv":
-        return "".join(f"{_t(a)}\t{s}\n" for a, _, s in cue_list) + f"{_t(duration)}\tX\n"
+        return "".join(f"{_t(a)}\t{s}\n" for a, _, s in cue_list) + f"{_t(duration)}\t{rest}\n"
+    if fmt in ("json", "xml") and not cue_list:      # Rhubarb's dummy cue for an empty animation
+        cue_list = [(0.0, 0.0, rest)]
     if fmt == "json":
-        doc = {"metadata": {"soundFile": str(sound_file), "duration": float(_t(duration))},
-               "mouthCues": [{"start": float(_t(a)), "end": float(_t(b)), "value": s} for a, b, s in cue_list]}
-        return json.dumps(doc, indent=2) + "\n"
+        cues = ",\n".join(f'    {{ "start": {_t(a)}, "end": {_t(b)}, "value": "{s}" }}' for a, b, s in cue_list)
+        return ('{\n  "metadata": {\n    "soundFile": ' + json.dumps(str(sound_file)) + ',\n    "duration": '
+                + _t(duration) + '\n  },\n  "mouthCues": [\n' + cues + '\n  ]\n}\n')
     if fmt == "xml":
         root = ElementTree.Element("rhubarbResult")
         meta = ElementTree.SubElement(root, "metadata")
@@ -264,8 +305,8 @@ def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None
                     rows.pop()
             if not rows or rows[-1][1] != s:
                 rows.append([frame, s])
-        end = max(1 + int(dat_fps * duration + 1e-9), rows[-1][0] + 1)
-        lines = ["MohoSwitch1"] + [f"{f} {name(s)}" for f, s in rows] + [f"{end} {name('X')}"]
+        end = max(1 + int(dat_fps * duration + 1e-9), rows[-1][0] + 1 if rows else 1)
+        lines = ["MohoSwitch1"] + [f"{f} {name(s)}" for f, s in rows] + [f"{end} {name(rest)}"]
         return "\n".join(lines) + "\n"
     raise LipSyncError(f"unknown cue format {fmt!r}; use tsv, json, xml or dat")
 

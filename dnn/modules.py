@@ -88,15 +88,15 @@ class IndexedLinear(nn.Module):
 
     def forward(self, indices: torch.Tensor, numeric: torch.Tensor) -> torch.Tensor:
         lead = indices.shape[:-1]
-        flat = indices.reshape(-1, indices.shape[-1])
-        if not indices.shape[-1]:
+        if not indices.shape[-1]:           # no one-hot blocks (audio features): the numeric part alone
             out = 0
         elif self.n_onehot < self.DENSE_BELOW:
+            flat = indices.reshape(-1, indices.shape[-1])
             onehot = torch.zeros(flat.shape[0], self.n_onehot, dtype=self.table.weight.dtype, device=flat.device)
             onehot.scatter_(1, flat, 1.0)
             out = (onehot @ self.table.weight[: self.n_onehot]).reshape(*lead, -1)
         else:
-            out = self.table(flat).reshape(*lead, -1)
+            out = self.table(indices.reshape(-1, indices.shape[-1])).reshape(*lead, -1)
         if self.numeric is not None:
             return out + self.numeric(numeric)
         return out + self.bias

@@ -64,6 +64,12 @@ class Options:
     dat_fps: float = 24.0
     preston_blair: bool = False
     min_cue: float = 0.06
+    shapes: str = "GHX"          # the extended shapes the rig has (Rhubarb's --extendedShapes)
+
+
+def sound_duration(n_samples: int, rate: int = 16000) -> float:
+    """A recording's duration as Rhubarb states it: whole centiseconds, truncated."""
+    return int(100 * n_samples // rate) / 100
 
 
 def read_speech(path, where=None):
@@ -114,6 +120,14 @@ def time_speech(samples, fps: float, text: str | None, where: str):
     return utt, "phone recognition (no transcript)"
 
 
+def absolute(path) -> str:
+    """The path as Rhubarb writes ``soundFile``: made absolute, not normalised."""
+    import os
+
+    p = str(path)
+    return p if os.path.isabs(p) else os.path.join(os.getcwd(), p)
+
+
 def _naming(exc: VsynthError, where: str) -> VsynthError:
     """``exc`` as an error that names the file ``where`` (once)."""
     return VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}")
@@ -126,8 +140,21 @@ def modelled_groups(aam) -> dict:
             if k in ("outer_lip", "inner_lip", "jaw") and a in pos}
 
 
-def outputs(system, track, utt, opts: Options, sound_file: str = "") -> str:
-    """The text of one output file for a predicted track (see the module docstring)."""
+def mouth_cues(system, track, utt, opts: Options, sound_seconds: float | None = None):
+    """The mouth cues ``(start s, end s, shape)`` of a predicted track, within the sound's duration."""
+    from common import lipsync as ls
+
+    aam = system.aam
+    shapes = aam.inverse_transform([track])[0]
+    g = ls.geometry(shapes, modelled_groups(aam), aam.shape_mean_.reshape(-1, 2))
+    phones = [utt.phones[i].label for i in utt.phone_at_frame]
+    cue_list = ls.cues(ls.frame_shapes(g, phones, fps=system.fps), system.fps, opts.min_cue)
+    return ls.clip_cues(cue_list, utt.duration if sound_seconds is None else sound_seconds)
+
+
+def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_seconds: float | None = None) -> str:
+    """The text of one output file for a predicted track (see the module docstring); ``sound_seconds`` the
+    recording's duration (the last cue ends there)."""
     from common import lipsync as ls
 
     aam = system.aam
@@ -149,10 +176,9 @@ def outputs(system, track, utt, opts: Options, sound_file: str = "") -> str:
         if opts.fps:
             w = {k: ls.resample_frames(v, fps, opts.fps) for k, v in w.items()}
         return ls.export_blendshapes(w, out_fps, "csv" if opts.fmt == "csv" else "json")
-    phones = [utt.phones[i].label for i in utt.phone_at_frame]
-    cue_list = ls.cues(ls.frame_shapes(g, phones), fps, opts.min_cue)
-    return ls.export_cues(cue_list, opts.fmt, sound_file=sound_file, duration=utt.duration, dat_fps=opts.dat_fps,
-                          preston_blair=opts.preston_blair)
+    duration = utt.duration if sound_seconds is None else sound_seconds
+    return ls.export_cues(mouth_cues(system, track, utt, opts, duration), opts.fmt, sound_file=sound_file,
+                          duration=duration, dat_fps=opts.dat_fps, preston_blair=opts.preston_blair, shapes=opts.shapes)
 
 
 _worker = {}
@@ -187,7 +213,8 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     samples, notes = read_speech(path, where)
     utt, how = time_speech(samples, system.fps, text, where)
     track = system.predict([utt])[0]
-    atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=str(path)))
+    atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
+                                        sound_seconds=sound_duration(len(samples))))
     return {"file": where, "output": str(out_path), "timing": how, "notes": notes, "seconds": len(samples) / 16000,
             "wall": time.perf_counter() - t0}
 

@@ -253,3 +253,23 @@ class TrainedSystem:
 
 def default_model_dir() -> Path:
     return cache_dir() / "models" / f"DNN_PH-fast-builtin-v{FORMAT_VERSION}"
+
+
+def default_model(log=print) -> Path:
+    """The default system of ``vsynth say``: the fast DNN_PH of the built-in speaker, trained on first use."""
+    model_dir = default_model_dir()
+    if not (model_dir / "system.json").is_file():
+        from common.corpus import load_corpus
+        from common.corpus.builtin import default_path
+
+        log("no --model given: training the default fast DNN_PH on the built-in corpus (once) ...")
+        if not (default_path() / "corpus.json").is_file():
+            log(f"generating the built-in corpus into {default_path()} (once, about a minute) ...")
+        train("DNN_PH", load_corpus("builtin"), preset="fast", out=model_dir, log=log)
+    return model_dir
+
+
+def default_lipsync_model(log=print) -> Path:
+    """The default model of ``vsynth lipsync`` and ``rhubarb``: today :func:`default_model` (``log`` gets its
+    notes: ``rhubarb`` sends them to standard error, never among its output)."""
+    return default_model(log)

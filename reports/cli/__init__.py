@@ -5,6 +5,7 @@
 - :mod:`reports.cli.face`: ``aam build | eval | render``, ``dv fit | stats``;
 - :mod:`reports.cli.system`: ``train``, ``evaluate``, ``say``;
 - :mod:`reports.cli.lipsync`: ``lipsync``;
+- :mod:`reports.cli.rhubarb`: ``rhubarb`` (Rhubarb Lip Sync's own command line; also the ``rhubarb`` program);
 - :mod:`reports.cli.experiments`: ``report``, ``gridsearch``;
 - :mod:`reports.cli.listen`: ``listen prepare | serve | results``.
 
@@ -34,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     for group in (text, corpus, face, system, lipsync, experiments, listen):
         group.add_parsers(sub)
+    sub.add_parser("rhubarb", help="Rhubarb Lip Sync's command line (rhubarb [options] AUDIO; see 'vsynth rhubarb "
+                                   "--help')", add_help=False)
     return p
 
 
@@ -72,6 +75,11 @@ def _quiet_stdout() -> None:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["rhubarb"]:                 # Rhubarb's own command line, parsed as Rhubarb parses it
+        from . import rhubarb
+
+        return rhubarb.main(argv[1:], prog="vsynth rhubarb")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -84,7 +84,7 @@ def _check_output(path, what: str) -> None:
 
 
 def cmd_say(args) -> int:
-    from reports.model_folder import TrainedSystem, default_model_dir, train
+    from reports.model_folder import TrainedSystem, default_model
 
     _check_output(args.output, "the video")
     _check_output(args.export, "the export")
@@ -92,18 +92,7 @@ def cmd_say(args) -> int:
     if text and len(text.split()) > MAX_SAY_WORDS:
         raise VsynthError(f"the text has {len(text.split())} words; vsynth say takes at most {MAX_SAY_WORDS} at once "
                           f"(about 17 minutes of speech): split it into parts")
-    model_dir = args.model
-    if model_dir is None:
-        model_dir = default_model_dir()
-        if not (model_dir / "system.json").is_file():
-            from common.corpus import load_corpus
-            from common.corpus.builtin import default_path
-
-            print("no --model given: training the default fast DNN_PH on the built-in corpus (once) ...",
-                  flush=True)
-            if not (default_path() / "corpus.json").is_file():
-                print(f"generating the built-in corpus into {default_path()} (once, about a minute) ...", flush=True)
-            train("DNN_PH", load_corpus("builtin"), preset="fast", out=model_dir)
+    model_dir = args.model if args.model is not None else default_model(lambda m: print(m, flush=True))
     system = TrainedSystem.load(model_dir)
     utt, audio, timing = None, None, "the duration model (silent video)"
     if args.audio:

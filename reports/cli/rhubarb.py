@@ -1,0 +1,266 @@
+"""``rhubarb`` (and ``vsynth rhubarb``): Rhubarb Lip Sync 1.x's command line, answered by vsynth.
+
+The tools animators use run the ``rhubarb`` program and read what it prints; none reads a file of its own
+choosing. This command takes the same arguments and writes the same outputs, so pointing such a tool at it
+(or putting it first on ``PATH`` as ``rhubarb``) is all a switch takes::
+
+    rhubarb [options] <input file>
+
+==============================  ===========================================================================
+``-o``, ``--output FILE``       where the result goes (default: standard output); written whole, then
+                                renamed, so a tool polling for the file never reads half of it
+``-f``, ``--exportFormat F``    ``tsv`` (default), ``json``, ``xml`` or ``dat``, Rhubarb's layouts byte for byte
+``-d``, ``--dialogFile FILE``   the recording's text, as a hint: the sound is aligned to it; where it does
+                                not fit (another text), the phones are recognised instead and a note says so
+``-r``, ``--recognizer R``      ``pocketSphinx`` (default) or ``phonetic``: both mean vsynth's own timing of
+                                speech without a transcript
+``--extendedShapes S``          the extended shapes the rig has (default ``GHX``; ``""`` for none): others
+                                take Rhubarb's fallbacks G -> A, H -> C, X -> A
+``--datFrameRate N``            ``.dat`` frame rate (24-100, default 24); ``--datUsePrestonBlair`` its names
+``--machineReadable``           Rhubarb's JSON events on standard error, one per line: ``start``,
+                                ``progress``, ``success`` / ``failure``
+``-q``, ``--quiet``             nothing on standard error but errors (wins over ``--machineReadable``)
+``--logFile F``                 a log: empty after a success, ``[Fatal] reason`` after a failure
+``--logLevel``, ``--consoleLevel``, ``--threads``  accepted and not needed (vsynth logs only failures and runs
+                                one file on one thread)
+``--version``                   ``Rhubarb Lip Sync version 1.13.0-vsynth.<version>``: the Rhubarb release whose
+                                command line and formats this follows, marked as vsynth's
+``--model DIR``                 vsynth's own: the lip-sync model folder (default: vsynth's default model)
+==============================  ===========================================================================
+
+The input may be any recording ffmpeg reads (Rhubarb's ``.wav`` and ``.ogg`` among them). Exit status 0 on
+success, 1 on failure, as Rhubarb's. Tested with the exact command lines of the Blender add-ons, the After
+Effects script, Spine's exporter and the Godot plug-in (``tests/test_rhubarb.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from common.errors import VsynthError
+
+RHUBARB_VERSION = "1.13.0"
+FORMATS = ("tsv", "json", "xml", "dat")
+RECOGNIZERS = ("pocketsphinx", "phonetic")
+LEVELS = ("trace", "debug", "info", "warn", "error", "fatal")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise _BadArguments(message)
+
+
+class _BadArguments(Exception):
+    pass
+
+
+def _choice(values, what):
+    def parse(text):
+        t = str(text).lower()
+        if t not in values:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a valid {what} (one of {', '.join(values)})")
+        return t
+    return parse
+
+
+def build_parser(prog: str = "rhubarb") -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, add_help=False, description="Rhubarb Lip Sync's command line, answered by vsynth.")
+    p.add_argument("input", nargs="?", help="the recording (anything ffmpeg reads)")
+    p.add_argument("-o", "--output")
+    p.add_argument("-f", "--exportFormat", type=_choice(FORMATS, "export format"), default="tsv")
+    p.add_argument("-d", "--dialogFile")
+    p.add_argument("-r", "--recognizer", type=_choice(RECOGNIZERS, "recognizer"), default="pocketsphinx")
+    p.add_argument("--extendedShapes", default="GHX")
+    p.add_argument("--datFrameRate", type=float, default=24.0)
+    p.add_argument("--datUsePrestonBlair", action="store_true")
+    p.add_argument("--machineReadable", action="store_true")
+    p.add_argument("-q", "--quiet", action="store_true")
+    p.add_argument("--logFile")
+    p.add_argument("--logLevel", type=_choice(LEVELS, "log level"), default="debug")
+    p.add_argument("--consoleLevel", type=_choice(LEVELS, "log level"), default="error")
+    p.add_argument("--threads", type=int)
+    p.add_argument("--version", action="store_true")
+    p.add_argument("-h", "--help", action="store_true")
+    p.add_argument("--model", type=Path, help="vsynth's lip-sync model folder")
+    return p
+
+
+class Events:
+    """What Rhubarb writes on standard error: JSON events (``--machineReadable``), a short note, or nothing."""
+
+    def __init__(self, machine: bool, quiet: bool, stream=None):
+        self.machine, self.quiet = machine and not quiet, quiet
+        self.stream = stream or sys.stderr
+        self.percent = -1
+
+    def _emit(self, event: dict, level: str, message: str) -> None:
+        body = ", ".join(f"{json.dumps(k)}: {json.dumps(v) if not isinstance(v, float) else f'{v:.2f}'}"
+                         for k, v in event.items())
+        log = f'"log": {{ "level": {json.dumps(level)}, "message": {json.dumps(message)} }}'
+        print("{ " + body + ", " + log + " }", file=self.stream, flush=True)
+
+    def start(self, path: str) -> None:
+        if self.machine:
+            self._emit({"type": "start", "file": path}, "Info", f"Application startup. Input file: {path}.")
+        elif not self.quiet:
+            print(f"Generating lip sync data for {path}.", file=self.stream, flush=True)
+
+    def progress(self, value: float) -> None:
+        pct = int(value * 100 + 1e-9)
+        if self.machine and pct > self.percent:
+            self.percent = pct
+            self._emit({"type": "progress", "value": float(value)}, "Trace", f"Progress: {pct}%")
+
+    def info(self, message: str) -> None:
+        """A routine note: on standard error for people, not among the machine-readable events (Rhubarb logs
+        only errors there by default)."""
+        if not self.machine and not self.quiet:
+            print(f"Note: {message}", file=self.stream, flush=True)
+
+    def note(self, message: str) -> None:
+        if self.machine:
+            self._emit({"type": "log"}, "Warn", message)
+        elif not self.quiet:
+            print(f"Note: {message}", file=self.stream, flush=True)
+
+    def success(self) -> None:
+        if self.machine:
+            self._emit({"type": "success"}, "Info", "Application terminating normally.")
+        elif not self.quiet:
+            print("Done.", file=self.stream, flush=True)
+
+    def failure(self, reason: str) -> None:
+        if self.machine:
+            self._emit({"type": "failure", "reason": reason}, "Fatal",
+                       f"Application terminating with error: {reason}")
+        else:
+            print(f"[Fatal] {reason}", file=self.stream, flush=True)
+
+
+def _shapes(text: str) -> str:
+    t = "" if text in ('""', "''") else str(text)       # Spine passes a literal "" for no extended shapes
+    bad = [c for c in t if c not in "GHX"]
+    if bad:
+        raise VsynthError(f"{bad[0]} is not a valid Shape value.")
+    return "".join(c for c in "GHX" if c in t)
+
+
+def _dialog(path) -> str:
+    p = Path(path)
+    if not p.is_file():
+        raise VsynthError(f"Error reading file {path}. File {path} does not exist.")
+    try:
+        return p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise VsynthError(f"Error reading file {path}. File encoding is not ASCII or UTF-8.") from None
+
+
+def _log(path, level: str, message: str) -> None:
+    if not path:
+        return
+    try:
+        with open(path, "a", encoding="utf-8") as f:
+            if message:
+                f.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] main [{level}] {message}\n")
+    except OSError:
+        pass
+
+
+def lip_sync(args, events: Events) -> str:
+    """The output text for the parsed arguments (raises VsynthError with Rhubarb-style reasons)."""
+    from reports.lipsync import Options, absolute, mouth_cues, read_speech, sound_duration, time_speech
+    from reports.model_folder import TrainedSystem, default_lipsync_model
+
+    shapes = _shapes(args.extendedShapes)
+    if args.exportFormat == "dat" and not 24 <= args.datFrameRate <= 100:
+        raise VsynthError("Frame rate must be between 24 and 100 fps.")
+    if args.threads is not None and args.threads < 1:
+        raise VsynthError("Thread count must be 1 or higher.")
+    text = _dialog(args.dialogFile) if args.dialogFile else None
+    events.start(args.input)
+    events.progress(0.0)
+    where = str(args.input)
+    try:
+        samples, notes = read_speech(args.input, where)
+    except VsynthError as exc:
+        raise VsynthError(f"Error processing file {args.input}. Could not open sound file {args.input}. {exc}") \
+            from None
+    for n in notes:
+        events.note(f"{where}: {n}")
+    events.progress(0.1)
+    system = TrainedSystem.load(args.model or default_lipsync_model(events.info))   # never on stdout
+    utt, how = None, None
+    if text and text.strip():
+        try:
+            utt, how = time_speech(samples, system.fps, text, where)
+        except VsynthError as exc:
+            events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); its phones "
+                        f"are recognised instead")
+    if utt is None:
+        utt, how = time_speech(samples, system.fps, None, where)
+    events.info(f"{where}: timing from {how}")
+    events.progress(0.6)
+    track = system.predict([utt])[0]
+    events.progress(0.9)
+    from common import lipsync as ls
+
+    opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
+                   shapes=shapes)
+    duration = sound_duration(len(samples))
+    cue_list = mouth_cues(system, track, utt, opts, duration)
+    return ls.export_cues(cue_list, args.exportFormat, sound_file=absolute(args.input), duration=duration,
+                          dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair, shapes=shapes)
+
+
+def main(argv=None, prog: str = "rhubarb") -> int:
+    from common.files import atomic_write_text
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(prog)
+    try:
+        args = parser.parse_args(argv)
+    except _BadArguments as exc:
+        print(f"Invalid command-line arguments. {exc}\n\nShort usage:\n{parser.format_usage()}\nFor complete usage "
+              f"and help, type `{prog} --help`\n", file=sys.stderr)
+        return 1
+    if args.version:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            ours = version("vsynth")
+        except PackageNotFoundError:
+            ours = "dev"
+        print(f"\nRhubarb Lip Sync version {RHUBARB_VERSION}-vsynth.{ours}\n")
+        return 0
+    if args.help:
+        print("\n" + parser.format_help() + "\n" + (__doc__ or ""))
+        return 0
+    events = Events(args.machineReadable, args.quiet)
+    if args.input is None:
+        events.failure("Invalid command line: no input file.")
+        _log(args.logFile, "Fatal", "Application terminating with error: Invalid command line.")
+        return 1
+    try:
+        out = lip_sync(args, events)
+        if args.output:
+            atomic_write_text(args.output, out)
+        else:
+            sys.stdout.write(out)
+            sys.stdout.flush()
+    except (VsynthError, OSError) as exc:
+        reason = str(exc) if isinstance(exc, VsynthError) else f"{exc.filename or args.input}: {exc.strerror or exc}"
+        events.failure(reason)
+        _log(args.logFile, "Fatal", f"Application terminating with error: {reason}")
+        return 1
+    _log(args.logFile, "Info", "")           # an empty log: the After Effects script reads a non-empty one as failure
+    events.progress(1.0)
+    events.success()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
