@@ -9,7 +9,13 @@ mapped to an AAM track. The predicted lip aperture (inner-lip gap over mouth wid
 correlated (Pearson r per clip, then averaged) with the aperture of the clip's tracked landmarks: the measure
 of issue #18, on which Rhubarb Lip Sync 1.14 scores 0.64 with the transcript and 0.57 without. Mouth shapes:
 the share of frames whose Rhubarb shape (:func:`common.lipsync.frame_shapes`) from the predicted geometry
-equals the one from the tracked geometry. Time: seconds of work per second of speech on one thread, split
+equals the one from the tracked geometry; rest: the share of frames inside the corpus's pauses of 0.2 s or
+more (its alignment's silences) that the cues make X, as ``vsynth lipsync`` writes them. Blendshapes (as
+``vsynth lipsync --format csv`` writes them, against the rest pose of :func:`reports.lipsync.rest_shape`):
+the median of each weight over those pause frames, and jawOpen's 95th percentile beside the tracked face's
+(the same formula and rest rule on the clip's real AAM track, the face as tracked with head pose and light
+taken out). Systems on audio
+features (AUDIO_DNN) get the clip's sound as well; their timing only places the pauses. Time: seconds of work per second of speech on one thread, split
 into reading the audio, timing it, and features + prediction; "x real time" is speech over work.
 Without arguments (``make bench``) it says what it needs and returns.
 """
@@ -32,7 +38,8 @@ def main(model_dir=None, corpus_dir=None, n=None):
     from common import lipsync as ls
     from common.corpus import load_corpus
     from common.corpus.stats import lip_aperture
-    from reports.lipsync import modelled_groups, time_speech
+    from common.corpus.cache import corpus_tracks
+    from reports.lipsync import modelled_groups, rest_shape, time_speech
     from reports.model_folder import TrainedSystem
 
     system = TrainedSystem.load(model_dir)
@@ -43,7 +50,9 @@ def main(model_dir=None, corpus_dir=None, n=None):
     real_groups = corpus.info.landmark_groups
     rest_real = np.mean([corpus.landmarks(uid).mean(0) for uid in ids], 0)   # tracked points: image coordinates
     lip_groups = {k: v for k, v in real_groups.items() if k in groups}
-    res = {how: {"r": [], "agree": [], "time": 0.0, "predict": 0.0, "failed": []} for how in ("transcript", "none")}
+    real_tracks = corpus_tracks(corpus, system.aam, ids, log=lambda *a: None)
+    tracked_jaw = []
+    res = {how: {"r": [], "agree": [], "rest": [], "jaw": [], "pause_w": [], "time": 0.0, "predict": 0.0, "failed": []} for how in ("transcript", "none")}
     speech, t_read = 0.0, 0.0
     for uid in ids:
         t0 = time.perf_counter()
@@ -53,6 +62,10 @@ def main(model_dir=None, corpus_dir=None, n=None):
         real = corpus.landmarks(uid)
         real_ap = lip_aperture(real, real_groups)
         real_shape = ls.frame_shapes(ls.geometry(real, lip_groups, rest_real))
+        real_shapes = system.aam.inverse_transform([real_tracks[uid]])[0]
+        cu = corpus.utterance(uid)
+        tracked_jaw.append(ls.blendshapes(ls.geometry(real_shapes, groups, rest_shape(system, real_shapes, cu)))
+                           ["jawOpen"])
         for how, text in (("transcript", corpus.utterance(uid).text), ("none", None)):
             r = res[how]
             t0 = time.perf_counter()
@@ -60,6 +73,8 @@ def main(model_dir=None, corpus_dir=None, n=None):
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     utt, _ = time_speech(samples, system.fps, text, uid)
+                if system.needs_audio:
+                    utt = utt.with_audio(samples)
             except Exception as exc:  # noqa: BLE001 - a clip the timing refuses is counted, not fatal
                 r["failed"].append(f"{uid}: {exc}")
                 continue
@@ -75,6 +90,16 @@ def main(model_dir=None, corpus_dir=None, n=None):
                 r["r"].append(np.corrcoef(pred_ap[:m], real_ap[:m])[0, 1])
             pred_shape = ls.frame_shapes(ls.geometry(shapes, groups, rest))
             r["agree"].append(np.mean(np.array(pred_shape[:m]) == np.array(real_shape[:m])))
+            cue_shapes = ls.frame_shapes(ls.geometry(shapes, groups, rest), [utt.phones[i].label for i in
+                                                                             utt.phone_at_frame], fps=system.fps)
+            pause = _pause_frames(corpus.utterance(uid), len(cue_shapes))
+            if pause.any():
+                r["rest"].append((np.sum(np.array(cue_shapes)[pause] == "X"), int(pause.sum())))
+            w = ls.blendshapes(ls.geometry(shapes, groups, rest_shape(system, shapes, utt)))
+            r["jaw"].append(w["jawOpen"])
+            if pause.any():
+                r["pause_w"].append({k: v[pause[: len(v)]] for k, v in w.items()})
+    tracked_p95 = np.percentile(np.concatenate(tracked_jaw), 95)
     print(f"lip-sync on {len(ids)} GRID test clips ({speech:.0f} s of speech), {system.info['system']} "
           f"({system.info['preset']} preset), one thread; reading audio {t_read / speech:.3f} s per s of speech")
     for how, label in (("transcript", "with the transcript (forced alignment)"),
@@ -83,10 +108,24 @@ def main(model_dir=None, corpus_dir=None, n=None):
         work = t_read + r["time"] + r["predict"]
         print(f"  {label}: aperture r mean {np.mean(r['r']):.3f}, median {np.median(r['r']):.3f} "
               f"({len(r['r'])} clips); same mouth shape as the tracked lips on {100 * np.mean(r['agree']):.1f}% of "
-              f"frames; timing {r['time'] / speech:.3f} + prediction {r['predict'] / speech:.3f} s per s of speech: "
+              f"frames; X on {100 * sum(a for a, _ in r['rest']) / max(sum(b for _, b in r['rest']), 1):.1f}% of "
+              f"the frames in pauses >= 0.2 s; timing {r['time'] / speech:.3f} + prediction {r['predict'] / speech:.3f} s per s of speech: "
               f"{speech / work:.1f}x real time; {len(r['failed'])} clips refused")
+        med = {k: float(np.median(np.concatenate([d[k] for d in r["pause_w"]]))) for k in r["pause_w"][0]}
+        worst = max(med, key=med.get)
+        print(f"    blendshapes: largest median over pause frames {worst} {med[worst]:.3f}; jawOpen 95th percentile "
+              f"{np.percentile(np.concatenate(r['jaw']), 95):.3f} against the tracked face's {tracked_p95:.3f}")
         for f in r["failed"][:5]:
             print(f"    {f}")
+
+
+def _pause_frames(utt, n: int) -> np.ndarray:
+    """Frames inside the utterance's silences of 0.2 s or more (its own alignment)."""
+    out = np.zeros(n, bool)
+    for p in utt.phones:
+        if p.label == "sil" and p.n_frames >= 0.2 * utt.fps:        # phone spans are in frames
+            out[p.start: min(n, p.end)] = True
+    return out
 
 
 if __name__ == "__main__":

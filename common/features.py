@@ -337,12 +337,23 @@ def _position(i: np.ndarray, n: np.ndarray) -> np.ndarray:
 def _members(parent_of: np.ndarray, n_parents: int):
     """For items with parents ``parent_of`` (-1: none, in order), each item's index among its parent's
     items and its parent's number of items."""
+    if n_parents == 0:                  # e.g. an utterance that is one pause: no syllables, words, phrases
+        none = np.zeros(len(parent_of), dtype=np.int64)
+        return none, none
     counts = np.bincount(parent_of[parent_of >= 0], minlength=n_parents)
     first = np.concatenate([[0], np.cumsum(counts)])[:-1]
     i = np.where(parent_of >= 0, np.arange(len(parent_of)) - np.cumsum(parent_of < 0)
                  - first[np.maximum(parent_of, 0)], 0)
     n = np.where(parent_of >= 0, counts[np.maximum(parent_of, 0)], 0)
     return i, n
+
+
+def _at(values: np.ndarray, at: np.ndarray, fill) -> np.ndarray:
+    """``values[at]`` where ``at >= 0``, ``fill`` elsewhere (``values`` may be empty where no ``at`` is)."""
+    out = np.full(len(at), fill, dtype=np.asarray(values).dtype if len(values) else np.int64)
+    ok = at >= 0
+    out[ok] = np.asarray(values)[at[ok]]
+    return out
 
 
 def _units_in_syllables(utt, starts, ends, kind):
@@ -370,8 +381,7 @@ def _levels(utt, name):
             parent = np.searchsorted(p_start, [iv.start for iv in ivs], side="right") - 1
             i, n = _members(parent, len(parents))
             at = syl if unit == "syllables" else utt.frame_index("words")
-            pos = np.where(at >= 0, _position(i, n)[np.maximum(at, 0)], 4)
-            count = np.where(at >= 0, n[np.maximum(at, 0)], 0).astype(np.float32)
+            pos, count = _at(_position(i, n), at, 4), _at(n, at, 0).astype(np.float32)
             out.append((pos, count))
     else:
         for unit in ("syllables", "words", "phrases"):

@@ -336,11 +336,20 @@ def _u(x, scale):
     return np.clip(np.asarray(x, dtype=np.float64) / scale, 0.0, 1.0)
 
 
+def _closed(g):
+    """How closed the lips are: 1 when the inner lips meet, 0 from the ``closed`` threshold's opening up."""
+    return 1.0 - _u(g["opening"], THRESHOLDS["closed"])
+
+
 BLENDSHAPES = {
-    "jawOpen": lambda g: _u(g["jaw"], 0.25),
-    "mouthClose": lambda g: np.clip(_u(g["jaw"], 0.25) - _u(g["opening"], 0.2), 0, 1),
+    "jawOpen": lambda g: _u(g["jaw"], 0.2),
+    # ARKit's mouthClose closes the lips against an open jaw: the jaw's drop where the lips are shut
+    "mouthClose": lambda g: _u(g["jaw"], 0.2) * _closed(g),
     "mouthFunnel": lambda g: _u(1 - g["width"], 0.2) * _u(g["opening"], 0.1),
     "mouthPucker": lambda g: _u(1 - g["width"], 0.2) * (1 - _u(g["opening"], 0.1)),
+    # the lips pressed together: shut and thinner than at rest (/p b m/)
+    "mouthPressLeft": lambda g: _closed(g) * _u(1 - (g["upper_thick"] + g["lower_thick"]) / 2, 0.3),
+    "mouthPressRight": lambda g: _closed(g) * _u(1 - (g["upper_thick"] + g["lower_thick"]) / 2, 0.3),
     "mouthSmileLeft": lambda g: _u(g["corner_up_left"], 0.06),
     "mouthSmileRight": lambda g: _u(g["corner_up_right"], 0.06),
     "mouthStretchLeft": lambda g: _u(g["corner_out_left"], 0.08),
@@ -352,8 +361,23 @@ BLENDSHAPES = {
     "mouthUpperUpLeft": lambda g: _u(g["upper_up_left"], 0.06),
     "mouthUpperUpRight": lambda g: _u(g["upper_up_right"], 0.06),
 }
-"""ARKit blendshape -> its weight from the geometry: the measure in W0 units over the amount that makes it
-1, clipped to [0, 1] (the jaw fully open at a drop of 0.25 W0, ...)."""
+"""ARKit blendshape -> its weight from the geometry: a change from the rest pose in W0 units (the rest
+pose's mouth width) over the change that makes it 1, clipped to [0, 1] (the jaw fully open at a drop of
+0.2 W0, ...). With the geometry measured against the rest pose (:func:`geometry`'s ``rest``: for a trained
+system, its own prediction for a pause, :func:`reports.lipsync.rest_pose`) every weight is 0 at rest."""
+
+LIVE_LINK_FACE = (
+    "EyeBlinkLeft EyeLookDownLeft EyeLookInLeft EyeLookOutLeft EyeLookUpLeft EyeSquintLeft EyeWideLeft "
+    "EyeBlinkRight EyeLookDownRight EyeLookInRight EyeLookOutRight EyeLookUpRight EyeSquintRight EyeWideRight "
+    "JawForward JawRight JawLeft JawOpen MouthClose MouthFunnel MouthPucker MouthRight MouthLeft MouthSmileLeft "
+    "MouthSmileRight MouthFrownLeft MouthFrownRight MouthDimpleLeft MouthDimpleRight MouthStretchLeft "
+    "MouthStretchRight MouthRollLower MouthRollUpper MouthShrugLower MouthShrugUpper MouthPressLeft "
+    "MouthPressRight MouthLowerDownLeft MouthLowerDownRight MouthUpperUpLeft MouthUpperUpRight BrowDownLeft "
+    "BrowDownRight BrowInnerUp BrowOuterUpLeft BrowOuterUpRight CheekPuff CheekSquintLeft CheekSquintRight "
+    "NoseSneerLeft NoseSneerRight TongueOut").split()
+"""ARKit's 52 blendshapes in the order of Live Link Face's CSV columns (which importers read by position)."""
+LIVE_LINK_FACE_POSE = ("HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw", "LeftEyePitch", "LeftEyeRoll",
+                       "RightEyeYaw", "RightEyePitch", "RightEyeRoll")
 
 
 def blendshapes(g: dict) -> dict[str, np.ndarray]:
@@ -362,6 +386,10 @@ def blendshapes(g: dict) -> dict[str, np.ndarray]:
 
 
 def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
+    """Blendshape weights ``{name: (n_frames,)}`` at ``fps`` as ``csv`` (``frame,time,<names>``), ``json``
+    or ``livelinkface`` (:func:`export_livelinkface`)."""
+    if fmt == "livelinkface":
+        return export_livelinkface(weights, fps)
     names = list(weights)
     n = len(next(iter(weights.values())))
     if fmt == "csv":
@@ -371,12 +399,47 @@ def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
     if fmt == "json":
         return json.dumps({"fps": fps, "names": names, "frames": [[round(float(weights[m][k]), 4) for m in names]
                                                                   for k in range(n)]}) + "\n"
-    raise LipSyncError(f"unknown blendshape format {fmt!r}; use csv or json")
+    raise LipSyncError(f"unknown blendshape format {fmt!r}; use csv, json or livelinkface")
 
 
-def resample_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndarray:
-    """Per-frame values ``(n, ...)`` at ``fps`` sampled at ``to_fps`` (nearest frame)."""
+def timecode(frame: int, fps: int) -> str:
+    """Live Link Face's timecode of a frame: ``HH:MM:SS:FF.mmm`` (the last part the sub-frame, 0 here)."""
+    s, f = divmod(int(frame), int(fps))
+    h, s = divmod(s, 3600)
+    m, s = divmod(s, 60)
+    return f"{h:02d}:{m:02d}:{s:02d}:{f:02d}.000"
+
+
+def export_livelinkface(weights: dict, fps: float) -> str:
+    """Live Link Face's CSV: ``Timecode,BlendShapeCount,`` the 52 ARKit columns in its order
+    (:data:`LIVE_LINK_FACE`; 0 for those not modelled), the 9 head and eye angles (0: the head is not
+    modelled), one row per frame from timecode 00:00:00:00 at an integer ``fps``."""
+    if abs(fps - round(fps)) > 1e-9 or round(fps) < 1:
+        raise LipSyncError(f"Live Link Face takes a whole number of frames per second, got {fps:g}: give --fps "
+                           f"(30 or 60, as the app records)")
+    fps = int(round(fps))
+    n = len(next(iter(weights.values())))
+    ours = {name[0].upper() + name[1:]: np.asarray(v) for name, v in weights.items()}
+    unknown = sorted(set(ours) - set(LIVE_LINK_FACE))
+    if unknown:
+        raise LipSyncError(f"not ARKit blendshapes: {', '.join(unknown)}")
+    zero = "0.00000000"
+    rows = ["Timecode,BlendShapeCount," + ",".join(LIVE_LINK_FACE + list(LIVE_LINK_FACE_POSE))]
+    count = len(LIVE_LINK_FACE) + len(LIVE_LINK_FACE_POSE)
+    for k in range(n):
+        vals = [f"{ours[c][k]:.8f}" if c in ours else zero for c in LIVE_LINK_FACE]
+        rows.append(f"{timecode(k, fps)},{count}," + ",".join(vals + [zero] * len(LIVE_LINK_FACE_POSE)))
+    return "\n".join(rows) + "\n"
+
+
+def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndarray:
+    """Per-frame values ``(n, ...)`` at ``fps`` resampled to ``to_fps`` by linear interpolation between the
+    two nearest frames (frame k at time k / fps)."""
+    values = np.asarray(values, dtype=np.float64)
     n = len(values)
-    m = max(1, int(round(n * to_fps / fps)))
-    idx = np.minimum(((np.arange(m) + 0.5) * fps / to_fps).astype(int), n - 1)
-    return values[idx]
+    m = max(1, int(np.floor((n - 1) * to_fps / fps + 1e-9)) + 1)
+    t = np.arange(m) * fps / to_fps
+    lo = np.minimum(np.floor(t).astype(int), n - 1)
+    hi = np.minimum(lo + 1, n - 1)
+    w = (t - lo).reshape(-1, *([1] * (values.ndim - 1)))
+    return ((1 - w) * values[lo] + w * values[hi]).astype(np.float32)

@@ -6,7 +6,10 @@ has ``STEM.txt``, else phone recognition: :mod:`common.recognise`), mapped to an
 system, and turned into the chosen format (:mod:`common.lipsync`):
 
 - ``tsv``, ``json``, ``xml``, ``dat``: Rhubarb Lip Sync's mouth cues (A-F, G, H, X) in its own layouts;
-- ``csv``, ``blendshapes``: per-frame ARKit blendshape weights as CSV or JSON, at ``--fps``;
+- ``csv``, ``blendshapes``, ``livelinkface``: per-frame ARKit blendshape weights as CSV, JSON or Live Link
+  Face's CSV (the 52 ARKit columns in its order, integer frame rates: the model's when whole, else 30),
+  at ``--fps`` (interpolated); measured against the rest pose (:func:`rest_shape`: the mouth in the
+  recording's pauses), so a pause weighs 0;
 - ``landmarks``: the predicted lip and jaw points per frame in the training corpus's image coordinates
   (the face where the AAM's plate has it), with the point layout named, as JSON.
 
@@ -30,7 +33,7 @@ import numpy as np
 from common.errors import VsynthError
 
 FORMATS = {"tsv": ".tsv", "json": ".json", "xml": ".xml", "dat": ".dat", "csv": ".csv", "blendshapes": ".json",
-           "landmarks": ".json"}
+           "livelinkface": ".csv", "landmarks": ".json"}
 CLIP_LEVEL = 32000
 MANIFEST = ".vsynth-lipsync.json"
 
@@ -140,6 +143,48 @@ def modelled_groups(aam) -> dict:
             if k in ("outer_lip", "inner_lip", "jaw") and a in pos}
 
 
+def rest_pose(system) -> np.ndarray:
+    """A trained system's rest pose ``(n_points, 2)`` in its AAM's shape frame: what it predicts in the middle
+    of a second of silence (a pause for the systems on phones, a silent recording for those on sound),
+    computed once per loaded system. Blendshape weights are measured from it, so a pause weighs 0."""
+    cached = getattr(system, "_rest_pose", None)
+    if cached is not None:
+        return cached
+    from common.recognise import utterance_from_phones
+
+    utt = utterance_from_phones([("sil", 0.0, 1.0)], system.fps, id="rest")
+    if system.needs_audio:
+        utt = utt.with_audio(np.zeros(16000, np.int16))
+    track = system.predict([utt])[0]
+    rest = system.aam.inverse_transform([track[len(track) // 2][None]])[0][0].reshape(-1, 2)
+    system._rest_pose = rest
+    return rest
+
+
+def pause_frames(utt, min_pause: float | None = None) -> np.ndarray:
+    """Frames inside the utterance's pauses (``sil`` phones) of at least ``min_pause`` seconds
+    (default :data:`common.lipsync.REST_PAUSE`)."""
+    from common.lipsync import REST_PAUSE
+
+    need = (REST_PAUSE if min_pause is None else min_pause) * utt.fps - 1e-9
+    out = np.zeros(utt.n_frames, bool)
+    for p in utt.phones:
+        if p.label == "sil" and p.n_frames >= need:
+            out[p.start:p.end] = True
+    return out
+
+
+def rest_shape(system, shapes: np.ndarray, utt) -> np.ndarray:
+    """The rest pose blendshapes are measured from, for one recording: the median predicted shape over its
+    pauses of at least :data:`common.lipsync.REST_PAUSE` (at least 3 frames of them), so that the mouth
+    between sentences weighs 0 whatever the recording's silence sounds like; without pauses, the system's
+    own rest pose (:func:`rest_pose`)."""
+    pause = pause_frames(utt)[: len(shapes)]
+    if pause.sum() >= 3:
+        return np.median(shapes[pause], axis=0)
+    return rest_pose(system)
+
+
 def mouth_cues(system, track, utt, opts: Options, sound_seconds: float | None = None):
     """The mouth cues ``(start s, end s, shape)`` of a predicted track, within the sound's duration."""
     from common import lipsync as ls
@@ -162,20 +207,18 @@ def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_secon
     if opts.fmt == "landmarks":
         pts = aam.shapes_in_image(track)
         if opts.fps:
-            pts = ls.resample_frames(pts, fps, opts.fps)
+            pts = ls.interpolate_frames(pts, fps, opts.fps)
         layout = {k: list(v) for k, v in modelled_groups(aam).items()}
         return json.dumps({"fps": opts.fps or fps, "units": "pixels of the training corpus's frames (x right, y down)",
                            "image_size": list(aam.image_size_), "layout": layout, "corpus": aam.corpus_name_,
                            "points": np.round(pts, 2).tolist()}) + "\n"
-    shapes = aam.inverse_transform([track])[0]
-    rest = aam.shape_mean_.reshape(-1, 2)
-    g = ls.geometry(shapes, modelled_groups(aam), rest)
-    if opts.fmt in ("csv", "blendshapes"):
-        w = ls.blendshapes(g)
-        out_fps = opts.fps or fps
-        if opts.fps:
-            w = {k: ls.resample_frames(v, fps, opts.fps) for k, v in w.items()}
-        return ls.export_blendshapes(w, out_fps, "csv" if opts.fmt == "csv" else "json")
+    if opts.fmt in ("csv", "blendshapes", "livelinkface"):
+        shapes = aam.inverse_transform([track])[0]
+        w = ls.blendshapes(ls.geometry(shapes, modelled_groups(aam), rest_shape(system, shapes, utt)))
+        out_fps = opts.fps or (fps if opts.fmt != "livelinkface" or float(fps).is_integer() else 30.0)
+        if out_fps != fps:
+            w = {k: ls.interpolate_frames(v, fps, out_fps) for k, v in w.items()}
+        return ls.export_blendshapes(w, out_fps, {"blendshapes": "json"}.get(opts.fmt, opts.fmt))
     duration = utt.duration if sound_seconds is None else sound_seconds
     return ls.export_cues(mouth_cues(system, track, utt, opts, duration), opts.fmt, sound_file=sound_file,
                           duration=duration, dat_fps=opts.dat_fps, preston_blair=opts.preston_blair, shapes=opts.shapes)
@@ -212,6 +255,8 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
         text = _transcript(text)
     samples, notes = read_speech(path, where)
     utt, how = time_speech(samples, system.fps, text, where)
+    if system.needs_audio:
+        utt = utt.with_audio(samples)
     track = system.predict([utt])[0]
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))

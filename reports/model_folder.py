@@ -25,7 +25,7 @@ import numpy as np
 from common.errors import ModelFileError, VsynthError
 from common.files import atomic_write_text, cache_dir, claim_output_dir, replace_files, staging_dir
 
-from .systems import describe, estimator, spec
+from .systems import describe, estimator, is_pred, spec, uses_audio
 
 FORMAT = "vsynth-system"
 FORMAT_VERSION = 2
@@ -62,8 +62,9 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
     out = claim(out)
     t0 = time.perf_counter()
     aam, _ = corpus_aam(corpus, log)
-    X, y = corpus_data(corpus, "train", aam, log)
-    validation = corpus_data(corpus, "val", aam, log) if corpus.split("val") else None
+    audio = not is_pred(system) and uses_audio(spec(system))
+    X, y = corpus_data(corpus, "train", aam, log, audio=audio)
+    validation = corpus_data(corpus, "val", aam, log, audio=audio) if corpus.split("val") else None
     est = estimator(system, preset, checkpoint_dir=str(out / "checkpoints"), device=device, memory=memory,
                     **overrides)
     if seed is not None:
@@ -217,6 +218,14 @@ class TrainedSystem:
         steps = getattr(self.model, "steps", None)
         return bool(steps) and isinstance(steps[0][1], DVLabeller)
 
+    @property
+    def needs_audio(self) -> bool:
+        """Whether the system maps each utterance's recording (``utt.with_audio``), not its phones."""
+        from common.audio_features import AudioFeatures
+
+        steps = getattr(self.model, "steps", None)
+        return bool(steps) and isinstance(steps[0][1], AudioFeatures)
+
     def predict(self, utterances) -> list[np.ndarray]:
         """AAM tracks of timed utterances (systems on reference DVs need utterances with reference tracks)."""
         return self.model.predict(list(utterances))
@@ -232,7 +241,7 @@ class TrainedSystem:
         from common.metrics import evaluate
 
         self.aam.check_corpus(corpus)
-        X, y = corpus_data(corpus, split, self.aam, log)
+        X, y = corpus_data(corpus, split, self.aam, log, audio=self.needs_audio)
         return evaluate(y, self.predict(X), ids=[u.id for u in X])
 
     def say(self, text: str, out, scale: float | None = None, audio=None, utterance=None) -> dict:
@@ -244,6 +253,11 @@ class TrainedSystem:
                               f"phoneme system or a _PRED system")
         t0 = time.perf_counter()
         utt = utterance if utterance is not None else FrontEnd(fps=self.fps)(text, id="say")
+        if self.needs_audio:
+            if audio is None:
+                raise VsynthError(f"{self.name} maps speech sound to motion: give a recording (vsynth say --audio "
+                                  f"F), or text with espeak-ng installed to speak it")
+            utt = utt.with_audio(np.asarray(audio[0], np.int16))
         track = self.predict([utt])[0]
         self.aam.write_video(track, out, self.fps, scale=scale, audio=audio)
         dt = time.perf_counter() - t0

@@ -108,6 +108,9 @@ SYSTEMS: dict[str, dict] = {
     **{f"SWEEP_K_LSTM_{k}": _lstm("ph+dv", K=k) for k in SWEEP_K},
     **{f"SWEEP_L_DNN_{L}": _dnn("ph+dv", 11, L=L) for L in SWEEP_L},
     **{f"SWEEP_L_LSTM_{L}": _lstm("ph+dv", K=17, L=L) for L in SWEEP_L},
+    # ours: sound to motion, no phones (log-mel frames, 7 video frames either side: a lookahead of 0.28 s at 25 fps)
+    "AUDIO_DNN": {"features": {"audio": {"n_mels": 40, "left": 7, "right": 7}},
+                  "model": ("DNNRegressor", {"n_output_frames": 3})},
 }
 
 TABLES = {
@@ -124,7 +127,7 @@ SWEEPS = {
 }
 """Figures 4 (x = K) and 5 (x = L): per model, the systems in the order of the x axis."""
 SWEEP_X = {"fig4": SWEEP_K, "fig5": SWEEP_L}
-EXTRA = {"UNIT_DNN_PH_SV"}
+EXTRA = {"UNIT_DNN_PH_SV", "AUDIO_DNN"}
 """Rows that are ours, not the paper's."""
 
 PRESETS = ("fast", "paper")
@@ -144,6 +147,12 @@ def is_pred(name: str) -> bool:
 def uses_dvs(s: dict) -> bool:
     """Whether a (single-stage) system's units include dynamic visemes (a DVLabeller step comes first)."""
     return "dv" in (s.get("features") or {}).get("units", "")
+
+
+def uses_audio(s: dict) -> bool:
+    """Whether a (single-stage) system maps the utterance's recording, not its phones
+    (:class:`common.audio_features.AudioFeatures`)."""
+    return "audio" in (s.get("features") or {})
 
 
 def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None, device: str | None = None,
@@ -177,7 +186,13 @@ def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None
         mapper = {"DNNRegressor": DNNRegressor, "LSTMRegressor": LSTMRegressor}[cls]
         model = mapper(**{**params, "preset": preset, "checkpoint_dir": checkpoint_dir,
                           **({"device": device} if device is not None else {}), **overrides})
-        steps += [("features", LinguisticFeatures(**s["features"])), ("model", model)]
+        if uses_audio(s):
+            from common.audio_features import AudioFeatures
+
+            features = AudioFeatures(**s["features"]["audio"])
+        else:
+            features = LinguisticFeatures(**s["features"])
+        steps += [("features", features), ("model", model)]
     return Pipeline(steps, memory=memory)
 
 

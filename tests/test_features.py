@@ -190,3 +190,16 @@ def test_viseme_features_do_not_see_phone_boundaries_inside_a_viseme():
     # ... while a phoneme featurizer does see the move
     g = LinguisticFeatures(units="ph", context=5).fit([a, c])
     assert not np.array_equal(*(s.toarray() for s in g.transform([a, c])))
+
+
+def test_an_utterance_that_is_one_pause_has_features():
+    """A second of silence (no syllables, words or phrases): every frame still gets its features (the rest
+    pose of a lip-sync model is its prediction for one)."""
+    from common.features import LinguisticFeatures
+    from common.recognise import utterance_from_phones
+
+    utt = utterance_from_phones([("sil", 0.0, 1.0)], 25.0, id="rest")
+    assert not utt.syllables and utt.n_frames == 25
+    for units in ("ph", "sv"):
+        out = LinguisticFeatures(units=units).fit([utt]).transform([utt])[0]
+        assert len(out) == 25 and np.isfinite(out.numeric).all()

@@ -106,7 +106,8 @@ def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
     frames = np.stack([mouth(gap=g, jaw=j) for g, j in zip(np.linspace(0.3, 10, 12), np.linspace(0, 12, 12))] +
                       [mouth(width=0.8, gap=2), mouth(smile=4), mouth(lower_thick=3)])
     w = ls.blendshapes(ls.geometry(frames, GROUPS, REST))
-    for name in ("jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthSmileLeft", "mouthSmileRight",
+    for name in ("jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthPressLeft", "mouthPressRight",
+                 "mouthSmileLeft", "mouthSmileRight",
                  "mouthStretchLeft", "mouthStretchRight", "mouthRollLower", "mouthRollUpper", "mouthLowerDownLeft",
                  "mouthLowerDownRight", "mouthUpperUpLeft", "mouthUpperUpRight"):
         assert (w[name] >= 0).all() and (w[name] <= 1).all(), name
@@ -115,6 +116,46 @@ def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
     csv = ls.export_blendshapes(w, 30.0, "csv").splitlines()
     assert csv[0].startswith("frame,time,jawOpen") and len(csv) == len(frames) + 1
     assert json.loads(ls.export_blendshapes(w, 30.0, "json"))["names"][0] == "jawOpen"
+
+
+def test_blendshapes_are_zero_at_rest_and_closures_close():
+    """Measured against the rest pose, rest weighs 0 on every shape; lips shut over a dropped jaw drive
+    mouthClose; shut and thinned lips drive mouthPress."""
+    w = ls.blendshapes(ls.geometry(REST[None], GROUPS, REST))
+    assert all(float(v[0]) == 0.0 for v in w.values()), {k: float(v[0]) for k, v in w.items() if v[0]}
+    w = ls.blendshapes(ls.geometry(np.stack([mouth(gap=0.1, jaw=6), mouth(gap=8, jaw=6),
+                                             mouth(gap=0.1, lower_thick=5)]), GROUPS, REST))
+    assert w["mouthClose"][0] > 0.5 and w["mouthClose"][1] == 0            # shut over an open jaw; open
+    assert w["mouthPressLeft"][2] > 0.2 and w["mouthPressLeft"][1] == 0 and w["mouthPressRight"][2] > 0.2
+
+
+def test_live_link_face_csv():
+    """Live Link Face's layout: Timecode, BlendShapeCount (61), the 52 ARKit columns in its order (ours where
+    we model them, else 0), 9 head and eye angles; timecode HH:MM:SS:FF.mmm at a whole frame rate."""
+    n = 70
+    w = {"jawOpen": np.linspace(0, 1, n), "mouthClose": np.full(n, 0.25)}
+    lines = ls.export_blendshapes(w, 30.0, "livelinkface").splitlines()
+    head = lines[0].split(",")
+    assert head[:4] == ["Timecode", "BlendShapeCount", "EyeBlinkLeft", "EyeLookDownLeft"]
+    assert head[19:22] == ["JawOpen", "MouthClose", "MouthFunnel"] and head[-1] == "RightEyeRoll"
+    assert len(head) == 63 and len(lines) == n + 1
+    row = lines[65].split(",")
+    assert row[0] == "00:00:02:04.000" and row[1] == "61" and len(row) == 63
+    assert float(row[19]) == pytest.approx(64 / 69, abs=1e-7) and row[20] == "0.25000000"
+    assert all(float(v) == 0 for k, v in enumerate(row[2:]) if k + 2 not in (19, 20))
+    assert ls.timecode(30 * 3725 + 7, 30) == "01:02:05:07.000"
+    with pytest.raises(ls.LipSyncError, match="whole number of frames"):
+        ls.export_blendshapes(w, 29.97, "livelinkface")
+    with pytest.raises(ls.LipSyncError, match="not ARKit"):
+        ls.export_blendshapes({"mouthWobble": np.zeros(3)}, 30.0, "livelinkface")
+
+
+def test_resampling_interpolates():
+    v = np.array([0.0, 1.0, 0.0, 1.0])
+    assert ls.interpolate_frames(v, 25, 50).tolist() == [0, 0.5, 1, 0.5, 0, 0.5, 1]
+    assert ls.interpolate_frames(v, 25, 25).tolist() == v.tolist()
+    pts = np.arange(12, dtype=float).reshape(3, 2, 2)
+    assert ls.interpolate_frames(pts, 10, 20)[1].tolist() == [[2, 3], [4, 5]]
 
 
 def test_recognised_phones_time_an_utterance(grid_dir):
@@ -219,13 +260,16 @@ def test_lipsync_command_on_generated_speech(has_espeak, model, tmp_path, capsys
     for k in (0, 1):
         doc = json.loads((out / f"s{k}.json").read_text())
         assert doc["mouthCues"][0]["start"] == 0 and {c["value"] for c in doc["mouthCues"]} <= set(ls.SHAPES)
-    for fmt, name in (("csv", "b.csv"), ("landmarks", "p.json"), ("dat", "m.dat")):
+    for fmt, name in (("csv", "b.csv"), ("landmarks", "p.json"), ("dat", "m.dat"), ("livelinkface", "l.csv")):
         assert main(["lipsync", files[1], "--format", fmt, "-o", str(tmp_path / name), "--model", str(model),
                      "--fps", "30", "--no-progress"]) == 0
     assert (tmp_path / "b.csv").read_text().startswith("frame,time,jawOpen")
     pts = json.loads((tmp_path / "p.json").read_text())
     assert pts["layout"]["outer_lip"] == [0, 12] and len(pts["points"][0]) == 34 and pts["image_size"] == [128, 112]
     assert (tmp_path / "m.dat").read_text().startswith("MohoSwitch1\n1 ")
+    llf = (tmp_path / "l.csv").read_text().splitlines()
+    assert llf[0].startswith("Timecode,BlendShapeCount,EyeBlinkLeft,") and llf[1].startswith("00:00:00:00.000,61,")
+    assert llf[2].startswith("00:00:00:01.000,61,")                     # at --fps 30
 
 
 def test_bad_recordings(model, tmp_path):
@@ -257,3 +301,21 @@ def test_bad_recordings(model, tmp_path):
     res = run([tmp_path / "a" / "x.wav"], model, tmp_path / "o", Options("tsv"), text_dir=tmp_path / "t",
               progress=False)
     assert "x.txt: the transcript is not UTF-8 text" in res[0]["error"]
+
+
+def test_blendshape_rest_is_the_mouth_in_the_pauses():
+    """The rest pose of a recording is the median predicted shape over its pauses of 0.1 s or more, so the
+    mouth between sentences weighs 0; a pause shorter than that does not count."""
+    from common.recognise import utterance_from_phones
+    from reports.lipsync import pause_frames, rest_shape
+
+    utt = utterance_from_phones([("sil", 0.0, 0.4), ("b", 0.4, 0.48), ("sil", 0.48, 0.52), ("aa", 0.52, 0.8),
+                                 ("sil", 0.8, 1.2)], 25.0)
+    pause = pause_frames(utt)
+    assert pause[:10].all() and pause[20:].all() and not pause[10:20].any()
+    frames = np.stack([mouth(gap=0.8)] * 10 + [mouth(gap=g, jaw=6) for g in np.linspace(2, 9, 10)] +
+                      [mouth(gap=0.8)] * 10)
+    rest = rest_shape(None, frames, utt)
+    w = ls.blendshapes(ls.geometry(frames, GROUPS, rest))
+    assert all(np.median(v[pause]) == 0 for v in w.values())
+    assert w["jawOpen"][15] > 0.3

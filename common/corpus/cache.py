@@ -84,13 +84,22 @@ def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
     return {u: cached[u] for u in ids}
 
 
-def corpus_data(corpus, split: str = "train", aam=None, log=print):
+def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool = False):
     """``(utterances, tracks)`` of a split: each utterance carries its real video's AAM track as its
     ``reference`` (from which the systems on reference dynamic visemes read their DV labels), and the tracks
-    are the targets (the same arrays). ``aam`` defaults to the corpus's cached AAM."""
+    are the targets (the same arrays). ``aam`` defaults to the corpus's cached AAM. With ``audio`` each
+    utterance also carries its recording (16 kHz mono), for the systems on audio features."""
+    from ..errors import VsynthError
+
     if aam is None:
         aam, _ = corpus_aam(corpus, log)
     ids = corpus.split(split)
     tracks = corpus_tracks(corpus, aam, ids, log)
     y = [tracks[u] for u in ids]
-    return [corpus.utterance(u).with_reference(t) for u, t in zip(ids, y)], y
+    X = [corpus.utterance(u).with_reference(t) for u, t in zip(ids, y)]
+    if audio:
+        if corpus.info.audio == "none":
+            raise VsynthError(f"corpus {corpus.info.name} has no audio; a system on audio features needs a corpus "
+                              f"recorded with sound (GRID has it)")
+        X = [u.with_audio(corpus.audio(u.id)) for u in X]
+    return X, y

@@ -139,6 +139,9 @@ class Utterance:
         The AAM track the utterance's dynamic visemes are read from: for a corpus utterance, its real
         video's (the paper's reference DVs); in a predicted-DV system, the track its first stage
         synthesised. Not a label: not compared, not written to label files.
+    audio : int16 array ``(n_samples,)``, optional
+        The utterance's recording, mono at 16 kHz, for the systems that map sound to motion
+        (:class:`common.audio_features.AudioFeatures`). Not a label either.
     """
 
     id: str
@@ -151,6 +154,7 @@ class Utterance:
     visemes: tuple[Interval, ...] | None = None
     dvs: tuple[Interval, ...] | None = None
     reference: np.ndarray | None = field(default=None, compare=False, repr=False)
+    audio: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         for name in ("phones", "syllables", "words", "phrases", "visemes", "dvs"):
@@ -260,6 +264,14 @@ class Utterance:
     def with_reference(self, track) -> "Utterance":
         """A copy whose ``reference`` track is ``track`` ``(n_frames, n_dims)`` (None removes it)."""
         return replace(self, reference=track)
+
+    def with_audio(self, samples) -> "Utterance":
+        """A copy carrying its recording ``samples`` (mono int16 at 16 kHz; None removes it)."""
+        if samples is not None:
+            samples = np.asarray(samples)
+            if samples.ndim != 1 or samples.dtype != np.int16:
+                self._fail(f"its audio must be mono int16 samples at 16 kHz, got {samples.dtype} {samples.shape}")
+        return replace(self, audio=samples)
 
     def word_phones(self, k: int) -> list[Interval]:
         """The phones of word ``k``."""

@@ -40,14 +40,17 @@ def add_parsers(sub) -> None:
     p = sub.add_parser("lipsync", help="recordings -> Rhubarb mouth cues, ARKit blendshapes or landmarks",
                        description="Batch lip-sync: each recording is timed (its transcript from --text-dir, "
                                    "or phone recognition) and mapped by a trained system; tsv/json/xml/dat are "
-                                   "Rhubarb Lip Sync's formats, csv/blendshapes per-frame ARKit weights, "
+                                   "Rhubarb Lip Sync's formats, csv/blendshapes/livelinkface per-frame ARKit weights "
+                                   "(livelinkface: Live Link Face's CSV), "
                                    "landmarks the lip and jaw points in image coordinates.")
     p.add_argument("audio", nargs="+", help="recordings (wav, mp3, mp4, ... anything ffmpeg reads)")
     p.add_argument("--format", required=True, choices=list(FORMATS))
     p.add_argument("-o", "--output", required=True, help="output folder (or, for one recording, the file)")
     p.add_argument("--text-dir", help="folder of transcripts STEM.txt (a recording without one is recognised)")
-    p.add_argument("--model", type=Path, help="trained system folder (default: the fast DNN_PH of 'vsynth say')")
-    p.add_argument("--fps", type=float, help="frame rate of csv/blendshapes/landmarks (default the model's)")
+    p.add_argument("--model", type=Path, help="trained system folder (default: the fast DNN_PH of 'vsynth say'); an AUDIO_DNN maps "
+                                                 "the sound itself")
+    p.add_argument("--fps", type=float, help="frame rate of csv/blendshapes/livelinkface/landmarks, interpolated (default the "
+                                              "model's; livelinkface: a whole number, 30 if the model's is not)")
     p.add_argument("--dat-fps", type=float, default=24.0, help="frame rate of .dat files (24-100, default 24)")
     p.add_argument("--preston-blair", action="store_true", help=".dat shape names MBP, etc, E, AI, O, U, FV, L, rest")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")

@@ -202,6 +202,8 @@ def lip_sync(args, events: Events) -> str:
                         f"are recognised instead")
     if utt is None:
         utt, how = time_speech(samples, system.fps, None, where)
+    if system.needs_audio:
+        utt = utt.with_audio(samples)
     events.info(f"{where}: timing from {how}")
     events.progress(0.6)
     track = system.predict([utt])[0]
