@@ -7,13 +7,13 @@ STAMP := $(VENV)/.vsynth-installed
 # Elsewhere, see README "Choosing a CPU or CUDA build of torch".
 TORCH_SPEC ?= torch==2.13.0
 
-.PHONY: demo test bench clean-venv
+.PHONY: demo test bench lipsync-model clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "$(TORCH_SPEC)"
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -e ".[dev,speech]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -24,6 +24,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# the shipped lip-sync model (reports/models/lipsync-grid-s1), rebuilt from GRID speaker s1 (CC BY 4.0)
+GRID ?= ../shared/data/grid_s1
+lipsync-model: $(STAMP)
+	$(PY) -m reports.shipped $(GRID)
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

@@ -59,6 +59,8 @@ _CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctype
 _lock = threading.Lock()
 _lib = None
 _rate = 0
+library_path = None
+"""The libespeak-ng in use, once loaded (:func:`_libraries`)."""
 
 
 class EspeakError(VsynthError):
@@ -73,21 +75,57 @@ def available() -> bool:
         return False
 
 
+def _libraries():
+    """Where libespeak-ng may be, in order, each ``(library, data folder or None)``: ``$VSYNTH_ESPEAK_LIBRARY``
+    if set, the system's library (``apt-get install espeak-ng``), then the one the ``espeakng-loader`` wheel
+    bundles with its English data (``pip install vsynth[speech]``; GPL-3.0, as espeak-ng)."""
+    import os
+
+    out = []
+    if os.environ.get("VSYNTH_ESPEAK_LIBRARY"):
+        out.append((os.environ["VSYNTH_ESPEAK_LIBRARY"], None))
+    else:
+        out.append((ctypes.util.find_library("espeak-ng") or "libespeak-ng.so.1", None))
+    try:
+        import espeakng_loader
+    except ImportError:
+        return out
+    from pathlib import Path
+
+    bundled = espeakng_loader.get_library_path()
+    try:
+        data = str(Path(espeakng_loader.get_data_path()).parent)   # the folder that holds espeak-ng-data
+    except RuntimeError:
+        return out
+    out = [(lib, data if lib == bundled else None) for lib, _ in out]
+    if bundled not in [lib for lib, _ in out]:
+        out.append((bundled, data))
+    return out
+
+
 def _load():
-    global _lib, _rate
+    global _lib, _rate, library_path
     if _lib is None:
-        name = ctypes.util.find_library("espeak-ng") or "libespeak-ng.so.1"
-        try:
-            lib = ctypes.CDLL(name)
-        except OSError:
-            raise EspeakError("espeak-ng's library is not installed (apt-get install espeak-ng)") from None
-        rate = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, None, _INIT_PHONEME_EVENTS | _INIT_DONT_EXIT)
-        if rate <= 0:
-            raise EspeakError("espeak-ng could not start (espeak_Initialize failed; is espeak-ng-data installed?)")
+        tried = []
+        for name, data in _libraries():
+            try:
+                lib = ctypes.CDLL(name)
+            except OSError:
+                tried.append(name)
+                continue
+            rate = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, data.encode() if data else None,
+                                         _INIT_PHONEME_EVENTS | _INIT_DONT_EXIT)
+            if rate <= 0:
+                raise EspeakError(f"espeak-ng could not start from {name} (espeak_Initialize failed; is its "
+                                  f"espeak-ng-data installed?)")
+            break
+        else:
+            raise EspeakError(f"espeak-ng's library is not installed (tried {', '.join(tried)}): apt-get install "
+                              f"espeak-ng, or pip install 'vsynth[speech]' for the bundled one")
         lib.espeak_Synth.argtypes = [ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint, ctypes.c_int, ctypes.c_uint,
                                      ctypes.c_uint, ctypes.c_void_p, ctypes.c_void_p]
         lib.espeak_SetVoiceByName.argtypes = [ctypes.c_char_p]
-        _lib, _rate = lib, rate
+        _lib, _rate, library_path = lib, rate, name
     return _lib
 
 

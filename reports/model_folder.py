@@ -284,6 +284,9 @@ def default_model(log=print) -> Path:
 
 
 def default_lipsync_model(log=print) -> Path:
-    """The default model of ``vsynth lipsync`` and ``rhubarb``: today :func:`default_model` (``log`` gets its
-    notes: ``rhubarb`` sends them to standard error, never among its output)."""
-    return default_model(log)
+    """The default model of ``vsynth lipsync`` and ``rhubarb``: the shipped model learnt from GRID s1
+    (:mod:`reports.shipped`) where it is installed, else :func:`default_model` (``log`` gets its notes:
+    ``rhubarb`` sends them to standard error, never among its output)."""
+    from .shipped import shipped_model
+
+    return shipped_model() or default_model(log)

@@ -319,3 +319,26 @@ def test_blendshape_rest_is_the_mouth_in_the_pauses():
     w = ls.blendshapes(ls.geometry(frames, GROUPS, rest))
     assert all(np.median(v[pause]) == 0 for v in w.values())
     assert w["jawOpen"][15] > 0.3
+
+
+def test_the_bundled_espeak_speaks():
+    """The espeakng-loader wheel's libespeak-ng (vsynth[speech], what ``make demo`` installs) speaks with its
+    own data, chosen where the system has no library (here forced by VSYNTH_ESPEAK_LIBRARY, in a fresh
+    process: one process loads one libespeak-ng)."""
+    import os
+    import subprocess
+    import sys
+
+    loader = pytest.importorskip("espeakng_loader", reason="vsynth[speech] is not installed")
+    code = ("from common import espeak; u, a = espeak.utterance('Hello world.', 25.0); "
+            "print(espeak.library_path, len(a), ' '.join(p.label for p in u.phones))")
+    env = dict(os.environ, VSYNTH_ESPEAK_LIBRARY=loader.get_library_path())
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    lib, n, *phones = r.stdout.split()
+    assert lib == loader.get_library_path() and int(n) > 8000
+    assert "hh" in phones and "l" in phones and "w" in phones
+    env["VSYNTH_ESPEAK_LIBRARY"] = "/nowhere/libespeak-ng.so"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr                       # falls back to the bundled one
+    assert r.stdout.split()[0] == loader.get_library_path()

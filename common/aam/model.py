@@ -532,6 +532,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
 
     def _sample(self, frames, lm, smooth: bool = True) -> np.ndarray:
         """Warped luminance ``(n, n_pix)`` of frames, smoothed by ``appearance_sigma`` unless ``smooth`` is off."""
+        self._refuse_shape_only("fit frames")
         pts = lm[:, self.modelled_]
         app = np.stack([self.template_.sample(_gray(frames[i]), pts[i]) for i in range(len(frames))])
         return self.template_.smooth(app, self._appearance_sigma()) if smooth else app
@@ -666,6 +667,27 @@ class AAM(Rendering, Persistent, BaseEstimator):
             rec = _gray(rec)
         return app, rec
 
+    def shape_only(self) -> "AAM":
+        """A copy with only what turns AAM vectors into shapes, which is all lip-sync needs: the shape model,
+        the combined PCA, the template's geometry and the plate's pose, without the appearance models, the
+        appearance decoder or the plate image (no face). :meth:`inverse_transform` and
+        :meth:`shapes_in_image` give exactly what this model gives; rendering and fitting frames refuse it."""
+        import copy
+
+        self._require_fitted()
+        m = copy.copy(self)
+        m.app_ = {n: (np.zeros(0), np.zeros((0, 0)), np.asarray(v[2])) for n, v in self.app_.items()}
+        m.decoder_, m.plate_ = None, None
+        if self.head_pose_ == "regression":
+            m.pose_app_ = np.zeros((self.pose_app_.shape[0], 0))
+        m.shape_only_ = True
+        return m
+
+    def _refuse_shape_only(self, what: str) -> None:
+        if getattr(self, "shape_only_", False):
+            raise AAMError(f"this AAM of {self.corpus_name_!r} is its shape part only (a lip-sync model's): it cannot "
+                           f"{what}; use the full AAM (vsynth aam build, or a model folder from vsynth train)")
+
     # --- persistence (common.persist) ---------------------------------------------------------------------------
     def _get_state(self) -> dict:
         state = {"shape_mean": self.shape_mean_, "shape_components": self.shape_components_,
@@ -685,6 +707,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
             state["pose_model"] = [self.pose_model_.config(), self.pose_model_.arrays()]
             state["pose_shape"], state["pose_app"] = self.pose_shape_, self.pose_app_
         state["photometric"] = self.photometric_
+        state["shape_only"] = bool(getattr(self, "shape_only_", False))
         if self.photometric_ == "cootes":
             state["light_model"] = [self.light_model_.config(), self.light_model_.arrays()]
             state["skin"] = self.skin_
@@ -721,6 +744,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
             self.light_model_ = LightModel.from_saved(*st["light_model"])
             self.skin_ = np.asarray(st["skin"], dtype=bool)
             self.plate_light_ = Light(*(np.asarray(x, dtype=np.float64) for x in st["plate_light"]))
+        self.shape_only_ = bool(st.get("shape_only", False))
         self.n_components_ = len(self.comb_var_)
 
     @classmethod

@@ -54,6 +54,7 @@ class Rendering:
     def _appearance(self, vectors: np.ndarray, pose: Pose | None, light: Light | None = None) -> np.ndarray:
         """What a frame looks like: template pixel values ``(n, n_pix)`` (luminance) or ``(n, n_pix, 3)``
         (RGB), from the appearance decoder (see the module docstring), under ``light`` (None: neutral)."""
+        self._refuse_shape_only("render a face")
         vectors = np.atleast_2d(np.asarray(vectors, dtype=np.float64))
         light = self._check_light(light, len(vectors))
         if getattr(self, "decoder_", None) is None:        # a format-1 model: the PCA reconstruction

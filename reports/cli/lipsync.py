@@ -10,12 +10,11 @@ from common.errors import VsynthError
 
 def cmd_lipsync(args) -> int:
     from reports.lipsync import Options, run
-    from reports.model_folder import default_model_dir
+    from reports.model_folder import default_lipsync_model
 
-    model = args.model or default_model_dir()
+    model = args.model or default_lipsync_model(lambda m: print(m, flush=True))
     if not (Path(model) / "system.json").is_file():
-        raise VsynthError(f"{model}: no trained system there; train one (vsynth train DNN_PH --corpus CORPUS -o DIR) "
-                          f"or run 'vsynth say' once to train the default")
+        raise VsynthError(f"{model}: no trained system there; train one (vsynth train DNN_PH --corpus CORPUS -o DIR)")
     if args.format == "dat" and not 24 <= args.dat_fps <= 100:
         raise VsynthError(f"--dat-fps must be between 24 and 100 (Moho's range), got {args.dat_fps}")
     opts = Options(fmt=args.format, fps=args.fps, dat_fps=args.dat_fps, preston_blair=args.preston_blair)
@@ -47,8 +46,8 @@ def add_parsers(sub) -> None:
     p.add_argument("--format", required=True, choices=list(FORMATS))
     p.add_argument("-o", "--output", required=True, help="output folder (or, for one recording, the file)")
     p.add_argument("--text-dir", help="folder of transcripts STEM.txt (a recording without one is recognised)")
-    p.add_argument("--model", type=Path, help="trained system folder (default: the fast DNN_PH of 'vsynth say'); an AUDIO_DNN maps "
-                                                 "the sound itself")
+    p.add_argument("--model", type=Path, help="trained system folder (default: the shipped AUDIO_DNN learnt from GRID s1, "
+                                                 "which maps the sound itself)")
     p.add_argument("--fps", type=float, help="frame rate of csv/blendshapes/livelinkface/landmarks, interpolated (default the "
                                               "model's; livelinkface: a whole number, 30 if the model's is not)")
     p.add_argument("--dat-fps", type=float, default=24.0, help="frame rate of .dat files (24-100, default 24)")

@@ -1,0 +1,124 @@
+"""The lip-sync model shipped with vsynth: motion learnt from a real speaker, GRID s1, by default.
+
+``reports/models/lipsync-grid-s1`` holds an AUDIO_DNN (:data:`reports.systems.SYSTEMS`: the sound's log-mel
+frames to the AAM vector) trained on GRID speaker s1 (Cooke, Barker, Cunningham and Shao 2006; CC BY 4.0), and
+the shape part of its AAM only (:meth:`common.aam.AAM.shape_only`): no appearance model, no face image, no
+plate. It is what ``vsynth lipsync`` and ``rhubarb`` use when no ``--model`` is given; ``vsynth say`` keeps
+the built-in speaker, whose face it renders. Rebuilt by one command from the GRID folder::
+
+    make lipsync-model GRID=../shared/data/grid_s1
+    # = python -m reports.shipped ../shared/data/grid_s1 [--imported CORPUS] [-o reports/models/lipsync-grid-s1]
+
+which imports the clips (``vsynth corpus import-grid``, into ``--work``, default a folder in the cache;
+``--imported`` names a corpus imported before), trains ``AUDIO_DNN`` at the fast preset with seed 0 (its
+AAM the corpus's, built once), and writes the folder: ``model.npz``, the shape-only ``aam.npz``,
+``system.json`` (their checksums, the corpus and its licence) and ``README.md`` (the credit). The folder
+must stay under :data:`MAX_BYTES`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from common.errors import VsynthError
+
+SHIPPED_DIR = Path(__file__).parent / "models" / "lipsync-grid-s1"
+SYSTEM, PRESET, SEED = "AUDIO_DNN", "fast", 0
+MAX_BYTES = 5_000_000
+CREDIT = ("GRID audio-visual sentence corpus, speaker s1: M. Cooke, J. Barker, S. Cunningham and X. Shao (2006), "
+          "An audio-visual corpus for speech perception and automatic speech recognition, JASA 120(5):2421-2424. "
+          "Licence: Creative Commons Attribution 4.0 International (CC BY 4.0).")
+
+README = """# vsynth's shipped lip-sync model: GRID speaker s1
+
+`{system}` (vsynth's audio-to-motion system, fast preset, seed {seed}), trained on {n_train} clips of GRID
+speaker s1 and the shape part of their active appearance model: lip and jaw points only, no face image,
+no appearance model. `vsynth lipsync` and `rhubarb` use it when no `--model` is given.
+
+Made from: {credit}
+
+The model is derived from that corpus and is shared under the same licence (CC BY 4.0): credit the GRID
+corpus and its authors as above when you use or redistribute it. Rebuild it with
+`make lipsync-model GRID=path/to/grid_s1` (see `reports/shipped.py`).
+"""
+
+
+def shipped_model() -> Path | None:
+    """The shipped lip-sync model's folder, or None where it is not installed."""
+    return SHIPPED_DIR if (SHIPPED_DIR / "system.json").is_file() else None
+
+
+def strip(model_dir, out, log=print) -> Path:
+    """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
+    part of its AAM, ``system.json`` with new checksums and the corpus's credit, and ``README.md``."""
+    from common.files import atomic_write_text, replace_files, staging_dir
+    from common.npzfile import stored_checksum
+
+    from .model_folder import FILES, TrainedSystem
+
+    system = TrainedSystem.load(model_dir)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
+                                                          "credit": CREDIT, "aam": "shape part only"}}
+    with staging_dir(out) as tmp:
+        (tmp / "model.npz").write_bytes((Path(model_dir) / "model.npz").read_bytes())
+        system.aam.shape_only().save(tmp / "aam.npz")
+        info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
+        atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+        replace_files(tmp, out, FILES, last="system.json")
+    atomic_write_text(out / "README.md", README.format(system=info["system"], seed=info.get("seed"),
+                                                       n_train=info.get("train_utterances"), credit=CREDIT))
+    size = sum(p.stat().st_size for p in out.iterdir() if p.is_file())
+    if size > MAX_BYTES:
+        raise VsynthError(f"{out}: {size} bytes, over the {MAX_BYTES} a shipped model may take")
+    log(f"wrote {out} ({size / 1e6:.2f} MB)")
+    return out
+
+
+def build(grid_src, out=SHIPPED_DIR, imported=None, work=None, log=print) -> Path:
+    """Import GRID s1 from ``grid_src`` (unless ``imported`` names a corpus imported before), train the
+    shipped system on it, and write the lip-sync folder ``out`` (:func:`strip`)."""
+    from common.corpus import load_corpus
+    from common.files import cache_dir
+
+    from .model_folder import train
+
+    work = Path(work) if work else cache_dir() / "shipped"
+    corpus_dir = Path(imported) if imported else work / "grid_s1"
+    if imported is None and not (corpus_dir / "corpus.json").is_file():
+        from common.corpus.grid import import_grid
+
+        log(f"importing {grid_src} into {corpus_dir} (about 5 minutes) ...")
+        import_grid(grid_src, corpus_dir)
+    model_dir = work / f"{SYSTEM}-{PRESET}-seed{SEED}"
+    if not (model_dir / "system.json").is_file():
+        train(SYSTEM, load_corpus(corpus_dir), PRESET, model_dir, log=log, seed=SEED)
+    return strip(model_dir, out, log)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m reports.shipped",
+                                description="Rebuild vsynth's shipped lip-sync model from GRID speaker s1.")
+    p.add_argument("grid", help="the GRID s1 folder (../shared/data/grid_s1)")
+    p.add_argument("-o", "--out", type=Path, default=SHIPPED_DIR)
+    p.add_argument("--imported", type=Path, help="a corpus imported from it before (vsynth corpus import-grid)")
+    p.add_argument("--work", type=Path, help="where the import and the trained model go (default: the cache)")
+    p.add_argument("--from-model", type=Path, help="strip this trained AUDIO_DNN folder instead of training one")
+    args = p.parse_args(argv)
+    try:
+        if args.from_model:
+            strip(args.from_model, args.out)
+        else:
+            build(args.grid, args.out, args.imported, args.work)
+    except VsynthError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""The shipped lip-sync model (learnt from GRID s1): what it holds, what it must not hold, and the
+shape-only AAM it is made with."""
+
+import json
+
+import numpy as np
+import pytest
+
+from common.errors import AAMError
+from reports.shipped import CREDIT, MAX_BYTES, SHIPPED_DIR, shipped_model
+
+
+def test_shape_only_aam_gives_the_same_shapes_and_no_face(small_aam, small_corpus, tmp_path):
+    from common.aam import AAM
+
+    part = small_aam.shape_only()
+    part.save(tmp_path / "s.npz")
+    back = AAM.load(tmp_path / "s.npz")
+    v = np.random.default_rng(0).normal(size=(6, small_aam.n_components_))
+    for m in (part, back):
+        assert np.array_equal(m.inverse_transform([v])[0], small_aam.inverse_transform([v])[0])
+        assert np.allclose(m.shapes_in_image(v), small_aam.shapes_in_image(v))
+        assert m.plate_ is None and m.decoder_ is None
+        assert all(mean.size == 0 and comp.size == 0 for mean, comp, _ in m.app_.values())
+        with pytest.raises(AAMError, match="shape part only.*cannot render"):
+            m.render(v)
+    uid = small_corpus.split("test")[0]
+    with pytest.raises(AAMError, match="cannot fit frames"):
+        back.project(small_corpus.frames(uid), small_corpus.landmarks(uid))
+    assert (tmp_path / "s.npz").stat().st_size < (small_aam.save(tmp_path / "full.npz") or
+                                                  (tmp_path / "full.npz").stat().st_size) / 4
+
+
+def test_the_shipped_model_is_small_credited_and_has_no_face():
+    from common.aam import AAM
+    from reports.model_folder import TrainedSystem, default_lipsync_model
+
+    assert shipped_model() == SHIPPED_DIR, f"{SHIPPED_DIR}: the shipped model is missing (make lipsync-model)"
+    assert default_lipsync_model() == SHIPPED_DIR
+    size = sum(p.stat().st_size for p in SHIPPED_DIR.iterdir())
+    assert size < MAX_BYTES
+    info = json.loads((SHIPPED_DIR / "system.json").read_text())
+    assert info["system"] == "AUDIO_DNN" and info["corpus"] == "grid_s1" and info["shipped"]["licence"] == "CC BY 4.0"
+    readme = (SHIPPED_DIR / "README.md").read_text()
+    assert "Cooke" in readme and "CC BY 4.0" in readme and CREDIT in readme
+    aam = AAM.load(SHIPPED_DIR / "aam.npz")
+    assert aam.shape_only_ and aam.plate_ is None and aam.decoder_ is None
+    assert all(mean.size == 0 and comp.size == 0 for mean, comp, _ in aam.app_.values())
+    system = TrainedSystem.load(SHIPPED_DIR)           # checksums hold
+    assert system.needs_audio
