@@ -56,6 +56,7 @@ def strip(model_dir, out, log=print) -> Path:
     part of its AAM, ``system.json`` with new checksums and the corpus's credit, and ``README.md``."""
     from common.files import atomic_write_text, replace_files, staging_dir
     from common.npzfile import stored_checksum
+    from common.persist import save
 
     from .model_folder import FILES, TrainedSystem
 
@@ -65,7 +66,9 @@ def strip(model_dir, out, log=print) -> Path:
     info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
                                                           "credit": CREDIT, "aam": "shape part only"}}
     with staging_dir(out) as tmp:
-        (tmp / "model.npz").write_bytes((Path(model_dir) / "model.npz").read_bytes())
+        model = system.model            # where it checkpointed while training is no one else's business
+        model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
+        save(model, tmp / "model.npz")
         system.aam.shape_only().save(tmp / "aam.npz")
         info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
         atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
