@@ -152,7 +152,7 @@ def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int =
         inside = c.band[0] <= lo and hi <= c.band[1]
         outside = hi < c.band[0] or lo > c.band[1]
         return {"p": None, "direction": 1 if inside else -1 if outside else 0, "effect": float(share),
-                "ci": (lo, hi), "text": f"first 5 coefficients hold {float(share):.1%} of the AAM variance "
+                "ci": (lo, hi), "text": f"first 5 coefficients hold {float(share):.1%} of the AAM's variance on its training tracks "
                                         f"(about 80%: {c.band[0]:.0%}-{c.band[1]:.0%})"}
     if c.kind == "longer":
         dv, ph = (np.asarray(corpus_facts[k], dtype=np.float64) for k in ("dv_ms", "phone_ms"))

@@ -446,32 +446,35 @@ def aggregate(per_seed: dict) -> dict:
 
 
 def corpus_facts(corpus, aam, dims: int = 5) -> dict:
-    """What Sections 4.1.2 and 6 state of the paper's corpus, measured on this one's test split: the share of
-    the AAM variance the first ``dims`` coefficients hold in the test tracks (with a bootstrap interval over
-    utterances), and each test utterance's mean dynamic-viseme segment and mean phone duration (ms)."""
+    """What Sections 4.1.2 and 6 state of the paper's corpus, measured on this one: the share of the AAM's
+    variance that its first ``dims`` coefficients hold, over the training tracks the AAM was built from (the
+    total variance about their mean, which is what the PCA explains; a bootstrap interval over utterances),
+    and each test utterance's mean dynamic-viseme segment and mean phone duration (ms)."""
     from common.corpus.cache import corpus_tracks
     from common.visemes import DynamicVisemes
 
-    ids = corpus.split("test")
-    tracks = corpus_tracks(corpus, aam, ids, log=lambda *a: None)
-    seg = DynamicVisemes()
-    var_first, var_all, dv_ms, phone_ms = [], [], [], []
-    for u in ids:
-        t = np.asarray(tracks[u], dtype=np.float64)
-        var_first.append(((t[:, :dims] - t[:, :dims].mean(0)) ** 2).sum())
-        var_all.append(((t - t.mean(0)) ** 2).sum())
-        utt = corpus.utterance(u)
-        dv_ms.append(float(np.mean(np.diff(seg.segment(t)))) / utt.fps * 1000)
-        phone_ms.append(float(np.mean([p.n_frames for p in utt.phones if p.label not in ("sil", "sp")]))
-                        / utt.fps * 1000)
-    var_first, var_all = np.array(var_first), np.array(var_all)
+    train = corpus.split("train")
+    ttracks = corpus_tracks(corpus, aam, train, log=lambda *a: None)
+    centre = np.concatenate([ttracks[u] for u in train]).astype(np.float64).mean(0)
+    var_first = np.array([((np.asarray(ttracks[u], np.float64)[:, :dims] - centre[:dims]) ** 2).sum() for u in train])
+    var_all = np.array([((np.asarray(ttracks[u], np.float64) - centre) ** 2).sum() for u in train])
     share = float(var_first.sum() / var_all.sum())
     rng = np.random.default_rng(0)
     boots = []
     for _ in range(2000):
-        i = rng.integers(0, len(ids), len(ids))
+        i = rng.integers(0, len(train), len(train))
         boots.append(var_first[i].sum() / var_all[i].sum())
     lo, hi = np.quantile(boots, [0.025, 0.975])
+    ids = corpus.split("test")
+    tracks = corpus_tracks(corpus, aam, ids, log=lambda *a: None)
+    seg = DynamicVisemes()
+    dv_ms, phone_ms = [], []
+    for u in ids:
+        t = np.asarray(tracks[u], dtype=np.float64)
+        utt = corpus.utterance(u)
+        dv_ms.append(float(np.mean(np.diff(seg.segment(t)))) / utt.fps * 1000)
+        phone_ms.append(float(np.mean([p.n_frames for p in utt.phones if p.label not in ("sil", "sp")]))
+                        / utt.fps * 1000)
     return {"first5_share": share, "first5_ci": [float(lo), float(hi)], "dv_ms": dv_ms, "phone_ms": phone_ms,
             "aam_dims": int(aam.n_components_), "aam_first5_train": aam.explained_.get("combined_first5")}
 
@@ -595,7 +598,8 @@ def readme(summary: dict, results: dict, tables, written, checked, paper) -> str
              "models."]
     if facts:
         lines += ["", f"The corpus ({summary['corpus']}, test split): the AAM has {facts['aam_dims']} dimensions; the "
-                  f"first 5 hold {facts['first5_share']:.1%} of the test tracks' variance (paper: 80%); mean dynamic "
+                  f"first 5 hold {facts['first5_share']:.1%} of its variance on the training tracks (paper: 80%); mean "
+                  f"dynamic "
                   f"viseme segment {np.mean(facts['dv_ms']):.0f} ms, mean phone {np.mean(facts['phone_ms']):.0f} ms "
                   f"(paper: 183 / 84)."]
     lines += ["", "## The paper's findings, tested here", "", findings_table(checked)]
