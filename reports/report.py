@@ -47,6 +47,8 @@ from .systems import EXTRA, SWEEP_X, SWEEPS, SYSTEMS, TABLES, describe, spec
 
 FORMAT = 4
 FIGURES = ("3", "4", "5", "7", "8")
+TABLES_RUN = ("table7", "table3", "table4", "table5")
+"""The tables a report makes by default, in order."""
 EVAL_VERSION = 3
 """Version of the cached test results: 2 since the deep mappers predict in fp32 on the CPU (bf16 before); 3
 since NRMSE is normalised by each coefficient's range over the test set (Eq. 10's set under test)."""
@@ -302,7 +304,7 @@ class Report:
                     Parallel()(delayed(_job)(*args, name, seed, threads) for name, seed in batch)
 
     # --- the run --------------------------------------------------------------------------------------------
-    def run(self, tables=("table7", "table3", "table4", "table5"), figures=FIGURES) -> Path:
+    def run(self, tables=TABLES_RUN, figures=FIGURES) -> Path:
         from common.corpus.cache import corpus_aam, corpus_data
 
         from . import findings as fnd
@@ -583,11 +585,17 @@ def findings_table(checked, alpha: float | None = None) -> str:
 def readme(summary: dict, results: dict, tables, written, checked, paper) -> str:
     seeds = summary["seeds"]
     seed_arg = "" if seeds == [0] else f" --seeds {','.join(str(s) for s in seeds)}"
+    if list(summary.get("tables", TABLES_RUN)) != list(TABLES_RUN):
+        seed_arg += " --tables " + ",".join(t.removeprefix("table") for t in summary["tables"])
+    figs = list(summary.get("figures", FIGURES))
+    if figs != list(FIGURES):
+        seed_arg += " --figures " + ",".join(figs) if figs else " --no-figures"
     facts = summary.get("corpus_facts") or {}
     lines = [f"# vsynth report: {summary['corpus']} corpus, {summary['preset']} preset", "",
              f"Regenerate with `vsynth report --corpus {summary['corpus_path']} --preset {summary['preset']}"
              f"{seed_arg}` (models and results are cached). This run took {summary['seconds'] / 60:.1f} min on this "
-             f"machine ({summary['jobs']} jobs at a time); training its {summary['n_models']} distinct models took "
+             f"machine ({summary['jobs']} job{'' if summary['jobs'] == 1 else 's'} at a time); training its "
+             f"{summary['n_models']} distinct models took "
              f"{summary['model_train_seconds'] / 60:.1f} min in all (the sum of their training times, whenever they "
              f"were trained).",
              f"Test split: {summary['test_utterances']} utterances; seeds {', '.join(str(s) for s in seeds)}. Metrics on "
