@@ -15,7 +15,8 @@ more (its alignment's silences) that the cues make X, as ``vsynth lipsync`` writ
 the median of each weight over those pause frames, and jawOpen's 95th percentile beside the tracked face's
 (the same formula and rest rule on the clip's real AAM track, the face as tracked with head pose and light
 taken out). Systems on audio
-features (AUDIO_DNN) get the clip's sound as well; their timing only places the pauses. Time: seconds of work per second of speech on one thread, split
+features (AUDIO_DNN) get the clip's sound as well; their timing only places the pauses (without a transcript
+from the sound's energy: :func:`reports.lipsync.time_sound`). Time: seconds of work per second of speech on one thread, split
 into reading the audio, timing it, and features + prediction; "x real time" is speech over work.
 Without arguments (``make bench``) it says what it needs and returns.
 """
@@ -39,7 +40,7 @@ def main(model_dir=None, corpus_dir=None, n=None):
     from common.corpus import load_corpus
     from common.corpus.stats import lip_aperture
     from common.corpus.cache import corpus_tracks
-    from reports.lipsync import modelled_groups, rest_shape, time_speech
+    from reports.lipsync import modelled_groups, rest_shape, time_sound
     from reports.model_folder import TrainedSystem
 
     system = TrainedSystem.load(model_dir)
@@ -72,9 +73,7 @@ def main(model_dir=None, corpus_dir=None, n=None):
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    utt, _ = time_speech(samples, system.fps, text, uid)
-                if system.needs_audio:
-                    utt = utt.with_audio(samples)
+                    utt, _ = time_sound(samples, system, text, uid)
             except Exception as exc:  # noqa: BLE001 - a clip the timing refuses is counted, not fatal
                 r["failed"].append(f"{uid}: {exc}")
                 continue
@@ -103,7 +102,7 @@ def main(model_dir=None, corpus_dir=None, n=None):
     print(f"lip-sync on {len(ids)} GRID test clips ({speech:.0f} s of speech), {system.info['system']} "
           f"({system.info['preset']} preset), one thread; reading audio {t_read / speech:.3f} s per s of speech")
     for how, label in (("transcript", "with the transcript (forced alignment)"),
-                       ("none", "without a transcript (phone recognition)")):
+                       ("none", "without a transcript (phone recognition, or the sound's energy for a system on sound)")):
         r = res[how]
         work = t_read + r["time"] + r["predict"]
         print(f"  {label}: aperture r mean {np.mean(r['r']):.3f}, median {np.median(r['r']):.3f} "

@@ -101,6 +101,55 @@ def read_speech(path, where=None):
     return samples, notes
 
 
+PAUSE_SHARE = 0.5
+"""A 10 ms frame is silence below this share of the way from the recording's quiet frames (5th percentile of
+its energy in dB, the noise floor) to its loud ones (95th), or with an RMS under 10 (of 32767). On GRID s1
+the floor is about 42-46 dB and speech about 70: the threshold sits near 60, above 90% of the pause frames."""
+
+
+def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
+    """An utterance that only places the pauses of a recording, from its energy: runs of 10 ms frames
+    :data:`PAUSE_SHARE` quiet, lasting at least :data:`common.lipsync.REST_PAUSE` are ``sil``, the
+    rest one speech span each (labelled ``ah``, no phones: for the systems on the sound itself, whose
+    features are the recording, not the labels)."""
+    from common.lipsync import REST_PAUSE
+    from common.recognise import utterance_from_phones
+
+    x = np.asarray(samples, dtype=np.float64)
+    hop = 160
+    n = max(1, len(x) // hop)
+    energy = 10 * np.log10(np.add.reduceat(x[: n * hop] ** 2, np.arange(0, n * hop, hop)) / hop + 1.0)
+    energy = np.convolve(energy, np.ones(3) / 3, mode="same")          # 30 ms: no flicker at a threshold
+    low, high = np.percentile(energy, [5, 95])
+    quiet = energy < max(low + PAUSE_SHARE * (high - low), 20.0)        # 20 dB: an RMS of 10 of 32767
+    segs, k = [], 0
+    while k < n:
+        j = k
+        while j < n and quiet[j] == quiet[k]:
+            j += 1
+        label = "sil" if quiet[k] and (j - k) * hop / 16000 >= REST_PAUSE else "ah"
+        if segs and segs[-1][0] == label:
+            segs[-1] = (label, segs[-1][1], j * hop / 16000)
+        else:
+            segs.append((label, k * hop / 16000, j * hop / 16000))
+        k = j
+    segs[-1] = (segs[-1][0], segs[-1][1], len(x) / 16000)
+    if all(lab == "sil" for lab, _, _ in segs):
+        raise VsynthError(f"{where}: no speech found in the recording")
+    return utterance_from_phones(segs, fps, id=id)
+
+
+def time_sound(samples, system, text: str | None, where: str):
+    """``(utterance, how it was timed)`` for ``system``: a system on the sound itself (AUDIO_DNN) needs the
+    phones only for the pauses, so without a transcript they come from the energy (no recognition); with one,
+    and for the systems on phones, :func:`time_speech`."""
+    if system.needs_audio and not text:
+        utt = pauses_from_energy(samples, system.fps, where, id=Path(where).stem)
+        return utt.with_audio(samples), "the sound itself (pauses from its energy)"
+    utt, how = time_speech(samples, system.fps, text, where)
+    return (utt.with_audio(samples) if system.needs_audio else utt), how
+
+
 def time_speech(samples, fps: float, text: str | None, where: str):
     """``(utterance, how it was timed)`` of a recording: forced alignment to ``text`` if given, else phone
     recognition."""
@@ -254,9 +303,7 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     if isinstance(text, Path):
         text = _transcript(text)
     samples, notes = read_speech(path, where)
-    utt, how = time_speech(samples, system.fps, text, where)
-    if system.needs_audio:
-        utt = utt.with_audio(samples)
+    utt, how = time_sound(samples, system, text, where)
     track = system.predict([utt])[0]
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))

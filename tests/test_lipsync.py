@@ -342,3 +342,23 @@ def test_the_bundled_espeak_speaks():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 0, r.stderr                       # falls back to the bundled one
     assert r.stdout.split()[0] == loader.get_library_path()
+
+
+def test_pauses_from_the_sound_energy():
+    """For a system on the sound itself: 0.5 s of silence, 1 s of noise, 0.3 s of silence, 0.5 s of noise,
+    0.05 s of silence, 0.4 s of noise, 0.5 s of silence -> pauses where the silences of 0.1 s or more are."""
+    from common.errors import VsynthError
+    from reports.lipsync import pause_frames, pauses_from_energy
+
+    rng = np.random.default_rng(0)
+    parts = [(0.5, 0), (1.0, 3000), (0.3, 0), (0.5, 3000), (0.05, 0), (0.4, 3000), (0.5, 0)]
+    x = np.concatenate([rng.normal(0, a, int(d * 16000)) if a else rng.normal(0, 3, int(d * 16000))
+                        for d, a in parts]).astype(np.int16)
+    utt = pauses_from_energy(x, 25.0, "x.wav")
+    labels = [(p.label, p.start, p.end) for p in utt.phones]
+    assert [lab for lab, _, _ in labels] == ["sil", "ah", "sil", "ah", "sil"]      # the 50 ms gap is no pause
+    bounds = [labels[1][1], labels[2][1], labels[2][2], labels[-1][1]]       # 0.5, 1.5, 1.8, 2.75 s at 25 fps
+    assert all(abs(b - t) <= 1 for b, t in zip(bounds, (12.5, 37.5, 45, 68.75))), labels
+    assert pause_frames(utt)[:12].all() and not pause_frames(utt)[14:37].any()
+    with pytest.raises(VsynthError, match="x.wav: no speech"):
+        pauses_from_energy(np.zeros(16000, np.int16), 25.0, "x.wav")

@@ -141,8 +141,8 @@ def test_godot_plugin_command_line(setup):
 
 
 def test_dialog_is_a_hint(setup):
-    """One word off still aligns and gives cues; a wholly unrelated dialog is reported and the phones are
-    recognised instead (exit 0, as Rhubarb treats dialog as a hint)."""
+    """One word off still aligns and gives cues; a wholly unrelated dialog is reported and the recording is
+    timed without it (exit 0, as Rhubarb treats dialog as a hint)."""
     d = setup["dir"]
     (d / "near.txt").write_text(SPOKEN.replace("shore", "side"))
     r = run(setup, "-f", "json", "--dialogFile", d / "near.txt", setup["wav"])
@@ -151,7 +151,7 @@ def test_dialog_is_a_hint(setup):
     (d / "other.txt").write_text("Please call Stella at noon on the first of March, she said.")
     r = run(setup, "-f", "json", "--dialogFile", d / "other.txt", setup["wav"])
     assert r.returncode == 0, r.stderr
-    assert "does not fit the recording" in r.stderr and "recognised instead" in r.stderr
+    assert "does not fit the recording" in r.stderr          # and the sound alone (or recognition) times it
     _check_cues(json.loads(r.stdout), setup)
 
 

@@ -172,7 +172,7 @@ def _log(path, level: str, message: str) -> None:
 
 def lip_sync(args, events: Events) -> str:
     """The output text for the parsed arguments (raises VsynthError with Rhubarb-style reasons)."""
-    from reports.lipsync import Options, absolute, mouth_cues, read_speech, sound_duration, time_speech
+    from reports.lipsync import Options, absolute, mouth_cues, read_speech, sound_duration, time_sound
     from reports.model_folder import TrainedSystem, default_lipsync_model
 
     shapes = _shapes(args.extendedShapes)
@@ -196,14 +196,12 @@ def lip_sync(args, events: Events) -> str:
     utt, how = None, None
     if text and text.strip():
         try:
-            utt, how = time_speech(samples, system.fps, text, where)
+            utt, how = time_sound(samples, system, text, where)
         except VsynthError as exc:
-            events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); its phones "
-                        f"are recognised instead")
+            instead = "the sound alone times it" if system.needs_audio else "its phones are recognised instead"
+            events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
     if utt is None:
-        utt, how = time_speech(samples, system.fps, None, where)
-    if system.needs_audio:
-        utt = utt.with_audio(samples)
+        utt, how = time_sound(samples, system, None, where)
     events.info(f"{where}: timing from {how}")
     events.progress(0.6)
     track = system.predict([utt])[0]
