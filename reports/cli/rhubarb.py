@@ -217,6 +217,38 @@ def lip_sync(args, events: Events) -> str:
 
 
 def main(argv=None, prog: str = "rhubarb") -> int:
+    """Rhubarb's command line; exit status 0 or 1 as Rhubarb's (a closed standard output ends quietly with 0,
+    an interrupt or SIGTERM is a failure, 1)."""
+    import signal
+    import warnings
+
+    from . import Terminated, _quiet_stdout, _terminate
+
+    try:
+        previous_term = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:                  # not the main thread: leave signals alone
+        previous_term = None
+    started = []                        # the run's Events, once it has them
+    old_show = warnings.showwarning
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            return _main(argv, prog, started.append)
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 0
+    except KeyboardInterrupt as exc:
+        (started[-1] if started else Events(False, False)).failure("terminated" if isinstance(exc, Terminated) else "interrupted")
+        return 1
+    finally:
+        warnings.showwarning = old_show
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
+
+
+def _main(argv, prog: str, keep_events) -> int:
+    import warnings
+
     from common.files import atomic_write_text
 
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -240,6 +272,9 @@ def main(argv=None, prog: str = "rhubarb") -> int:
         print("\n" + parser.format_help() + "\n" + (__doc__ or ""))
         return 0
     events = Events(args.machineReadable, args.quiet)
+    keep_events(events)
+    # a library's warning is one of our notes (a JSON event with --machineReadable), never a stray line
+    warnings.showwarning = lambda message, category, *a, **k: events.note(f"{category.__name__}: {message}")
     if args.input is None:
         events.failure("Invalid command line: no input file.")
         _log(args.logFile, "Fatal", "Application terminating with error: Invalid command line.")
@@ -252,6 +287,8 @@ def main(argv=None, prog: str = "rhubarb") -> int:
             sys.stdout.write(out)
             sys.stdout.flush()
     except (VsynthError, OSError) as exc:
+        if isinstance(exc, BrokenPipeError):
+            raise
         reason = str(exc) if isinstance(exc, VsynthError) else f"{exc.filename or args.input}: {exc.strerror or exc}"
         events.failure(reason)
         _log(args.logFile, "Fatal", f"Application terminating with error: {reason}")
