@@ -41,9 +41,23 @@ def is_model_folder(path) -> bool:
     return isinstance(info, dict) and info.get("format") == FORMAT
 
 
+def _interrupted_training(path) -> bool:
+    """Whether ``path`` holds only what a killed training of vsynth's leaves: a ``checkpoints`` folder of its
+    checkpoint files (``checkpoint-KEY.pt``, perhaps a half-written temporary one), to resume from."""
+    entries = list(Path(path).iterdir())
+    if [e.name for e in entries] != ["checkpoints"] or not entries[0].is_dir():
+        return False
+    import re
+
+    # checkpoint-KEY.pt, or the temporary file it is written through (common.files.atomic_path)
+    ours = re.compile(r"(checkpoint-[0-9a-f]+\.pt|\.checkpoint-[0-9a-f]+\.pt\..+\.tmp\.pt)")
+    return all(f.is_file() and ours.fullmatch(f.name) for f in entries[0].iterdir())
+
+
 def claim(out) -> Path:
-    """Refuse ``out`` before any training unless it can take a model folder (see the module docstring)."""
-    return claim_output_dir(out, is_model_folder, "a model folder")
+    """Refuse ``out`` before any training unless it can take a model folder (see the module docstring): new,
+    empty, a model folder of vsynth's, or the checkpoints of an interrupted training of vsynth's."""
+    return claim_output_dir(out, lambda p: is_model_folder(p) or _interrupted_training(p), "a model folder")
 
 
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, device: str | None = None,

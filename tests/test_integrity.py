@@ -201,3 +201,18 @@ def test_files_keep_the_umask(tmp_path):
     finally:
         os.umask(old)
     assert oct(os.stat(tmp_path / "shared.txt").st_mode & 0o777) == "0o644"
+
+
+def test_a_training_killed_before_its_model_was_written_can_be_run_again(small_corpus, tmp_path):
+    """The folder of a killed training holds only its checkpoints: it is vsynth's, so training there again is
+    allowed (and resumes only when asked); a checkpoints folder holding anything else is not."""
+    from reports.model_folder import claim
+
+    out = tmp_path / "m"
+    (out / "checkpoints").mkdir(parents=True)
+    (out / "checkpoints" / "checkpoint-578ff74a5dfc5b5b4256e1ba.pt").write_bytes(b"x")
+    (out / "checkpoints" / ".checkpoint-578ff74a5dfc5b5b4256e1ba.pt.k2j3h4.tmp.pt").write_bytes(b"x")
+    assert claim(out) == out
+    (out / "checkpoints" / "notes.txt").write_text("mine")
+    with pytest.raises(VsynthError, match="files vsynth did not write"):
+        claim(out)
