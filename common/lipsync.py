@@ -437,8 +437,8 @@ def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndar
     two nearest frames (frame k at time k / fps)."""
     values = np.asarray(values, dtype=np.float64)
     n = len(values)
-    m = max(1, int(np.floor((n - 1) * to_fps / fps + 1e-9)) + 1)
-    t = np.arange(m) * fps / to_fps
+    m = max(1, int(round(n * to_fps / fps)))            # the same duration at the new rate
+    t = np.minimum(np.arange(m) * fps / to_fps, n - 1)
     lo = np.minimum(np.floor(t).astype(int), n - 1)
     hi = np.minimum(lo + 1, n - 1)
     w = (t - lo).reshape(-1, *([1] * (values.ndim - 1)))

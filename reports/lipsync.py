@@ -35,6 +35,8 @@ from common.errors import VsynthError
 FORMATS = {"tsv": ".tsv", "json": ".json", "xml": ".xml", "dat": ".dat", "csv": ".csv", "blendshapes": ".json",
            "livelinkface": ".csv", "landmarks": ".json"}
 CLIP_LEVEL = 32000
+SILENT_PEAK = 300
+"""A recording whose peak stays under this (of 32767) holds no speech."""
 MANIFEST = ".vsynth-lipsync.json"
 
 
@@ -75,9 +77,10 @@ def sound_duration(n_samples: int, rate: int = 16000) -> float:
     return int(100 * n_samples // rate) / 100
 
 
-def read_speech(path, where=None):
+def read_speech(path, where=None, quiet_ok: bool = False):
     """``(16 kHz mono int16 samples, notes)``: a recording, resampled if it is not 16 kHz mono (a note says
-    so), refused if it holds no sound; a note warns of clipping."""
+    so), refused if it holds no sound (unless ``quiet_ok``: the caller rests the mouth throughout, as
+    Rhubarb does); a note warns of clipping."""
     from common.video import MediaError, audio_info, read_audio
 
     where = where or str(path)
@@ -89,11 +92,11 @@ def read_speech(path, where=None):
     notes = []
     if (info["rate"], info["channels"]) != (16000, 1):
         notes.append(f"resampled from {info['rate']} Hz, {info['channels']} channel(s) to 16 kHz mono")
-    if len(samples) < 1600:
+    if len(samples) < 1600 and not quiet_ok:
         raise VsynthError(f"{where}: {len(samples) / 16000:.2f} s of audio is too short")
     level = np.abs(samples.astype(np.int32))
-    peak = int(level.max())
-    if peak < 300:
+    peak = int(level.max()) if len(level) else 0
+    if peak < SILENT_PEAK and not quiet_ok:
         raise VsynthError(f"{where}: the recording is silent (peak level {peak} of 32767)")
     clipped = float(np.mean(level >= CLIP_LEVEL))
     if clipped > 0.001:
@@ -101,6 +104,9 @@ def read_speech(path, where=None):
     return samples, notes
 
 
+PAUSE_RANGE_DB, PAUSE_BELOW_DB = 20.0, 15.0
+"""A recording whose quiet and loud frames are less than ``PAUSE_RANGE_DB`` apart has no pauses (speech all
+through, e.g. a line trimmed to its words); a silent frame is always at least ``PAUSE_BELOW_DB`` below the loud."""
 PAUSE_SHARE = 0.5
 """A 10 ms frame is silence below this share of the way from the recording's quiet frames (5th percentile of
 its energy in dB, the noise floor) to its loud ones (95th), or with an RMS under 10 (of 32767). On GRID s1
@@ -121,7 +127,10 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     energy = 10 * np.log10(np.add.reduceat(x[: n * hop] ** 2, np.arange(0, n * hop, hop)) / hop + 1.0)
     energy = np.convolve(energy, np.ones(3) / 3, mode="same")          # 30 ms: no flicker at a threshold
     low, high = np.percentile(energy, [5, 95])
-    quiet = energy < max(low + PAUSE_SHARE * (high - low), 20.0)        # 20 dB: an RMS of 10 of 32767
+    if high - low < PAUSE_RANGE_DB and high > 20.0:
+        quiet = np.zeros(n, bool)        # no floor well below the speech (a line trimmed to its speech): no pauses
+    else:                                 # 20 dB: an RMS of 10 of 32767
+        quiet = energy < max(min(low + PAUSE_SHARE * (high - low), high - PAUSE_BELOW_DB), 20.0)
     segs, k = [], 0
     while k < n:
         j = k
@@ -202,8 +211,9 @@ def rest_pose(system) -> np.ndarray:
     from common.recognise import utterance_from_phones
 
     utt = utterance_from_phones([("sil", 0.0, 1.0)], system.fps, id="rest")
-    if system.needs_audio:
-        utt = utt.with_audio(np.zeros(16000, np.int16))
+    if system.needs_audio:              # a quiet room (RMS 100 of 32767), not digital zeros, which no corpus has
+        noise = np.random.default_rng(0).normal(0.0, 100.0, 16000)
+        utt = utt.with_audio(np.round(noise).astype(np.int16))
     track = system.predict([utt])[0]
     rest = system.aam.inverse_transform([track[len(track) // 2][None]])[0][0].reshape(-1, 2)
     system._rest_pose = rest
@@ -211,14 +221,14 @@ def rest_pose(system) -> np.ndarray:
 
 
 def pause_frames(utt, min_pause: float | None = None) -> np.ndarray:
-    """Frames inside the utterance's pauses (``sil`` phones) of at least ``min_pause`` seconds
+    """Frames inside the utterance's pauses (``sil`` and ``sp`` phones) of at least ``min_pause`` seconds
     (default :data:`common.lipsync.REST_PAUSE`)."""
     from common.lipsync import REST_PAUSE
 
     need = (REST_PAUSE if min_pause is None else min_pause) * utt.fps - 1e-9
     out = np.zeros(utt.n_frames, bool)
     for p in utt.phones:
-        if p.label == "sil" and p.n_frames >= need:
+        if p.label in ("sil", "sp") and p.n_frames >= need:
             out[p.start:p.end] = True
     return out
 

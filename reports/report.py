@@ -460,12 +460,13 @@ def corpus_facts(corpus, aam, dims: int = 5) -> dict:
     centre = np.concatenate([ttracks[u] for u in train]).astype(np.float64).mean(0)
     var_first = np.array([((np.asarray(ttracks[u], np.float64)[:, :dims] - centre[:dims]) ** 2).sum() for u in train])
     var_all = np.array([((np.asarray(ttracks[u], np.float64) - centre) ** 2).sum() for u in train])
-    share = float(var_first.sum() / var_all.sum())
+    kept = float(aam.explained_.get("combined", 1.0))     # the tracks hold the kept components only
+    share = float(var_first.sum() / var_all.sum()) * kept
     rng = np.random.default_rng(0)
     boots = []
     for _ in range(2000):
         i = rng.integers(0, len(train), len(train))
-        boots.append(var_first[i].sum() / var_all[i].sum())
+        boots.append(var_first[i].sum() / var_all[i].sum() * kept)
     lo, hi = np.quantile(boots, [0.025, 0.975])
     ids = corpus.split("test")
     tracks = corpus_tracks(corpus, aam, ids, log=lambda *a: None)
@@ -584,9 +585,14 @@ def findings_table(checked, alpha: float | None = None) -> str:
 
 def readme(summary: dict, results: dict, tables, written, checked, paper) -> str:
     seeds = summary["seeds"]
-    seed_arg = "" if seeds == [0] else f" --seeds {','.join(str(s) for s in seeds)}"
+    if seeds == [0]:
+        seed_arg = ""
+    elif seeds == list(range(len(seeds))):
+        seed_arg = f" --seeds {len(seeds)}"
+    else:                               # a list, never read as a count
+        seed_arg = f" --seeds {','.join(str(s) for s in seeds)}" + ("," if len(seeds) == 1 else "")
     if list(summary.get("tables", TABLES_RUN)) != list(TABLES_RUN):
-        seed_arg += " --tables " + ",".join(t.removeprefix("table") for t in summary["tables"])
+        seed_arg += " --tables " + (",".join(t.removeprefix("table") for t in summary["tables"]) or '""')
     figs = list(summary.get("figures", FIGURES))
     if figs != list(FIGURES):
         seed_arg += " --figures " + ",".join(figs) if figs else " --no-figures"
@@ -605,10 +611,9 @@ def readme(summary: dict, results: dict, tables, written, checked, paper) -> str
              "corpora). The paper's numbers are of its own corpus (KB-2k, 8 h, one speaker) and its paper-scale "
              "models."]
     if facts:
-        lines += ["", f"The corpus ({summary['corpus']}, test split): the AAM has {facts['aam_dims']} dimensions; the "
-                  f"first 5 hold {facts['first5_share']:.1%} of its variance on the training tracks (paper: 80%); mean "
-                  f"dynamic "
-                  f"viseme segment {np.mean(facts['dv_ms']):.0f} ms, mean phone {np.mean(facts['phone_ms']):.0f} ms "
+        lines += ["", f"The corpus ({summary['corpus']}): the AAM has {facts['aam_dims']} dimensions; the "
+                  f"first 5 hold {facts['first5_share']:.1%} of its variance on the training tracks (paper: 80%); on the "
+                  f"test split, mean dynamic viseme segment {np.mean(facts['dv_ms']):.0f} ms, mean phone {np.mean(facts['phone_ms']):.0f} ms "
                   f"(paper: 183 / 84)."]
     lines += ["", "## The paper's findings, tested here", "", findings_table(checked)]
     for t in tables:

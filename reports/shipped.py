@@ -72,13 +72,14 @@ def strip(model_dir, out, log=print) -> Path:
         system.aam.shape_only().save(tmp / "aam.npz")
         info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
         atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+        size = sum(p.stat().st_size for p in tmp.iterdir()) + 2000          # the README
+        if size > MAX_BYTES:
+            raise VsynthError(f"{model_dir}: its lip-sync folder would take {size} bytes, over the {MAX_BYTES} a "
+                              f"shipped model may; nothing written")
         replace_files(tmp, out, FILES, last="system.json")
     atomic_write_text(out / "README.md", README.format(system=info["system"], seed=info.get("seed"),
                                                        n_train=info.get("train_utterances"), credit=CREDIT))
-    size = sum(p.stat().st_size for p in out.iterdir() if p.is_file())
-    if size > MAX_BYTES:
-        raise VsynthError(f"{out}: {size} bytes, over the {MAX_BYTES} a shipped model may take")
-    log(f"wrote {out} ({size / 1e6:.2f} MB)")
+    log(f"wrote {out} ({sum(p.stat().st_size for p in out.iterdir() if p.is_file()) / 1e6:.2f} MB)")
     return out
 
 
@@ -98,20 +99,22 @@ def build(grid_src, out=SHIPPED_DIR, imported=None, work=None, log=print) -> Pat
         log(f"importing {grid_src} into {corpus_dir} (about 5 minutes) ...")
         import_grid(grid_src, corpus_dir)
     model_dir = work / f"{SYSTEM}-{PRESET}-seed{SEED}"
-    if not (model_dir / "system.json").is_file():
-        train(SYSTEM, load_corpus(corpus_dir), PRESET, model_dir, log=log, seed=SEED)
+    if not (model_dir / "system.json").is_file():           # (an interrupted training goes on from its checkpoint)
+        train(SYSTEM, load_corpus(corpus_dir), PRESET, model_dir, log=log, seed=SEED, resume=True)
     return strip(model_dir, out, log)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m reports.shipped",
                                 description="Rebuild vsynth's shipped lip-sync model from GRID speaker s1.")
-    p.add_argument("grid", help="the GRID s1 folder (../shared/data/grid_s1)")
+    p.add_argument("grid", nargs="?", help="the GRID s1 folder (../shared/data/grid_s1)")
     p.add_argument("-o", "--out", type=Path, default=SHIPPED_DIR)
     p.add_argument("--imported", type=Path, help="a corpus imported from it before (vsynth corpus import-grid)")
     p.add_argument("--work", type=Path, help="where the import and the trained model go (default: the cache)")
     p.add_argument("--from-model", type=Path, help="strip this trained AUDIO_DNN folder instead of training one")
     args = p.parse_args(argv)
+    if not args.from_model and not args.grid and not args.imported:
+        p.error("give the GRID s1 folder (or --imported CORPUS, or --from-model MODEL_DIR)")
     try:
         if args.from_model:
             strip(args.from_model, args.out)
@@ -119,6 +122,9 @@ def main(argv=None) -> int:
             build(args.grid, args.out, args.imported, args.work)
     except VsynthError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -152,7 +152,8 @@ def test_live_link_face_csv():
 
 def test_resampling_interpolates():
     v = np.array([0.0, 1.0, 0.0, 1.0])
-    assert ls.interpolate_frames(v, 25, 50).tolist() == [0, 0.5, 1, 0.5, 0, 0.5, 1]
+    assert ls.interpolate_frames(v, 25, 50).tolist() == [0, 0.5, 1, 0.5, 0, 0.5, 1, 1]   # 0.16 s either way
+    assert len(ls.interpolate_frames(np.zeros(75), 25, 60)) == 180
     assert ls.interpolate_frames(v, 25, 25).tolist() == v.tolist()
     pts = np.arange(12, dtype=float).reshape(3, 2, 2)
     assert ls.interpolate_frames(pts, 10, 20)[1].tolist() == [[2, 3], [4, 5]]
@@ -362,3 +363,6 @@ def test_pauses_from_the_sound_energy():
     assert pause_frames(utt)[:12].all() and not pause_frames(utt)[14:37].any()
     with pytest.raises(VsynthError, match="x.wav: no speech"):
         pauses_from_energy(np.zeros(16000, np.int16), 25.0, "x.wav")
+    # a line trimmed to its speech (no floor far below it) has no pauses, not false ones in its quiet sounds
+    trimmed = (rng.normal(0, 1, 32000) * np.repeat(rng.uniform(800, 4000, 40), 800)).astype(np.int16)
+    assert [p.label for p in pauses_from_energy(trimmed, 25.0, "t.wav").phones] == ["ah"]

@@ -155,6 +155,24 @@ def test_dialog_is_a_hint(setup):
     _check_cues(json.loads(r.stdout), setup)
 
 
+def test_silence_rests_and_the_log_starts_empty(setup):
+    """A silent recording is all X (Rhubarb's answer), not a failure; the log of an earlier failed run does
+    not survive a success (the After Effects script reads a non-empty log as failure); shapes are named in any
+    case, the basic ones allowed."""
+    from common.video import write_wav
+
+    quiet = setup["dir"] / "quiet.wav"
+    write_wav(quiet, np.zeros(24000, np.int16), 16000)
+    r = run(setup, "-f", "tsv", quiet)
+    assert r.returncode == 0 and r.stdout == "0.00\tX\n1.50\tX\n", r.stderr
+    log = setup["dir"] / "old.log"
+    log.write_text("[Fatal] an earlier run failed\n")
+    r = run(setup, "-f", "tsv", "--extendedShapes", "abcdefghx", "--logFile", log, quiet)
+    assert r.returncode == 0 and log.read_text() == ""
+    r = run(setup, "-f", "tsv", "--extendedShapes", "gh", quiet)
+    assert r.returncode == 0 and r.stdout == "0.00\tA\n1.50\tA\n"          # no X in the rig: A
+
+
 def test_bad_command_lines_fail_as_rhubarb_does(setup):
     r = run(setup, "-f", "yaml", setup["wav"])
     assert r.returncode == 1 and "Invalid command-line arguments" in r.stderr and r.stdout == ""

@@ -15,6 +15,9 @@ def cmd_lipsync(args) -> int:
     model = args.model or default_lipsync_model(lambda m: print(m, flush=True))
     if not (Path(model) / "system.json").is_file():
         raise VsynthError(f"{model}: no trained system there; train one (vsynth train DNN_PH --corpus CORPUS -o DIR)")
+    if args.format == "livelinkface" and args.fps is not None and not float(args.fps).is_integer():
+        raise VsynthError(f"--format livelinkface takes a whole frame rate (30 or 60, as the app records), got "
+                          f"--fps {args.fps:g}")
     if args.format == "dat" and not 24 <= args.dat_fps <= 100:
         raise VsynthError(f"--dat-fps must be between 24 and 100 (Moho's range), got {args.dat_fps}")
     opts = Options(fmt=args.format, fps=args.fps, dat_fps=args.dat_fps, preston_blair=args.preston_blair)

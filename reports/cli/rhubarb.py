@@ -142,8 +142,9 @@ class Events:
 
 
 def _shapes(text: str) -> str:
-    t = "" if text in ('""', "''") else str(text)       # Spine passes a literal "" for no extended shapes
-    bad = [c for c in t if c not in "GHX"]
+    """The extended shapes named (any case; the basic A-F may be named too, as Rhubarb allows)."""
+    t = "" if text in ('""', "''") else str(text).upper()      # Spine passes a literal "" for no extended shapes
+    bad = [c for c in t if c not in "ABCDEFGHX"]
     if bad:
         raise VsynthError(f"{bad[0]} is not a valid Shape value.")
     return "".join(c for c in "GHX" if c in t)
@@ -159,11 +160,12 @@ def _dialog(path) -> str:
         raise VsynthError(f"Error reading file {path}. File encoding is not ASCII or UTF-8.") from None
 
 
-def _log(path, level: str, message: str) -> None:
+def _log(path, level: str, message: str, fresh: bool = False) -> None:
+    """Append to the log file (``fresh``: start it empty, as Rhubarb does on every run)."""
     if not path:
         return
     try:
-        with open(path, "a", encoding="utf-8") as f:
+        with open(path, "w" if fresh else "a", encoding="utf-8") as f:
             if message:
                 f.write(f"[{time.strftime('%Y-%m-%d %H:%M:%S')}] main [{level}] {message}\n")
     except OSError:
@@ -172,7 +174,10 @@ def _log(path, level: str, message: str) -> None:
 
 def lip_sync(args, events: Events) -> str:
     """The output text for the parsed arguments (raises VsynthError with Rhubarb-style reasons)."""
-    from reports.lipsync import Options, absolute, mouth_cues, read_speech, sound_duration, time_sound
+    import numpy as np
+
+    from common.lipsync import export_cues
+    from reports.lipsync import SILENT_PEAK, Options, absolute, mouth_cues, read_speech, sound_duration, time_sound
     from reports.model_folder import TrainedSystem, default_lipsync_model
 
     shapes = _shapes(args.extendedShapes)
@@ -185,13 +190,21 @@ def lip_sync(args, events: Events) -> str:
     events.progress(0.0)
     where = str(args.input)
     try:
-        samples, notes = read_speech(args.input, where)
+        samples, notes = read_speech(args.input, where, quiet_ok=True)
     except VsynthError as exc:
         raise VsynthError(f"Error processing file {args.input}. Could not open sound file {args.input}. {exc}") \
             from None
     for n in notes:
         events.note(f"{where}: {n}")
     events.progress(0.1)
+    level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
+    if len(samples) < 1600 or level < SILENT_PEAK:     # as Rhubarb: no speech, so the mouth rests throughout
+        events.note(f"{where}: no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level}): the "
+                    f"mouth rests throughout")
+        duration = sound_duration(len(samples))
+        return export_cues([(0.0, duration, "X")], args.exportFormat, sound_file=absolute(args.input),
+                           duration=duration, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
+                           shapes=shapes)
     system = TrainedSystem.load(args.model or default_lipsync_model(events.info))   # never on stdout
     utt, how = None, None
     if text and text.strip():
@@ -206,13 +219,11 @@ def lip_sync(args, events: Events) -> str:
     events.progress(0.6)
     track = system.predict([utt])[0]
     events.progress(0.9)
-    from common import lipsync as ls
-
     opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
                    shapes=shapes)
     duration = sound_duration(len(samples))
     cue_list = mouth_cues(system, track, utt, opts, duration)
-    return ls.export_cues(cue_list, args.exportFormat, sound_file=absolute(args.input), duration=duration,
+    return export_cues(cue_list, args.exportFormat, sound_file=absolute(args.input), duration=duration,
                           dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair, shapes=shapes)
 
 
@@ -273,6 +284,7 @@ def _main(argv, prog: str, keep_events) -> int:
         return 0
     events = Events(args.machineReadable, args.quiet)
     keep_events(events)
+    _log(args.logFile, "Info", "", fresh=True)
     # a library's warning is one of our notes (a JSON event with --machineReadable), never a stray line
     warnings.showwarning = lambda message, category, *a, **k: events.note(f"{category.__name__}: {message}")
     if args.input is None:
@@ -286,10 +298,15 @@ def _main(argv, prog: str, keep_events) -> int:
         else:
             sys.stdout.write(out)
             sys.stdout.flush()
-    except (VsynthError, OSError) as exc:
-        if isinstance(exc, BrokenPipeError):
-            raise
-        reason = str(exc) if isinstance(exc, VsynthError) else f"{exc.filename or args.input}: {exc.strerror or exc}"
+    except BrokenPipeError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - Rhubarb's contract: a failure event and exit 1, never a traceback
+        if isinstance(exc, VsynthError):
+            reason = str(exc)
+        elif isinstance(exc, OSError):
+            reason = f"{exc.filename or args.input}: {exc.strerror or exc}"
+        else:
+            reason = f"{args.input}: failed ({type(exc).__name__}: {exc})"
         events.failure(reason)
         _log(args.logFile, "Fatal", f"Application terminating with error: {reason}")
         return 1
