@@ -197,14 +197,17 @@ def lip_sync(args, events: Events) -> str:
     for n in notes:
         events.note(f"{where}: {n}")
     events.progress(0.1)
-    level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
-    if len(samples) < 1600 or level < SILENT_PEAK:     # as Rhubarb: no speech, so the mouth rests throughout
-        events.note(f"{where}: no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level}): the "
-                    f"mouth rests throughout")
-        duration = sound_duration(len(samples))
+    duration = sound_duration(len(samples))
+
+    def resting(why: str) -> str:            # as Rhubarb: no speech, so the mouth rests throughout
+        events.note(f"{where}: {why}: the mouth rests throughout")
         return export_cues([(0.0, duration, "X")], args.exportFormat, sound_file=absolute(args.input),
                            duration=duration, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
                            shapes=shapes)
+
+    level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
+    if len(samples) < 1600 or level < SILENT_PEAK:
+        return resting(f"no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level})")
     system = TrainedSystem.load(args.model or default_lipsync_model(events.info))   # never on stdout
     utt, how = None, None
     if text and text.strip():
@@ -214,17 +217,21 @@ def lip_sync(args, events: Events) -> str:
             instead = "the sound alone times it" if system.needs_audio else "its phones are recognised instead"
             events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
     if utt is None:
-        utt, how = time_sound(samples, system, None, where)
+        try:
+            utt, how = time_sound(samples, system, None, where)
+        except VsynthError as exc:
+            if "no speech" not in str(exc):
+                raise
+            return resting("no speech found in the recording")
     events.info(f"{where}: timing from {how}")
     events.progress(0.6)
     track = system.predict([utt])[0]
     events.progress(0.9)
     opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
                    shapes=shapes)
-    duration = sound_duration(len(samples))
     cue_list = mouth_cues(system, track, utt, opts, duration)
     return export_cues(cue_list, args.exportFormat, sound_file=absolute(args.input), duration=duration,
-                          dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair, shapes=shapes)
+                       dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair, shapes=shapes)
 
 
 def main(argv=None, prog: str = "rhubarb") -> int:
