@@ -1,9 +1,9 @@
 """Audio-driven lip motion on GRID test clips, with and without the transcript.
 
-    python bench/lipsync_grid.py MODEL_DIR CORPUS_DIR [N_CLIPS]
+    python bench/lipsync_grid.py MODEL_DIR CORPUS_DIR [N_CLIPS|all] [SPLIT]
 
 MODEL_DIR: a system trained on the imported GRID corpus CORPUS_DIR (``vsynth train DNN_PH --corpus
-CORPUS_DIR -o MODEL_DIR``). For each of the first N test clips (all by default) the clip's audio is timed two
+CORPUS_DIR -o MODEL_DIR``). For each of the first N clips of SPLIT (default: all of the test split) the clip's audio is timed two
 ways, by forced alignment to its transcript and by phone recognition alone (:mod:`common.recognise`), and
 mapped to an AAM track. The predicted lip aperture (inner-lip gap over mouth width, from the AAM shape) is
 correlated (Pearson r per clip, then averaged) with the aperture of the clip's tracked landmarks: the measure
@@ -28,7 +28,7 @@ import warnings
 import numpy as np
 
 
-def main(model_dir=None, corpus_dir=None, n=None):
+def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     if model_dir is None or corpus_dir is None:
         print("lipsync_grid: skipped; give MODEL_DIR CORPUS_DIR (a system trained on an imported GRID corpus, "
               "see the docstring)")
@@ -45,7 +45,7 @@ def main(model_dir=None, corpus_dir=None, n=None):
 
     system = TrainedSystem.load(model_dir)
     corpus = load_corpus(corpus_dir)
-    ids = corpus.split("test")[: int(n) if n else None]
+    ids = corpus.split(split)[: int(n) if n and n != "all" else None]
     groups = modelled_groups(system.aam)
     rest = system.aam.shape_mean_.reshape(-1, 2)
     real_groups = corpus.info.landmark_groups
@@ -99,7 +99,7 @@ def main(model_dir=None, corpus_dir=None, n=None):
             if pause.any():
                 r["pause_w"].append({k: v[pause[: len(v)]] for k, v in w.items()})
     tracked_p95 = np.percentile(np.concatenate(tracked_jaw), 95)
-    print(f"lip-sync on {len(ids)} GRID test clips ({speech:.0f} s of speech), {system.info['system']} "
+    print(f"lip-sync on {len(ids)} GRID {split} clips ({speech:.0f} s of speech), {system.info['system']} "
           f"({system.info['preset']} preset), one thread; reading audio {t_read / speech:.3f} s per s of speech")
     for how, label in (("transcript", "with the transcript (forced alignment)"),
                        ("none", "without a transcript (phone recognition, or the sound's energy for a system on sound)")):
