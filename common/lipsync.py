@@ -153,10 +153,7 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     n = len(g["opening"])
     out = []
     l_run = _runs_of(phones, "l") if phones is not None else np.zeros(n, int)
-    pause_run = np.zeros(n, int)
-    if phones is not None:
-        is_pause = ["pause" if p in ("sil", "sp") else "speech" for p in phones]
-        pause_run = _runs_of(is_pause, "pause")
+    pause_run = _pause_runs(phones) if phones is not None else np.zeros(n, int)
     long_pause = pause_run >= (REST_PAUSE * fps - 1e-9) if fps else np.zeros(n, bool)
     for k in range(n):
         op, w = g["opening"][k], g["width"][k]
@@ -179,6 +176,20 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
             s = "B"
         out.append(s)
     return out
+
+
+PAUSES = ("sil", "sp")
+
+
+def _pause_runs(phones) -> np.ndarray:
+    """Per frame, the length of the run of pause phones (:data:`PAUSES`) it is in, 0 in speech."""
+    return _runs_of(["pause" if p in PAUSES else "speech" for p in phones], "pause")
+
+
+def long_pauses(phones, fps: float, min_pause: float = REST_PAUSE) -> np.ndarray:
+    """Per frame (``phones`` the frame's phone), whether it is in a pause of at least ``min_pause`` seconds:
+    the frames :func:`frame_shapes` makes X whatever the lips do."""
+    return _pause_runs(phones) >= (min_pause * fps - 1e-9)
 
 
 def _runs_of(labels, value) -> np.ndarray:

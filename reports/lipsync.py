@@ -221,16 +221,12 @@ def rest_pose(system) -> np.ndarray:
 
 
 def pause_frames(utt, min_pause: float | None = None) -> np.ndarray:
-    """Frames inside the utterance's pauses (``sil`` and ``sp`` phones) of at least ``min_pause`` seconds
-    (default :data:`common.lipsync.REST_PAUSE`)."""
-    from common.lipsync import REST_PAUSE
+    """Frames inside the utterance's pauses (runs of ``sil`` and ``sp`` phones) of at least ``min_pause``
+    seconds (default :data:`common.lipsync.REST_PAUSE`): :func:`common.lipsync.long_pauses` of its phones."""
+    from common.lipsync import REST_PAUSE, long_pauses
 
-    need = (REST_PAUSE if min_pause is None else min_pause) * utt.fps - 1e-9
-    out = np.zeros(utt.n_frames, bool)
-    for p in utt.phones:
-        if p.label in ("sil", "sp") and p.n_frames >= need:
-            out[p.start:p.end] = True
-    return out
+    return long_pauses([utt.phones[i].label for i in utt.phone_at_frame], utt.fps,
+                       REST_PAUSE if min_pause is None else min_pause)
 
 
 def rest_shape(system, shapes: np.ndarray, utt) -> np.ndarray:
