@@ -186,21 +186,16 @@ def test_say_checks_its_outputs_and_its_length_before_any_work(tmp_path, capsys)
     assert "at most 3000" in capsys.readouterr().err
 
 
-def test_files_keep_the_umask(tmp_path):
+@pytest.mark.parametrize("umask,mode", [(0o077, "0o600"), (0o022, "0o644")])
+def test_files_keep_the_umask(tmp_path, umask, mode):
     from common.files import atomic_write_text
 
-    old = os.umask(0o077)
+    old = os.umask(umask)
     try:
-        atomic_write_text(tmp_path / "private.txt", "x")
+        atomic_write_text(tmp_path / "f.txt", "x")
     finally:
         os.umask(old)
-    assert oct(os.stat(tmp_path / "private.txt").st_mode & 0o777) == "0o600"
-    old = os.umask(0o022)
-    try:
-        atomic_write_text(tmp_path / "shared.txt", "x")
-    finally:
-        os.umask(old)
-    assert oct(os.stat(tmp_path / "shared.txt").st_mode & 0o777) == "0o644"
+    assert oct(os.stat(tmp_path / "f.txt").st_mode & 0o777) == mode
 
 
 def test_a_training_killed_before_its_model_was_written_can_be_run_again(small_corpus, tmp_path):
