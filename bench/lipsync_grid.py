@@ -18,6 +18,7 @@ taken out). Systems on audio
 features (AUDIO_DNN) get the clip's sound as well; their timing only places the pauses (without a transcript
 from the sound's energy: :func:`reports.lipsync.time_sound`). Time: seconds of work per second of speech on one thread, split
 into reading the audio, timing it, and features + prediction; "x real time" is speech over work.
+``main`` returns the figures, per clip as well (``r_by_clip``), for paired comparisons of two systems.
 Without arguments (``make bench``) it says what it needs and returns.
 """
 
@@ -40,7 +41,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     from common.corpus import load_corpus
     from common.corpus.stats import lip_aperture
     from common.corpus.cache import corpus_tracks
-    from reports.lipsync import modelled_groups, rest_shape, time_sound
+    from reports.lipsync import modelled_groups, pause_frames, rest_shape, time_sound
     from reports.model_folder import TrainedSystem
 
     system = TrainedSystem.load(model_dir)
@@ -53,7 +54,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     lip_groups = {k: v for k, v in real_groups.items() if k in groups}
     real_tracks = corpus_tracks(corpus, system.aam, ids, log=lambda *a: None)
     tracked_jaw = []
-    res = {how: {"r": [], "agree": [], "rest": [], "jaw": [], "pause_w": [], "time": 0.0, "predict": 0.0, "failed": []} for how in ("transcript", "none")}
+    res = {how: {"r": [], "r_by_clip": {}, "agree": [], "rest": [], "jaw": [], "pause_w": [], "time": 0.0, "predict": 0.0, "failed": []} for how in ("transcript", "none")}
     speech, t_read = 0.0, 0.0
     for uid in ids:
         t0 = time.perf_counter()
@@ -87,11 +88,14 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             m = min(len(pred_ap), len(real_ap))
             if np.std(pred_ap[:m]) > 0 and np.std(real_ap[:m]) > 0:
                 r["r"].append(np.corrcoef(pred_ap[:m], real_ap[:m])[0, 1])
+                r["r_by_clip"][uid] = r["r"][-1]
             pred_shape = ls.frame_shapes(ls.geometry(shapes, groups, rest))
             r["agree"].append(np.mean(np.array(pred_shape[:m]) == np.array(real_shape[:m])))
             cue_shapes = ls.frame_shapes(ls.geometry(shapes, groups, rest), [utt.phones[i].label for i in
                                                                              utt.phone_at_frame], fps=system.fps)
-            pause = _pause_frames(corpus.utterance(uid), len(cue_shapes))
+            pause = np.zeros(len(cue_shapes), bool)          # the corpus's own pauses of 0.2 s or more
+            real_pause = pause_frames(corpus.utterance(uid), 0.2)
+            pause[: len(real_pause)] = real_pause[: len(pause)]
             if pause.any():
                 r["rest"].append((np.sum(np.array(cue_shapes)[pause] == "X"), int(pause.sum())))
             w = ls.blendshapes(ls.geometry(shapes, groups, rest_shape(system, shapes, utt)))
@@ -116,15 +120,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
               f"{np.percentile(np.concatenate(r['jaw']), 95):.3f} against the tracked face's {tracked_p95:.3f}")
         for f in r["failed"][:5]:
             print(f"    {f}")
-
-
-def _pause_frames(utt, n: int) -> np.ndarray:
-    """Frames inside the utterance's silences of 0.2 s or more (its own alignment)."""
-    out = np.zeros(n, bool)
-    for p in utt.phones:
-        if p.label == "sil" and p.n_frames >= 0.2 * utt.fps:        # phone spans are in frames
-            out[p.start: min(n, p.end)] = True
-    return out
+    return res
 
 
 if __name__ == "__main__":
