@@ -69,7 +69,6 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
     DV labelling and features for other systems that share them; ``resume``: the deep mappers go on from a
     checkpoint of this very training in ``out/checkpoints`` (after a kill)."""
     from common.corpus.cache import corpus_aam, corpus_data
-    from common.persist import save
     from common.validation import fit_validated
 
     spec(system)
@@ -105,19 +104,29 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
             "validation_utterances": 0 if validation is None else len(validation[0]),
             "device": device or "auto",
             **learnt(est)}
-    from common.npzfile import stored_checksum
-
-    with staging_dir(out) as tmp:
-        save(est, tmp / "model.npz")
-        aam.save(tmp / "aam.npz")
-        info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
-        atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
-        replace_files(tmp, out, FILES, last="system.json")
+    write_folder(out, est, aam, info)
     ck = out / "checkpoints"
     if ck.is_dir() and not any(ck.iterdir()):
         ck.rmdir()
     log(f"trained in {seconds:.1f} s ({summary(info)}); wrote {out}")
     return out
+
+
+def write_folder(out, model, aam, info: dict, check=None) -> None:
+    """Write the model folder ``out``: ``model.npz`` (``model``, :mod:`common.persist`), ``aam.npz`` and
+    ``system.json`` (``info`` with the checksums of the two), staged beside it and moved in by one rename each,
+    ``system.json`` last; ``check(staged_folder)``, if given, may refuse the staged files before any is moved."""
+    from common.npzfile import stored_checksum
+    from common.persist import save
+
+    with staging_dir(out) as tmp:
+        save(model, tmp / "model.npz")
+        aam.save(tmp / "aam.npz")
+        info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
+        atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+        if check is not None:
+            check(tmp)
+        replace_files(tmp, out, FILES, last="system.json")
 
 
 def learnt(est) -> dict:

@@ -19,7 +19,6 @@ must stay under :data:`MAX_BYTES`.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -54,29 +53,24 @@ def shipped_model() -> Path | None:
 def strip(model_dir, out, log=print) -> Path:
     """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
     part of its AAM, ``system.json`` with new checksums and the corpus's credit, and ``README.md``."""
-    from common.files import atomic_write_text, replace_files, staging_dir
-    from common.npzfile import stored_checksum
-    from common.persist import save
-
-    from .model_folder import FILES, TrainedSystem
+    from common.files import atomic_write_text
+    from .model_folder import TrainedSystem, write_folder
 
     system = TrainedSystem.load(model_dir)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
                                                           "credit": CREDIT, "aam": "shape part only"}}
-    with staging_dir(out) as tmp:
-        model = system.model            # where it checkpointed while training is no one else's business
-        model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
-        save(model, tmp / "model.npz")
-        system.aam.shape_only().save(tmp / "aam.npz")
-        info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
-        atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
-        size = sum(p.stat().st_size for p in tmp.iterdir()) + 2000          # the README
+    model = system.model                # where it checkpointed while training is no one else's business
+    model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
+
+    def small_enough(staged):
+        size = sum(p.stat().st_size for p in staged.iterdir()) + 2000          # and the README
         if size > MAX_BYTES:
             raise VsynthError(f"{model_dir}: its lip-sync folder would take {size} bytes, over the {MAX_BYTES} a "
                               f"shipped model may; nothing written")
-        replace_files(tmp, out, FILES, last="system.json")
+
+    write_folder(out, model, system.aam.shape_only(), info, check=small_enough)
     atomic_write_text(out / "README.md", README.format(system=info["system"], seed=info.get("seed"),
                                                        n_train=info.get("train_utterances"), credit=CREDIT))
     log(f"wrote {out} ({sum(p.stat().st_size for p in out.iterdir() if p.is_file()) / 1e6:.2f} MB)")
