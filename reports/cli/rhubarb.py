@@ -177,7 +177,7 @@ def lip_sync(args, events: Events) -> str:
     import numpy as np
 
     from common.lipsync import export_cues
-    from reports.lipsync import SILENT_PEAK, Options, absolute, mouth_cues, read_speech, sound_duration, time_sound
+    from reports.lipsync import SILENT_PEAK, Options, absolute, outputs, read_speech, sound_duration, time_sound
     from reports.model_folder import TrainedSystem, default_lipsync_model
 
     shapes = _shapes(args.extendedShapes)
@@ -229,9 +229,7 @@ def lip_sync(args, events: Events) -> str:
     events.progress(0.9)
     opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
                    shapes=shapes)
-    cue_list = mouth_cues(system, track, utt, opts, duration)
-    return export_cues(cue_list, args.exportFormat, sound_file=absolute(args.input), duration=duration,
-                       dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair, shapes=shapes)
+    return outputs(system, track, utt, opts, sound_file=absolute(args.input), sound_seconds=duration)
 
 
 def main(argv=None, prog: str = "rhubarb") -> int:
