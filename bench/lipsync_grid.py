@@ -39,7 +39,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     torch.set_num_threads(1)
     from common import lipsync as ls
     from common.corpus import load_corpus
-    from common.corpus.stats import lip_aperture
+    from common.lips import lip_aperture
     from common.corpus.cache import corpus_tracks
     from reports.lipsync import modelled_groups, pause_frames, rest_shape, time_sound
     from reports.model_folder import TrainedSystem

@@ -4,7 +4,7 @@ the predicted geometry of the lips and jaw.
 Geometry (:func:`geometry`). From landmarks ``(n_frames, n_points, 2)`` (a track's shapes in the AAM's
 pose-free template frame) and the speaker's rest shape (the AAM's mean shape), every frame gets, with lengths
 in units of the rest shape's mouth width W0: ``opening`` (inner-lip gap over the mouth width, as
-:func:`common.corpus.stats.lip_aperture`), ``width`` (mouth width over W0), ``jaw`` (chin drop), ``upper_up``
+:func:`common.lips.lip_aperture`), ``width`` (mouth width over W0), ``jaw`` (chin drop), ``upper_up``
 and ``lower_down`` (outer upper lip raised, outer lower lip lowered; also per side), ``upper_thick`` and
 ``lower_thick`` (each lip's outer-to-inner height over its rest height: below 1 the lip is rolled in or
 pressed), and ``corner_up`` / ``corner_out`` per side (smiling, stretching). Sides are the subject's: "left"
@@ -81,7 +81,7 @@ def _band(pts, left, right, frac=0.2):
 
 
 def _measures(lm: np.ndarray, groups: dict) -> dict:
-    from .corpus.stats import mouth_corners
+    from .lips import mouth_corners
 
     outer, inner, left, right = mouth_corners(lm, groups)       # image left = the subject's right
     mid = (left + right) / 2
@@ -118,7 +118,7 @@ def _measures(lm: np.ndarray, groups: dict) -> dict:
 def geometry(landmarks: np.ndarray, groups: dict, rest: np.ndarray) -> dict:
     """Per-frame mouth geometry ``{name: (n_frames,)}`` (see the module docstring); ``rest`` is the rest
     shape ``(n_points, 2)`` in the same coordinates and layout as ``landmarks``."""
-    from .corpus.stats import lip_aperture
+    from .lips import lip_aperture
 
     for need in ("outer_lip", "inner_lip"):
         if need not in groups:
@@ -151,31 +151,34 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     H), or None; with ``fps`` a pause of :data:`REST_PAUSE` or more is X whatever the lips do."""
     t = {**THRESHOLDS, **(thresholds or {})}
     n = len(g["opening"])
-    out = []
     l_run = _runs_of(phones, "l") if phones is not None else np.zeros(n, int)
     pause_run = _pause_runs(phones) if phones is not None else np.zeros(n, int)
     long_pause = pause_run >= (REST_PAUSE * fps - 1e-9) if fps else np.zeros(n, bool)
-    for k in range(n):
-        op, w = g["opening"][k], g["width"][k]
-        pause = pause_run[k] > 0
-        if long_pause[k] or (pause and op < t["open"]):
-            s = "X"
-        elif op < t["closed"]:
-            s = "G" if g["lower_thick"][k] < t["tucked"] else "A"
-        elif w < t["pucker"]:
-            s = "F"
-        elif w < t["round"] and op < t["wide"]:
-            s = "E"
-        elif op >= t["wide"]:
-            s = "D"
-        elif l_run[k] >= 2:
-            s = "H"
-        elif op >= t["open"]:
-            s = "C"
-        else:
-            s = "B"
-        out.append(s)
-    return out
+    return [shape_of(g["opening"][k], g["width"][k], g["lower_thick"][k], bool(long_pause[k]), pause_run[k] > 0,
+                     int(l_run[k]), t) for k in range(n)]
+
+
+def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool = False, pause: bool = False,
+             l_run: int = 0, thresholds: dict | None = None) -> str:
+    """One frame's Rhubarb shape (the table of the module docstring): its geometry, whether it is in a pause
+    of at least :data:`REST_PAUSE` (``long_pause``) or a shorter one (``pause``), and the length of the /l/
+    run it is in (``l_run``, 0 outside one)."""
+    t = thresholds if thresholds is not None else THRESHOLDS
+    if long_pause or (pause and opening < t["open"]):
+        return "X"
+    if opening < t["closed"]:
+        return "G" if lower_thick < t["tucked"] else "A"
+    if width < t["pucker"]:
+        return "F"
+    if width < t["round"] and opening < t["wide"]:
+        return "E"
+    if opening >= t["wide"]:
+        return "D"
+    if l_run >= 2:
+        return "H"
+    if opening >= t["open"]:
+        return "C"
+    return "B"
 
 
 PAUSES = ("sil", "sp")

@@ -13,7 +13,7 @@ the frame centres) for training and generated trajectories are sampled back at t
 
 Training (``fit``):
 
-1. observations: static + delta + delta-delta of every AAM coefficient (:func:`common.paramgen.deltas`);
+1. observations: static + delta + delta-delta of every AAM coefficient (:func:`hsmm.paramgen.deltas`);
 2. monophone models (one five-state left-to-right HSMM per unit; diagonal Gaussians, Gaussian state
    durations), started from an even split of every unit of the given segmentation over its states;
 3. ``n_mono_iter`` EM iterations: with ``boundaries="fixed"`` each unit is re-estimated within its given
@@ -29,8 +29,8 @@ Training (``fit``):
 Synthesis (``predict``): each unit's context falls into a leaf of every tree; within the unit's given number
 of frames ``T`` the state durations are ``d_s = mu_s + rho sigma2_s`` with ``rho = (T - sum mu) /
 sum sigma2`` (HTS's rule for a given phone duration), rounded so every state keeps at least one frame; the
-trajectory is the MLPG solution (:func:`common.paramgen.mlpg`), or with ``gv=True`` the global-variance
-solution (:func:`common.paramgen.mlpg_gv`, statistics of the training tracks).
+trajectory is the MLPG solution (:func:`hsmm.paramgen.mlpg`), or with ``gv=True`` the global-variance
+solution (:func:`hsmm.paramgen.mlpg_gv`, statistics of the training tracks).
 
 Saved with :mod:`common.persist` (one checked ``.npz``, no pickle).
 """
@@ -45,11 +45,11 @@ from sklearn.base import BaseEstimator, RegressorMixin
 
 from common.errors import ModelFileError, VsynthError, VsynthWarning
 from common.labels.hts import Question
-from common.paramgen import deltas, mlpg, mlpg_gv
 from common.persist import Persistent
 
 from .context import CompiledQuestion, answers, compile_questions, verify_compiled
 from .model import TiedHSMM
+from .paramgen import deltas, mlpg, mlpg_gv
 from .tree import ContextTree, grow
 
 

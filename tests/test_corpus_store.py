@@ -8,7 +8,7 @@ from common.corpus import CorpusError, load_corpus
 from common.corpus.builtin import synthesise
 from common.corpus.generic import import_folder
 from common.corpus.grid import interpolate_gaps
-from common.corpus.stats import lip_aperture
+from common.lips import lip_aperture
 from common.corpus.store import CorpusInfo, CorpusWriter, assign_splits
 from common.labels import write_textgrid
 from common.video import write_video

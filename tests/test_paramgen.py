@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from common.errors import VsynthError
-from common.paramgen import deltas, gv_objective, mlpg, mlpg_gv, window_matrix
+from hsmm.paramgen import deltas, gv_objective, mlpg, mlpg_gv, window_matrix
 
 
 def test_deltas_match_the_window_matrix():

@@ -484,7 +484,7 @@ class AAM(Rendering, Persistent, BaseEstimator):
             raise AAMError(f"template_shape must be 'mean' or 'open', got {self.template_shape!r}")
         if self.template_shape == "mean":
             return aligned.mean(0)
-        from ..corpus.stats import lip_aperture
+        from ..lips import lip_aperture
 
         g = self.landmark_groups_
         if "outer_lip" not in g or "inner_lip" not in g:

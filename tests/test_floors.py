@@ -1,0 +1,107 @@
+"""The floors of the house, from every import in the source (function-level ones included, parsed, not run):
+``common`` at the bottom, ``hsmm`` and ``dnn`` on it and not on each other, ``reports`` on top; inside
+``common`` no two parts (its modules and subpackages) import each other, however indirectly; lip geometry
+sits below the AAM, the corpora and the lip-sync exports."""
+
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("common", "hsmm", "dnn", "reports")
+ALLOWED = {"common": set(), "hsmm": {"common"}, "dnn": {"common"}, "reports": {"common", "hsmm", "dnn"}}
+
+
+def _modules():
+    out = {}
+    for pkg in PACKAGES:
+        for f in (ROOT / pkg).rglob("*.py"):
+            parts = list(f.relative_to(ROOT).with_suffix("").parts)
+            init = parts[-1] == "__init__"
+            out[".".join(parts[:-1] if init else parts)] = (f, init)
+    return out
+
+
+def _imports(mod, path, init):
+    """``(line, imported name)`` of every import statement of a module, wherever it is."""
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                yield node.lineno, a.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = mod.split(".") if init else mod.split(".")[:-1]
+                base = base[:len(base) - (node.level - 1)]
+                name = ".".join(base + ([node.module] if node.module else []))
+            else:
+                name = node.module
+            yield node.lineno, name
+            for a in node.names:
+                yield node.lineno, f"{name}.{a.name}"
+
+
+def test_each_package_imports_only_the_floors_below_it():
+    bad = []
+    for mod, (path, init) in _modules().items():
+        top = mod.split(".")[0]
+        for line, name in _imports(mod, path, init):
+            other = name.split(".")[0]
+            if other in PACKAGES and other != top and other not in ALLOWED[top]:
+                bad.append(f"{path.relative_to(ROOT)}:{line}: {top} imports {name}")
+    assert not bad, "\n".join(bad)
+
+
+def _part(name):
+    """The part of ``common`` a module belongs to: its subpackage, or the module itself."""
+    bits = name.split(".")
+    return ".".join(bits[:2]) if len(bits) > 1 else None
+
+
+def test_no_two_parts_of_common_import_each_other():
+    mods = _modules()
+    edges = defaultdict(set)
+    for mod, (path, init) in mods.items():
+        if not mod.startswith("common.") or _part(mod) is None:
+            continue
+        for _, name in _imports(mod, path, init):
+            if not name.startswith("common."):
+                continue
+            target = _part(name)
+            known = target in mods or any(m.startswith(target + ".") for m in mods)
+            if known and target != _part(mod):
+                edges[_part(mod)].add(target)
+    assert edges["common.aam"] >= {"common.lips"} and edges["common.corpus"] >= {"common.aam"}   # it sees them
+    cycles = _cycles(edges)
+    assert not cycles, "\n".join(cycles)
+
+
+def _cycles(edges) -> list[str]:
+    """Every part that reaches itself through the import graph, with the way it does."""
+    cycles = []
+    for start in list(edges):
+        seen, stack = set(), [(start, [start])]
+        while stack:
+            node, path = stack.pop()
+            for nxt in edges.get(node, ()):
+                if nxt == start:
+                    cycles.append(" -> ".join(path + [start]))
+                elif nxt not in seen:
+                    seen.add(nxt)
+                    stack.append((nxt, path + [nxt]))
+    return sorted(set(cycles))
+
+
+def test_the_cycle_finder_finds_the_cycle_there_was():
+    """Before lip geometry moved out of the corpus package, the AAM imported it from there (inside a
+    function) while the corpus cache imported the AAM."""
+    was = {"common.aam": {"common.corpus", "common.errors"}, "common.corpus": {"common.aam"}}
+    assert _cycles(was) == ["common.aam -> common.corpus -> common.aam", "common.corpus -> common.aam -> common.corpus"]
+    assert _cycles({"common.aam": {"common.lips"}, "common.corpus": {"common.aam", "common.lips"}}) == []
+
+
+def test_lip_geometry_is_below_the_aam_the_corpora_and_the_exports():
+    mods = _modules()
+    below = {name for _, name in _imports("common.lips", *mods["common.lips"]) if name.startswith("common.")}
+    assert not below, f"common.lips imports {below}"
+    users = {m for m, (p, i) in mods.items() for _, n in _imports(m, p, i) if n.startswith("common.lips")}
+    assert {"common.aam.model", "common.corpus.stats", "common.lipsync"} <= users
