@@ -25,7 +25,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# the shipped lip-sync model (reports/models/lipsync-grid-s1), rebuilt from GRID speaker s1 (CC BY 4.0)
+# the shipped lip-sync models (reports/models/lipsync-grid-s1 and its live variant -live), rebuilt from GRID speaker s1 (CC BY 4.0)
 GRID ?= ../shared/data/grid_s1
 lipsync-model: $(STAMP)
 	$(PY) -m reports.shipped $(GRID)

@@ -13,7 +13,10 @@ DNN and LSTM mappers take them:
    it (a frame with none takes its nearest mel frame), so a frame and its sound line up exactly;
 3. standardised per band with the training utterances' mean and deviation (learnt by :meth:`fit`);
 4. a window of ``left`` frames before and ``right`` after each frame (edges repeated), flattened: the
-   lookahead a live use has to wait for is ``right`` frames.
+   lookahead a live use has to wait for is ``right`` frames;
+5. with ``phones`` (a :class:`~common.features.LinguisticFeatures`), the utterance's linguistic features
+   beside them (its one-hot blocks, then its numeric columns, then the sound's): for recordings timed by
+   forced alignment to their transcripts, the sound and the aligned phones together.
 
 >>> from common.audio_features import AudioFeatures
 >>> feats = AudioFeatures(left=7, right=7).fit(train_utterances)      # doctest: +SKIP
@@ -50,8 +53,9 @@ def mel_filterbank(n_mels: int, n_fft: int, rate: int = RATE, fmin: float = 60.0
 
 
 def log_mel(samples: np.ndarray, n_mels: int = 40, fmin: float = 60.0, fmax: float = 7600.0,
-            win_ms: float = 25.0, hop_ms: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
-    """``(log-mel frames (n, n_mels), their centre times in seconds (n,))`` of 16 kHz samples."""
+            win_ms: float = 25.0, hop_ms: float = 10.0, filters: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(log-mel frames (n, n_mels), their centre times in seconds (n,))`` of 16 kHz samples; ``filters``
+    the transposed float32 filterbank (:func:`mel_filterbank`), when the caller keeps one."""
     x = np.asarray(samples, dtype=np.float32) / 32768.0
     win, hop = int(round(RATE * win_ms / 1000)), int(round(RATE * hop_ms / 1000))
     n_fft = 1 << (win - 1).bit_length()
@@ -61,7 +65,9 @@ def log_mel(samples: np.ndarray, n_mels: int = 40, fmin: float = 60.0, fmax: flo
     idx = np.arange(win)[None, :] + hop * np.arange(n)[:, None]
     frames = x[idx] * np.hanning(win).astype(np.float32)
     power = np.abs(np.fft.rfft(frames, n_fft, axis=1)) ** 2
-    mel = power @ mel_filterbank(n_mels, n_fft, RATE, fmin, fmax).T.astype(np.float32)
+    if filters is None:
+        filters = mel_filterbank(n_mels, n_fft, RATE, fmin, fmax).T.astype(np.float32)
+    mel = power @ filters
     return np.log(mel + 1e-6).astype(np.float32), (np.arange(n) * hop + win / 2) / RATE
 
 
@@ -100,20 +106,27 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
         Video frames of context before and after each frame (``right`` is the lookahead).
     fmin, fmax : float
         The mel bands' range, Hz.
+    phones : LinguisticFeatures or None
+        Linguistic features to put beside the sound's (fitted on the same utterances), or None.
 
     Attributes
     ----------
     mean_, std_ : float arrays ``(n_mels,)``
         Per-band standardisation, from the training recordings.
     n_features_out_ : int
+        The sound's numeric columns.
+    phones_ : LinguisticFeatures or None
+        ``phones``, fitted.
     """
 
-    def __init__(self, n_mels: int = 40, left: int = 7, right: int = 7, fmin: float = 60.0, fmax: float = 7600.0):
+    def __init__(self, n_mels: int = 40, left: int = 7, right: int = 7, fmin: float = 60.0, fmax: float = 7600.0,
+                 phones=None):
         self.n_mels = n_mels
         self.left = left
         self.right = right
         self.fmin = fmin
         self.fmax = fmax
+        self.phones = phones
 
     def _check_params(self):
         for name in ("n_mels", "left", "right"):
@@ -148,6 +161,12 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
         self.mean_ = (total / n).astype(np.float32)
         self.std_ = np.sqrt(np.maximum(sq / n - (total / n) ** 2, 1e-8)).astype(np.float32)
         self.n_features_out_ = self.n_mels * (self.left + 1 + self.right)
+        if self.phones is not None:
+            from sklearn.base import clone
+
+            self.phones_ = clone(self.phones).fit(X)
+        else:
+            self.phones_ = None
         return self
 
     def transform(self, X) -> list[FeatureSequence]:
@@ -155,20 +174,29 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
             from sklearn.exceptions import NotFittedError
 
             raise NotFittedError("AudioFeatures is not fitted: call fit(utterances) first")
+        X = list(X)
         out = []
-        for u in X:
+        ling = self.phones_.transform(X) if getattr(self, "phones_", None) is not None else [None] * len(X)
+        for u, lf in zip(X, ling):
             f = (self.frames(u) - self.mean_) / self.std_
             num = windows(f, self.left, self.right)
-            out.append(FeatureSequence(np.zeros((len(num), 0), np.int32), np.ascontiguousarray(num, np.float32), 0))
+            if lf is None:
+                out.append(FeatureSequence(np.zeros((len(num), 0), np.int32), np.ascontiguousarray(num, np.float32), 0))
+            else:
+                out.append(FeatureSequence(lf.indices, np.ascontiguousarray(np.hstack([lf.numeric, num]), np.float32),
+                                           lf.n_onehot))
         return out
 
     def get_feature_names_out(self, input_features=None):
-        return np.array([f"mel{b}@{d:+d}" for d in range(-self.left, self.right + 1) for b in range(self.n_mels)],
-                        dtype=object)
+        sound = [f"mel{b}@{d:+d}" for d in range(-self.left, self.right + 1) for b in range(self.n_mels)]
+        ph = getattr(self, "phones_", None)
+        ling = [] if ph is None else [f"phones{k}" for k in range(ph.n_features_)]
+        return np.array(ling + sound, dtype=object)
 
     def _get_state(self) -> dict:
-        return {"mean": self.mean_, "std": self.std_}
+        return {"mean": self.mean_, "std": self.std_, **({"phones": self.phones_} if self.phones_ is not None else {})}
 
     def _set_state(self, state: dict) -> None:
         self.mean_, self.std_ = np.asarray(state["mean"], np.float32), np.asarray(state["std"], np.float32)
         self.n_features_out_ = self.n_mels * (self.left + 1 + self.right)
+        self.phones_ = state.get("phones")

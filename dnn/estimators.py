@@ -390,10 +390,7 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
         use_numpy = self._numpy_path()
         out = []
         for x in X:
-            if x.n_onehot != self.n_onehot_ or x.numeric.shape[1] != self.n_numeric_:
-                raise VsynthError(f"features have {x.n_onehot} one-hot and {x.numeric.shape[1]} numeric columns; "
-                                  f"the model was trained on {self.n_onehot_} and {self.n_numeric_} (other "
-                                  f"feature settings?)")
+            self._check_columns(x)
             idx, num, assemble = self._inputs(x)
             if use_numpy:
                 y = _numpy_forward(self._saved["weights"], idx, num)
@@ -402,6 +399,12 @@ class _Mapper(Persistent, RegressorMixin, BaseEstimator):
             pred = assemble(y)
             out.append((pred * self.y_std_ + self.y_mean_).astype(np.float32))
         return out
+
+    def _check_columns(self, x):
+        if x.n_onehot != self.n_onehot_ or x.numeric.shape[1] != self.n_numeric_:
+            raise VsynthError(f"features have {x.n_onehot} one-hot and {x.numeric.shape[1]} numeric columns; "
+                              f"the model was trained on {self.n_onehot_} and {self.n_numeric_} (other "
+                              f"feature settings?)")
 
     def _torch_forward(self, idx, num):
         self.module_.eval()
@@ -599,6 +602,17 @@ class DNNRegressor(_Mapper):
         idx, num = _stack(X)
         tgt = np.concatenate([self._targets(t) for t in Y]) if Y is not None else None
         return (torch.from_numpy(idx), torch.from_numpy(num), torch.from_numpy(tgt.astype(np.float32)))
+
+    def predict_windows(self, x) -> np.ndarray:
+        """The network's raw outputs for the frames of one feature sequence ``x``: ``(n, L, D)``, row i the L
+        frames centred on frame i, standardised (what :meth:`predict` averages where windows overlap, then
+        scales back with ``y_std_`` and ``y_mean_``). For streaming (:mod:`reports.live`), which averages
+        them itself as the frames arrive; the same call shape gives the same numbers bit for bit."""
+        self._require()
+        self._check_columns(x)
+        idx, num, _ = self._inputs(x)
+        y = _numpy_forward(self._saved["weights"], idx, num) if self._numpy_path() else self._torch_forward(idx, num)
+        return y.reshape(len(x), self.n_output_frames, self.n_dims_)
 
     def _inputs(self, x):
         n, L, D = len(x), self.n_output_frames, self.n_dims_

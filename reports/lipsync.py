@@ -151,8 +151,8 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
 def time_sound(samples, system, text: str | None, where: str):
     """``(utterance, how it was timed)`` for ``system``: a system on the sound itself (AUDIO_DNN) needs the
     phones only for the pauses, so without a transcript they come from the energy (no recognition); with one,
-    and for the systems on phones, :func:`time_speech`."""
-    if system.needs_audio and not text:
+    and for the systems on phones (AUDIO_PH_DNN too), :func:`time_speech`."""
+    if system.needs_audio and not text and not system.needs_phones:
         utt = pauses_from_energy(samples, system.fps, where, id=Path(where).stem)
         return utt.with_audio(samples), "the sound itself (pauses from its energy)"
     utt, how = time_speech(samples, system.fps, text, where)
@@ -283,9 +283,9 @@ _worker = {}
 
 
 def _init(model_dir):
-    from .model_folder import TrainedSystem
+    from .model_folder import lipsync_systems
 
-    _worker["system"] = TrainedSystem.load(model_dir)
+    _worker["systems"] = lipsync_systems(model_dir, log=lambda m: None)
 
 
 def _transcript(path) -> str | None:
@@ -300,21 +300,23 @@ def _transcript(path) -> str | None:
 
 def process(path, out_path, text, opts: Options, system=None) -> dict:
     """One recording -> one output file; returns what was done (or raises :class:`VsynthError`). ``text``
-    is the transcript, or a :class:`~pathlib.Path` of one (read here, so a bad one fails only this file)."""
+    is the transcript, or a :class:`~pathlib.Path` of one (read here, so a bad one fails only this file);
+    ``system`` the system to use, else the worker's: the one for recordings with a transcript when there is
+    one (:func:`reports.model_folder.lipsync_systems`)."""
     from common.files import atomic_write_text
 
-    system = system or _worker["system"]
     where = str(path)
     t0 = time.perf_counter()
     if isinstance(text, Path):
         text = _transcript(text)
+    system = system or _worker["systems"][1 if text else 0]
     samples, notes = read_speech(path, where)
     utt, how = time_sound(samples, system, text, where)
     track = system.predict([utt])[0]
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))
     return {"file": where, "output": str(out_path), "timing": how, "notes": notes, "seconds": len(samples) / 16000,
-            "wall": time.perf_counter() - t0}
+            "wall": time.perf_counter() - t0, "system": system.name}
 
 
 def _safe(args):
@@ -373,12 +375,12 @@ def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, prog
     bar = tqdm(total=len(tasks), desc="lip-sync", unit="file", disable=not progress or None)
     results = [None] * len(tasks)
     if jobs == 1:
-        _init(model_dir)
+        _init(None if model_dir is None else str(model_dir))
         for k, t in enumerate(tasks):
             results[k] = _safe(t)
             bar.update()
     else:
-        with ProcessPoolExecutor(jobs, initializer=_init, initargs=(str(model_dir),)) as pool:
+        with ProcessPoolExecutor(jobs, initializer=_init, initargs=(None if model_dir is None else str(model_dir),)) as pool:
             futures = {pool.submit(_safe, t): k for k, t in enumerate(tasks)}
             from concurrent.futures import as_completed
 

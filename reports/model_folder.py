@@ -249,6 +249,12 @@ class TrainedSystem:
         steps = getattr(self.model, "steps", None)
         return bool(steps) and isinstance(steps[0][1], AudioFeatures)
 
+    @property
+    def needs_phones(self) -> bool:
+        """Whether the system reads each utterance's phones (all but those on the sound alone)."""
+        steps = getattr(self.model, "steps", None)
+        return not self.needs_audio or getattr(steps[0][1], "phones", None) is not None
+
     def predict(self, utterances) -> list[np.ndarray]:
         """AAM tracks of timed utterances (systems on reference DVs need utterances with reference tracks)."""
         return self.model.predict(list(utterances))
@@ -307,9 +313,37 @@ def default_model(log=print) -> Path:
 
 
 def default_lipsync_model(log=print) -> Path:
-    """The default model of ``vsynth lipsync`` and ``rhubarb``: the shipped model learnt from GRID s1
-    (:mod:`reports.shipped`) where it is installed, else :func:`default_model` (``log`` gets its notes:
-    ``rhubarb`` sends them to standard error, never among its output)."""
+    """The default model of ``vsynth lipsync`` and ``rhubarb`` for a recording without a transcript: the
+    shipped model learnt from GRID s1 (:mod:`reports.shipped`) where it is installed, else
+    :func:`default_model` (``log`` gets its notes: ``rhubarb`` sends them to standard error, never among its
+    output)."""
     from .shipped import shipped_model
 
     return shipped_model() or default_model(log)
+
+
+def lipsync_systems(model=None, log=print) -> tuple:
+    """``(system for recordings without a transcript, system for those with one)``: ``model`` for both when
+    given, else the shipped pair (:mod:`reports.shipped`; the first for both where the second is not
+    installed)."""
+    from .shipped import TEXT_DIR, shipped_model
+
+    if model is not None:
+        one = TrainedSystem.load(model)
+        return one, one
+    sound = TrainedSystem.load(default_lipsync_model(log))
+    text = shipped_model(TEXT_DIR)
+    return sound, (TrainedSystem.load(text) if text is not None and sound.path == shipped_model() else sound)
+
+
+def default_live_model(log=print) -> Path:
+    """The default model of ``vsynth lipsync --live``: the shipped model on the sound alone
+    (:data:`reports.shipped.SHIPPED_DIR`, 80 ms of lookahead)."""
+    from .shipped import SHIPPED_DIR, shipped_model
+
+    live = shipped_model(SHIPPED_DIR)
+    if live is None:
+        raise VsynthError(f"{SHIPPED_DIR}: the shipped lip-sync model is not installed, so there is none to run "
+                          f"live; give --model (a system on the sound, e.g. vsynth train AUDIO_DNN_LA2 --corpus "
+                          f"CORPUS -o DIR)")
+    return live

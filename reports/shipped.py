@@ -1,19 +1,26 @@
-"""The lip-sync model shipped with vsynth: motion learnt from a real speaker, GRID s1, by default.
+"""The lip-sync models shipped with vsynth: motion learnt from a real speaker, GRID s1, by default.
 
-``reports/models/lipsync-grid-s1`` holds an AUDIO_DNN (:data:`reports.systems.SYSTEMS`: the sound's log-mel
-frames to the AAM vector) trained on GRID speaker s1 (Cooke, Barker, Cunningham and Shao 2006; CC BY 4.0), and
-the shape part of its AAM only (:meth:`common.aam.AAM.shape_only`): no appearance model, no face image, no
-plate. It is what ``vsynth lipsync`` and ``rhubarb`` use when no ``--model`` is given; ``vsynth say`` keeps
-the built-in speaker, whose face it renders. Rebuilt by one command from the GRID folder::
+Two folders under ``reports/models``, each a trained system on GRID speaker s1 (Cooke, Barker, Cunningham
+and Shao 2006; CC BY 4.0) and the shape part only of its AAM (:meth:`common.aam.AAM.shape_only`): no
+appearance model, no face image, no plate.
+
+- ``lipsync-grid-s1``: ``AUDIO_DNN_LA2`` (:data:`reports.systems.SYSTEMS`: the sound's log-mel frames to the
+  AAM vector, 80 ms of lookahead), what ``vsynth lipsync`` and ``rhubarb`` use for a recording without a
+  transcript, and ``vsynth lipsync --live`` (:mod:`reports.live`) always;
+- ``lipsync-grid-s1-text``: ``AUDIO_PH_DNN`` (the sound and the phones aligned to the transcript), what they
+  use for a recording with one (where it cannot be aligned, ``rhubarb`` falls back on the first).
+
+``vsynth say`` keeps the built-in speaker, whose face it renders. Both are rebuilt by one command from the
+GRID folder::
 
     make lipsync-model GRID=../shared/data/grid_s1
-    # = python -m reports.shipped ../shared/data/grid_s1 [--imported CORPUS] [-o reports/models/lipsync-grid-s1]
+    # = python -m reports.shipped ../shared/data/grid_s1 [--imported CORPUS] [-o reports/models]
 
 which imports the clips (``vsynth corpus import-grid``, into ``--work``, default a folder in the cache;
-``--imported`` names a corpus imported before), trains ``AUDIO_DNN`` at the fast preset with seed 0 (its
-AAM the corpus's, built once), and writes the folder: ``model.npz``, the shape-only ``aam.npz``,
-``system.json`` (their checksums, the corpus and its licence) and ``README.md`` (the credit). The folder
-must stay under :data:`MAX_BYTES`.
+``--imported`` names a corpus imported before), trains each system of :data:`SHIPPED` at the fast preset
+with seed 0 (their AAM the corpus's, built once), and writes each folder: ``model.npz``, the shape-only
+``aam.npz``, ``system.json`` (their checksums, the corpus and its licence) and ``README.md`` (the credit).
+The folders together must stay under :data:`MAX_BYTES`.
 """
 
 from __future__ import annotations
@@ -24,8 +31,12 @@ from pathlib import Path
 
 from common.errors import VsynthError
 
-SHIPPED_DIR = Path(__file__).parent / "models" / "lipsync-grid-s1"
-SYSTEM, PRESET, SEED = "AUDIO_DNN", "fast", 0
+MODELS_DIR = Path(__file__).parent / "models"
+SHIPPED_DIR = MODELS_DIR / "lipsync-grid-s1"
+TEXT_DIR = MODELS_DIR / "lipsync-grid-s1-text"
+SYSTEM, TEXT_SYSTEM, PRESET, SEED = "AUDIO_DNN_LA2", "AUDIO_PH_DNN", "fast", 0
+SHIPPED = {SHIPPED_DIR.name: SYSTEM, TEXT_DIR.name: TEXT_SYSTEM}
+"""Folder name -> the system trained into it."""
 MAX_BYTES = 5_000_000
 CREDIT = ("GRID audio-visual sentence corpus, speaker s1: M. Cooke, J. Barker, S. Cunningham and X. Shao (2006), "
           "An audio-visual corpus for speech perception and automatic speech recognition, JASA 120(5):2421-2424. "
@@ -35,7 +46,7 @@ README = """# vsynth's shipped lip-sync model: GRID speaker s1
 
 `{system}` (vsynth's audio-to-motion system, fast preset, seed {seed}), trained on {n_train} clips of GRID
 speaker s1 and the shape part of their active appearance model: lip and jaw points only, no face image,
-no appearance model. `vsynth lipsync` and `rhubarb` use it when no `--model` is given.
+no appearance model. {role}
 
 Made from: {credit}
 
@@ -45,14 +56,22 @@ corpus and its authors as above when you use or redistribute it. Rebuild it with
 """
 
 
-def shipped_model() -> Path | None:
-    """The shipped lip-sync model's folder, or None where it is not installed."""
-    return SHIPPED_DIR if (SHIPPED_DIR / "system.json").is_file() else None
+ROLES = {SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording without a transcript when no `--model` "
+                 "is given, and `vsynth lipsync --live` always (its lookahead is 80 ms: see `reports/live.py`).",
+         TEXT_SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording with a transcript (`--text-dir`, "
+                      "`--dialogFile`) when no `--model` is given."}
 
 
-def strip(model_dir, out, log=print) -> Path:
+def shipped_model(folder: Path = SHIPPED_DIR) -> Path | None:
+    """A shipped lip-sync model's folder (by default the one on the sound alone; :data:`TEXT_DIR` the one
+    with the transcript), or None where it is not installed."""
+    return folder if (folder / "system.json").is_file() else None
+
+
+def strip(model_dir, out, log=print, budget: int = MAX_BYTES) -> Path:
     """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
-    part of its AAM, ``system.json`` with new checksums and the corpus's credit, and ``README.md``."""
+    part of its AAM, ``system.json`` with new checksums and the corpus's credit, and ``README.md``; refused
+    (nothing written) over ``budget`` bytes."""
     from common.files import atomic_write_text
     from .model_folder import TrainedSystem, write_folder
 
@@ -66,20 +85,23 @@ def strip(model_dir, out, log=print) -> Path:
 
     def small_enough(staged):
         size = sum(p.stat().st_size for p in staged.iterdir()) + 2000          # and the README
-        if size > MAX_BYTES:
-            raise VsynthError(f"{model_dir}: its lip-sync folder would take {size} bytes, over the {MAX_BYTES} a "
-                              f"shipped model may; nothing written")
+        if size > budget:
+            raise VsynthError(f"{model_dir}: its lip-sync folder would take {size} bytes, over the {budget} left "
+                              f"of the {MAX_BYTES} the shipped models may take together; nothing written")
 
     write_folder(out, model, system.aam.shape_only(), info, check=small_enough)
-    atomic_write_text(out / "README.md", README.format(system=info["system"], seed=info.get("seed"),
+    seed = info.get("seed")
+    role = ROLES.get(info["system"], "")
+    atomic_write_text(out / "README.md", README.format(system=info["system"], role=role,
+                                                       seed="0 (the estimators' default)" if seed is None else seed,
                                                        n_train=info.get("train_utterances"), credit=CREDIT))
     log(f"wrote {out} ({sum(p.stat().st_size for p in out.iterdir() if p.is_file()) / 1e6:.2f} MB)")
     return out
 
 
-def build(grid_src, out=SHIPPED_DIR, imported=None, work=None, log=print) -> Path:
-    """Import GRID s1 from ``grid_src`` (unless ``imported`` names a corpus imported before), train the
-    shipped system on it, and write the lip-sync folder ``out`` (:func:`strip`)."""
+def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print) -> list[Path]:
+    """Import GRID s1 from ``grid_src`` (unless ``imported`` names a corpus imported before), train each
+    shipped system on it (:data:`SHIPPED`), and write their lip-sync folders under ``out`` (:func:`strip`)."""
     from common.corpus import load_corpus
     from common.files import cache_dir
 
@@ -92,25 +114,33 @@ def build(grid_src, out=SHIPPED_DIR, imported=None, work=None, log=print) -> Pat
 
         log(f"importing {grid_src} into {corpus_dir} (about 5 minutes) ...")
         import_grid(grid_src, corpus_dir)
-    model_dir = work / f"{SYSTEM}-{PRESET}-seed{SEED}"
-    if not (model_dir / "system.json").is_file():           # (an interrupted training goes on from its checkpoint)
-        train(SYSTEM, load_corpus(corpus_dir), PRESET, model_dir, log=log, seed=SEED, resume=True)
-    return strip(model_dir, out, log)
+    done, budget = [], MAX_BYTES
+    for name, system in SHIPPED.items():
+        model_dir = work / f"{system}-{PRESET}-seed{SEED}"
+        if not (model_dir / "system.json").is_file():       # (an interrupted training goes on from its checkpoint)
+            train(system, load_corpus(corpus_dir), PRESET, model_dir, log=log, seed=SEED, resume=True)
+        folder = strip(model_dir, Path(out) / name, log, budget)
+        budget -= sum(p.stat().st_size for p in folder.iterdir() if p.is_file())
+        done.append(folder)
+    return done
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m reports.shipped",
-                                description="Rebuild vsynth's shipped lip-sync model from GRID speaker s1.")
+                                description="Rebuild vsynth's shipped lip-sync models from GRID speaker s1.")
     p.add_argument("grid", nargs="?", help="the GRID s1 folder (../shared/data/grid_s1)")
-    p.add_argument("-o", "--out", type=Path, default=SHIPPED_DIR)
+    p.add_argument("-o", "--out", type=Path, default=MODELS_DIR, help="where the model folders go (with "
+                                                                     "--from-model: the folder itself)")
     p.add_argument("--imported", type=Path, help="a corpus imported from it before (vsynth corpus import-grid)")
     p.add_argument("--work", type=Path, help="where the import and the trained model go (default: the cache)")
-    p.add_argument("--from-model", type=Path, help="strip this trained AUDIO_DNN folder instead of training one")
+    p.add_argument("--from-model", type=Path, help="strip this trained system's folder into -o instead of training")
     args = p.parse_args(argv)
     if not args.from_model and not args.grid and not args.imported:
         p.error("give the GRID s1 folder (or --imported CORPUS, or --from-model MODEL_DIR)")
     try:
         if args.from_model:
+            if args.out == MODELS_DIR:
+                p.error("--from-model needs -o, the model folder to write (e.g. reports/models/lipsync-grid-s1)")
             strip(args.from_model, args.out)
         else:
             build(args.grid, args.out, args.imported, args.work)

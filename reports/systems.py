@@ -108,9 +108,20 @@ SYSTEMS: dict[str, dict] = {
     **{f"SWEEP_K_LSTM_{k}": _lstm("ph+dv", K=k) for k in SWEEP_K},
     **{f"SWEEP_L_DNN_{L}": _dnn("ph+dv", 11, L=L) for L in SWEEP_L},
     **{f"SWEEP_L_LSTM_{L}": _lstm("ph+dv", K=17, L=L) for L in SWEEP_L},
-    # ours: sound to motion, no phones (log-mel frames, 7 video frames either side: a lookahead of 0.28 s at 25 fps)
+    # ours: sound to motion, no phones (log-mel frames, 7 video frames either side; with the mapper's 3 output
+    # frames a lookahead of 8 frames, 0.32 s at 25 fps)
     "AUDIO_DNN": {"features": {"audio": {"n_mels": 40, "left": 7, "right": 7}},
                   "model": ("DNNRegressor", {"n_output_frames": 3})},
+    # the same with a bounded lookahead, for live use (reports.live): LA a waits a video frames (a-1 of right
+    # context and the mapper's 3 output frames; LA0 none: no right context, one output frame)
+    "AUDIO_DNN_LA0": {"features": {"audio": {"n_mels": 40, "left": 7, "right": 0}},
+                      "model": ("DNNRegressor", {"n_output_frames": 1})},
+    **{f"AUDIO_DNN_LA{a}": {"features": {"audio": {"n_mels": 40, "left": 7, "right": a - 1}},
+                            "model": ("DNNRegressor", {"n_output_frames": 3})} for a in (1, 2, 3, 4)},
+    # the sound and the phones aligned to a transcript together (DNN_PH's features beside AUDIO_DNN's)
+    "AUDIO_PH_DNN": {"features": {"audio": {"n_mels": 40, "left": 7, "right": 7},
+                                  "phones": {"units": "ph", "context": 11}},
+                     "model": ("DNNRegressor", {"n_output_frames": 3})},
 }
 
 TABLES = {
@@ -127,7 +138,7 @@ SWEEPS = {
 }
 """Figures 4 (x = K) and 5 (x = L): per model, the systems in the order of the x axis."""
 SWEEP_X = {"fig4": SWEEP_K, "fig5": SWEEP_L}
-EXTRA = {"UNIT_DNN_PH_SV", "AUDIO_DNN"}
+EXTRA = {"UNIT_DNN_PH_SV", "AUDIO_DNN", "AUDIO_PH_DNN", *(f"AUDIO_DNN_LA{a}" for a in range(5))}
 """Rows that are ours, not the paper's."""
 
 PRESETS = ("fast", "paper")
@@ -189,7 +200,9 @@ def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None
         if uses_audio(s):
             from common.audio_features import AudioFeatures
 
-            features = AudioFeatures(**s["features"]["audio"])
+            phones = s["features"].get("phones")
+            features = AudioFeatures(**s["features"]["audio"],
+                                     phones=None if phones is None else LinguisticFeatures(**phones))
         else:
             features = LinguisticFeatures(**s["features"])
         steps += [("features", features), ("model", model)]

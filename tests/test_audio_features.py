@@ -100,3 +100,35 @@ def test_audio_system_fits_and_predicts():
     assert [p.shape for p in pred] == [(u.n_frames, 4) for u in X[:2]]
     with pytest.raises(VsynthError, match="no recording"):
         est.predict([X[0].with_audio(None)])
+
+
+def test_sound_and_aligned_phones_together(tmp_path):
+    """AUDIO_PH_DNN: the phones' linguistic features beside the sound's, saved and loaded; a model folder of
+    it reads phones, so a recording without a transcript is recognised, not only split at its pauses."""
+    from common.features import LinguisticFeatures
+    from common.persist import load, save
+    from reports.systems import EXTRA, estimator
+
+    assert "AUDIO_PH_DNN" in EXTRA
+    X = _utterances()
+    rng = np.random.default_rng(2)
+    y = [rng.normal(size=(u.n_frames, 3)).astype(np.float32) for u in X]
+    est = estimator("AUDIO_PH_DNN", hidden=16, n_layers=1, max_epochs=2, random_state=0)
+    est.fit(X, y)
+    feats = est.steps[0][1]
+    seq, = feats.transform(X[:1])
+    ling, = LinguisticFeatures(units="ph", context=11).fit(X).transform(X[:1])
+    sound, = AudioFeatures().fit(X).transform(X[:1])
+    assert np.array_equal(seq.indices, ling.indices) and seq.n_onehot == ling.n_onehot
+    assert np.allclose(seq.numeric, np.hstack([ling.numeric, sound.numeric]))
+    assert len(feats.get_feature_names_out()) == ling.n_features + sound.n_features
+    save(est, tmp_path / "m.npz")
+    back = load(tmp_path / "m.npz")
+    assert np.allclose(back.predict(X[:2])[1], est.predict(X[:2])[1])
+
+    from reports.model_folder import TrainedSystem
+
+    system = TrainedSystem({"system": "AUDIO_PH_DNN", "fps": 25.0}, back, None)
+    assert system.needs_audio and system.needs_phones
+    plain = TrainedSystem({"system": "AUDIO_DNN", "fps": 25.0}, estimator("AUDIO_DNN"), None)
+    assert plain.needs_audio and not plain.needs_phones

@@ -366,3 +366,23 @@ def test_pauses_from_the_sound_energy():
     # a line trimmed to its speech (no floor far below it) has no pauses, not false ones in its quiet sounds
     trimmed = (rng.normal(0, 1, 32000) * np.repeat(rng.uniform(800, 4000, 40), 800)).astype(np.int16)
     assert [p.label for p in pauses_from_energy(trimmed, 25.0, "t.wav").phones] == ["ah"]
+
+
+def test_by_default_a_transcript_picks_the_shipped_model_that_reads_it(has_espeak, tmp_path, capsys):
+    """No --model: a recording with a transcript goes to AUDIO_PH_DNN (the sound and the aligned phones),
+    one without to the model on the sound alone."""
+    from common.video import write_wav
+    from reports.cli import main
+    from reports.shipped import SHIPPED, SHIPPED_DIR, TEXT_DIR
+
+    spoken = "She sells sea shells by the sea shore."
+    _, audio = espeak.utterance(spoken, 25.0)
+    for k in (0, 1):
+        write_wav(tmp_path / f"s{k}.wav", audio, 16000)
+    (tmp_path / "texts").mkdir()
+    (tmp_path / "texts" / "s0.txt").write_text(spoken)
+    assert main(["lipsync", str(tmp_path / "s0.wav"), str(tmp_path / "s1.wav"), "--format", "tsv", "-o",
+                 str(tmp_path / "out"), "--text-dir", str(tmp_path / "texts"), "--no-progress"]) == 0
+    lines = {ln.split(" -> ")[0].rsplit("/", 1)[-1]: ln for ln in capsys.readouterr().out.splitlines() if " -> " in ln}
+    assert f"{SHIPPED[TEXT_DIR.name]}, timing from forced alignment" in lines["s0.wav"]
+    assert f"{SHIPPED[SHIPPED_DIR.name]}, timing from the sound itself" in lines["s1.wav"]

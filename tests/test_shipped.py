@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from common.errors import AAMError
-from reports.shipped import CREDIT, MAX_BYTES, SHIPPED_DIR, shipped_model
+from reports.shipped import CREDIT, MAX_BYTES, MODELS_DIR, SHIPPED, SHIPPED_DIR, SYSTEM, TEXT_DIR, shipped_model
 
 
 def test_shape_only_aam_gives_the_same_shapes_and_no_face(small_aam, small_corpus, tmp_path):
@@ -37,10 +37,11 @@ def test_the_shipped_model_is_small_credited_and_has_no_face():
 
     assert shipped_model() == SHIPPED_DIR, f"{SHIPPED_DIR}: the shipped model is missing (make lipsync-model)"
     assert default_lipsync_model() == SHIPPED_DIR
-    size = sum(p.stat().st_size for p in SHIPPED_DIR.iterdir())
-    assert size < MAX_BYTES
+    size = sum(p.stat().st_size for p in MODELS_DIR.rglob("*") if p.is_file())
+    assert size < MAX_BYTES                            # every shipped model together
+    assert {p.name for p in MODELS_DIR.iterdir() if p.is_dir()} == set(SHIPPED)
     info = json.loads((SHIPPED_DIR / "system.json").read_text())
-    assert info["system"] == "AUDIO_DNN" and info["corpus"] == "grid_s1" and info["shipped"]["licence"] == "CC BY 4.0"
+    assert info["system"] == SYSTEM and info["corpus"] == "grid_s1" and info["shipped"]["licence"] == "CC BY 4.0"
     readme = (SHIPPED_DIR / "README.md").read_text()
     assert "Cooke" in readme and "CC BY 4.0" in readme and CREDIT in readme
     aam = AAM.load(SHIPPED_DIR / "aam.npz")
@@ -48,3 +49,23 @@ def test_the_shipped_model_is_small_credited_and_has_no_face():
     assert all(mean.size == 0 and comp.size == 0 for mean, comp, _ in aam.app_.values())
     system = TrainedSystem.load(SHIPPED_DIR)           # checksums hold
     assert system.needs_audio
+
+
+def test_the_shipped_pair_one_on_the_sound_one_with_the_transcript():
+    from common.aam import AAM
+    from reports.live import LiveLipSync
+    from reports.model_folder import TrainedSystem, default_live_model, lipsync_systems
+
+    sound, text = lipsync_systems()
+    assert (sound.path, text.path) == (SHIPPED_DIR, TEXT_DIR) and default_live_model() == SHIPPED_DIR
+    assert not sound.needs_phones and text.needs_audio and text.needs_phones
+    info = json.loads((TEXT_DIR / "system.json").read_text())
+    assert info["system"] == SHIPPED[TEXT_DIR.name] and info["shipped"]["licence"] == "CC BY 4.0"
+    for folder in (SHIPPED_DIR, TEXT_DIR):
+        readme = (folder / "README.md").read_text()
+        assert CREDIT in readme and "when no `--model` is given" in readme
+        assert AAM.load(folder / "aam.npz").plate_ is None
+    assert "--live" in (SHIPPED_DIR / "README.md").read_text()
+    assert LiveLipSync(sound).lookahead_s <= 0.1
+    one = lipsync_systems(SHIPPED_DIR)                  # a model given: that one for every recording
+    assert one[0].path == one[1].path == SHIPPED_DIR

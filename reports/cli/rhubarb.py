@@ -178,7 +178,7 @@ def lip_sync(args, events: Events) -> str:
 
     from common.lipsync import export_cues
     from reports.lipsync import SILENT_PEAK, Options, absolute, outputs, read_speech, sound_duration, time_sound
-    from reports.model_folder import TrainedSystem, default_lipsync_model
+    from reports.model_folder import lipsync_systems
 
     shapes = _shapes(args.extendedShapes)
     if args.exportFormat == "dat" and not 24 <= args.datFrameRate <= 100:
@@ -208,11 +208,12 @@ def lip_sync(args, events: Events) -> str:
     level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
     if len(samples) < 1600 or level < SILENT_PEAK:
         return resting(f"no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level})")
-    system = TrainedSystem.load(args.model or default_lipsync_model(events.info))   # never on stdout
-    utt, how = None, None
+    sound_system, text_system = lipsync_systems(args.model, events.info)   # notes never on stdout
+    system, utt, how = sound_system, None, None
     if text and text.strip():
         try:
-            utt, how = time_sound(samples, system, text, where)
+            utt, how = time_sound(samples, text_system, text, where)
+            system = text_system
         except VsynthError as exc:
             instead = "the sound alone times it" if system.needs_audio else "its phones are recognised instead"
             events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")

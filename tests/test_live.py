@@ -1,0 +1,470 @@
+"""Live lip-sync (reports.live, reports.live_io, ``vsynth lipsync --live``): frames final as they come, never
+revised, the same however the sound is chunked, the same track as offline; the sources' errors; the
+WebSocket stream (a raw-socket client, and the page in headless Chromium); VMC over OSC."""
+
+import base64
+import json
+import os
+import shutil
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+import wave
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from common import espeak
+from common.errors import VsynthError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def system():
+    from reports.model_folder import TrainedSystem
+    from reports.shipped import SHIPPED_DIR
+
+    return TrainedSystem.load(SHIPPED_DIR)
+
+
+@pytest.fixture(scope="module")
+def speech():
+    """Espeak's voice saying a line, with half a second of a quiet room (noise at RMS 30) either side."""
+    if not espeak.available():
+        pytest.skip("espeak-ng is not installed (apt-get install espeak-ng): no speech to lip-sync")
+    _, audio = espeak.utterance("Bring the blue pot to me now.", 25.0)
+    rng = np.random.default_rng(0)
+    room = lambda n: np.round(rng.normal(0, 30, n)).astype(np.int16)      # noqa: E731
+    return np.concatenate([room(8000), audio, room(8000)])
+
+
+def _stream(system, samples, sizes=None, seed=0, **kw):
+    """All frames of a stream fed in chunks (random sizes 1..sizes, or one piece), and each push's frames."""
+    from reports.live import LiveLipSync
+
+    live = LiveLipSync(system, **kw)
+    rng = np.random.default_rng(seed)
+    pushes, pos = [], 0
+    while pos < len(samples):
+        n = len(samples) if sizes is None else int(rng.integers(1, sizes + 1))
+        pushes.append((pos + n, live.push(samples[pos:pos + n])))
+        pos += n
+    pushes.append((len(samples), live.finish()))
+    return [f for _, b in pushes for f in b], pushes, live
+
+
+def test_random_chunks_give_the_frames_of_one_piece_each_once_in_order(system, speech):
+    one, _, _ = _stream(system, speech)
+    for seed, size in ((1, 7), (2, 1000), (3, 5000)):
+        chunked, _, _ = _stream(system, speech, sizes=size, seed=seed)
+        assert chunked == one                                   # every key, bit for bit
+    assert [f["frame"] for f in one] == list(range(len(one)))
+    from reports.live import offline_frames
+
+    assert len(one) == offline_frames(len(speech), system.fps)
+
+
+def test_a_frame_once_out_does_not_depend_on_what_comes_after(system, speech):
+    """A prefix of the stream gives exactly the frames the whole stream gives for that time: nothing out is
+    ever revised (the stream cut short at each of three points, its frames before the cut compared)."""
+    whole, pushes, live = _stream(system, speech, sizes=3000, seed=4)
+    for cut in (len(speech) // 4, len(speech) // 2, 3 * len(speech) // 4):
+        _, part, _ = _stream(system, speech[:cut], sizes=3000, seed=4)
+        out_before_finish = [f for _, b in part[:-1] for f in b]
+        assert len(out_before_finish) >= cut / 16000 * system.fps - live.lookahead - 2
+        assert out_before_finish == whole[:len(out_before_finish)]
+    # each frame waited for no more than its lookahead: out once the audio clock passed its 'ready' time,
+    # and 'ready' is at most the lookahead (plus the frame and half a window) after the frame's start
+    for clock, batch in pushes[:-1]:
+        for f in batch:
+            assert f["ready"] <= clock / 16000 + 1e-9
+            assert f["ready"] - f["time"] <= (live.lookahead + 1) / system.fps + 0.0125 + 0.02 + 1e-9
+
+
+def test_the_live_track_is_the_offline_track(system, speech):
+    from reports.lipsync import time_sound
+
+    frames, _, _ = _stream(system, speech, sizes=2000, aam=True)
+    utt, _ = time_sound(speech, system, None, "speech.wav")
+    offline = system.predict([utt])[0]
+    live = np.array([f["aam"] for f in frames], np.float32)
+    assert live.shape == offline.shape
+    assert np.allclose(live, offline, atol=1e-3 * np.abs(offline).max())
+
+
+@pytest.mark.parametrize("n", [100, 399, 400, 561, 16000, 16001, 23457])
+def test_short_and_odd_lengths_give_the_offline_number_of_frames(system, n):
+    from reports.lipsync import time_sound
+    from reports.live import offline_frames
+
+    x = np.round(np.random.default_rng(n).normal(0, 2000, n)).astype(np.int16)
+    utt, _ = time_sound(x, system, None, "x.wav")
+    assert offline_frames(n, system.fps) == utt.n_frames
+    frames, _, _ = _stream(system, x, sizes=333)
+    assert len(frames) == utt.n_frames
+
+
+def test_the_quiet_room_around_the_line_is_rest(system, speech):
+    frames, _, _ = _stream(system, speech, sizes=320)
+    shapes = "".join(f["shape"] for f in frames)
+    fps = system.fps
+    lead, tail = shapes[int(0.1 * fps):int(0.4 * fps)], shapes[-int(0.4 * fps):]
+    assert set(lead) == {"X"} and set(tail) == {"X"}, shapes
+    assert len(set(shapes)) >= 3
+    # weights measured from the rest seen so far: the room's frames, once rest is learnt, weigh next to nothing
+    late_rest = [f for f in frames[-int(0.3 * fps):]]
+    assert max(max(f["weights"].values()) for f in late_rest) < 0.1
+    assert all(0.0 <= w <= 1.0 for f in frames for w in f["weights"].values())
+
+
+def test_a_system_on_phones_cannot_run_live(tmp_path, small_corpus):
+    from reports.live import LiveLipSync
+    from reports.model_folder import TrainedSystem, train
+
+    train("DNN_PH", small_corpus, "fast", tmp_path / "m", log=lambda *a: None, hidden=8, n_layers=1, max_epochs=1)
+    with pytest.raises(VsynthError, match="cannot run live.*sound"):
+        LiveLipSync(TrainedSystem.load(tmp_path / "m"))
+
+
+def test_int16_only_and_no_pushing_after_the_end(system):
+    from reports.live import LiveLipSync
+
+    live = LiveLipSync(system)
+    with pytest.raises(VsynthError, match="16-bit"):
+        live.push(np.zeros(100, np.float32))
+    assert live.finish() == []                    # nothing heard: no frames
+    with pytest.raises(VsynthError, match="ended"):
+        live.push(np.zeros(10, np.int16))
+
+
+# --- sources --------------------------------------------------------------------------------------------------
+
+def _wav_bytes(samples, rate=16000, channels=1, width=2, pipe=False) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    with wave.open(buf, "wb") as w:
+        w.setnchannels(channels)
+        w.setsampwidth(width)
+        w.setframerate(rate)
+        w.writeframes(np.repeat(samples, channels).astype(np.int16 if width == 2 else np.uint8).tobytes())
+    data = bytearray(buf.getvalue())
+    if pipe:                                    # a header written before the length was known, as ffmpeg's to a pipe
+        data[4:8] = struct.pack("<I", 0xFFFFFFFF)
+        data[40:44] = struct.pack("<I", 0xFFFFFFFF)
+    return bytes(data)
+
+
+def test_stdin_reads_wav_raw_and_a_pipe_wav_alike():
+    import io
+
+    from reports.live_io import from_stream
+
+    x = np.arange(-5000, 5000, 3, dtype=np.int16)
+    for data in (x.tobytes(), _wav_bytes(x), _wav_bytes(x, pipe=True)):
+        got = np.concatenate(list(from_stream(io.BufferedReader(io.BytesIO(data)), 320)))
+        assert np.array_equal(got, x)
+
+
+@pytest.mark.parametrize("kw, match", [({"rate": 44100}, "44100 Hz.*16 kHz mono"),
+                                       ({"channels": 2}, "2 channel.*16 kHz mono"),
+                                       ({"width": 1}, "8-bit")])
+def test_stdin_in_a_format_live_does_not_take_is_refused_by_name(kw, match):
+    import io
+
+    from reports.live_io import from_stream
+
+    with pytest.raises(VsynthError, match=match):
+        list(from_stream(io.BytesIO(_wav_bytes(np.zeros(1000, np.int16), **kw)), 320))
+    with pytest.raises(VsynthError, match="odd number of bytes"):
+        list(from_stream(io.BytesIO(b"\x01\x02\x03"), 320))
+
+
+@pytest.mark.parametrize("failure, match", [(ImportError("No module named 'sounddevice'"), "sounddevice.*vsynth\\[live\\]"),
+                                            (OSError("PortAudio library not found"), "PortAudio is not installed")])
+def test_no_microphone_is_a_clear_error(monkeypatch, failure, match):
+    import builtins
+
+    from reports.live_io import from_microphone
+
+    real = builtins.__import__
+
+    def no_sounddevice(name, *a, **k):
+        if name == "sounddevice":
+            raise failure
+        return real(name, *a, **k)
+    monkeypatch.setattr(builtins, "__import__", no_sounddevice)
+    with pytest.raises(VsynthError, match=match):
+        next(from_microphone(320))
+
+
+def test_a_microphone_that_cannot_open_is_a_clear_error(monkeypatch):
+    import types
+
+    from reports.live_io import from_microphone
+
+    def refuse(**kw):
+        raise RuntimeError("Error querying device -1")
+    monkeypatch.setitem(sys.modules, "sounddevice", types.SimpleNamespace(InputStream=refuse))
+    with pytest.raises(VsynthError, match="no audio input device.*Error querying device -1"):
+        next(from_microphone(320))
+
+
+def test_realtime_file_releases_chunks_against_the_clock(tmp_path):
+    from common.video import write_wav
+    from reports.live_io import from_file_realtime
+
+    write_wav(tmp_path / "a.wav", np.zeros(16000, np.int16), 16000)
+    now = [100.0]
+    slept = []
+
+    def sleep(s):
+        slept.append(s)
+        now[0] += s + 0.001                      # each wake-up a millisecond late: no drift may build up
+    chunks = list(from_file_realtime(tmp_path / "a.wav", 1600, clock=lambda: now[0], sleep=sleep))
+    assert sum(len(c) for c in chunks) == 16000 and len(chunks) == 10
+    assert now[0] - 100.0 == pytest.approx(1.0, abs=0.002)
+
+
+# --- the command line ----------------------------------------------------------------------------------------------
+
+def _vsynth(*args, stdin=None, timeout=120):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    return subprocess.run([str(Path(sys.executable).parent / "vsynth"), "lipsync", *map(str, args)], input=stdin,
+                          capture_output=True, env=env, cwd=ROOT, timeout=timeout)
+
+
+def test_live_from_stdin_writes_one_json_line_per_frame(speech, system):
+    r = _vsynth("--live", "-", stdin=_wav_bytes(speech))
+    assert r.returncode == 0, r.stderr.decode()
+    lines = [json.loads(x) for x in r.stdout.decode().splitlines()]
+    from reports.live import offline_frames
+
+    assert [f["frame"] for f in lines] == list(range(offline_frames(len(speech), system.fps)))
+    assert set(lines[0]) >= {"frame", "time", "shape", "weights", "ready"} and "jawOpen" in lines[0]["weights"]
+    assert b"lookahead" in r.stderr
+    bad = _vsynth("--live", "-", stdin=_wav_bytes(np.zeros(100, np.int16), rate=8000))
+    assert bad.returncode != 0 and b"stdin: a WAV of 8000 Hz" in bad.stderr and not bad.stdout
+
+
+def test_a_reader_that_goes_away_ends_the_stream_cleanly(speech):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    p = subprocess.Popen([str(Path(sys.executable).parent / "vsynth"), "lipsync", "--live", "-"], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+    p.stdin.write(_wav_bytes(speech))
+    p.stdin.close()
+    p.stdout.readline()
+    p.stdout.close()                           # e.g. `| head -1`
+    err = p.stderr.read().decode()
+    p.stderr.close()
+    assert p.wait(timeout=120) == 0
+    assert "Traceback" not in err and "reader closed" in err
+
+
+# --- the socket, the page, VMC --------------------------------------------------------------------------------------
+
+def _ws_connect(port):
+    s = socket.create_connection(("127.0.0.1", port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall((f"GET /stream HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+               f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += s.recv(1)
+    from reports.live_io import ws_accept
+
+    assert b" 101 " in head.split(b"\r\n")[0] and ws_accept(key).encode() in head
+    return s
+
+
+def _ws_messages(s):
+    """Text messages until the server's close frame."""
+    def exact(n):
+        out = b""
+        while len(out) < n:
+            got = s.recv(n - len(out))
+            if not got:
+                raise EOFError
+            out += got
+        return out
+    out = []
+    while True:
+        b0, b1 = exact(2)
+        n = b1 & 0x7F
+        if n == 126:
+            n = struct.unpack("!H", exact(2))[0]
+        elif n == 127:
+            n = struct.unpack("!Q", exact(8))[0]
+        payload = exact(n)
+        if b0 & 0x0F == 0x8:
+            return out
+        out.append(json.loads(payload))
+
+
+def test_websocket_clients_get_every_frame_and_one_leaving_stops_nothing(system, speech):
+    from reports.live import LiveLipSync
+    from reports.live_io import FrameServer, run_stream
+
+    live = LiveLipSync(system)
+    server = FrameServer({"system": system.name, "fps": system.fps}, port=0)
+    stays, leaves = _ws_connect(server.port), _ws_connect(server.port)
+    deadline = time.time() + 10
+    while server.n_clients < 2 and time.time() < deadline:
+        time.sleep(0.01)
+    leaves.close()
+    got = []
+    reader = threading.Thread(target=lambda: got.extend(_ws_messages(stays)))
+    reader.start()
+    chunks = (speech[a:a + 320] for a in range(0, len(speech), 320))
+    mine = []
+    done = run_stream(live, chunks, [mine.append, server.send])
+    server.close()
+    reader.join(timeout=20)
+    stays.close()
+    assert got[0] == {"info": {"system": system.name, "fps": system.fps}}
+    assert got[1:] == json.loads(json.dumps(mine)) and done["frames"] == len(mine) > 50
+
+
+def test_vmc_messages_are_osc_bundles_of_blendshapes():
+    from reports.live_io import VMCSender
+
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.settimeout(5)
+    tx = VMCSender("127.0.0.1", rx.getsockname()[1])
+    tx.send({"weights": {"jawOpen": 0.5, "mouthClose": 0.25}})
+    data = rx.recv(65536)
+    tx.close()
+    rx.close()
+    assert data.startswith(b"#bundle\0")
+    pos, msgs = 16, []
+    while pos < len(data):
+        n = struct.unpack(">i", data[pos:pos + 4])[0]
+        msgs.append(data[pos + 4:pos + 4 + n])
+        pos += 4 + n
+
+    def parse(m):
+        def string(at):
+            end = m.index(b"\0", at)
+            return m[at:end].decode(), (end + 4) & ~3
+        addr, at = string(0)
+        tags, at = string(at)
+        args = []
+        for t in tags[1:]:
+            if t == "s":
+                v, at = string(at)
+            else:
+                v, at = struct.unpack(">f", m[at:at + 4])[0], at + 4
+            args.append(v)
+        return addr, args
+    assert [parse(m) for m in msgs] == [("/VMC/Ext/Blend/Val", ["jawOpen", 0.5]),
+                                        ("/VMC/Ext/Blend/Val", ["mouthClose", 0.25]), ("/VMC/Ext/Blend/Apply", [])]
+
+
+def _chromium():
+    for b in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(b):
+            return shutil.which(b)
+    return None
+
+
+def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(system, speech):
+    pytest.importorskip("selenium", reason="selenium is not installed (pip install -e .[dev])")
+    browser, driver = _chromium(), shutil.which("chromedriver")
+    if browser is None or driver is None:
+        pytest.skip("headless Chromium and chromedriver are not installed (apt-get install chromium "
+                    "chromium-driver; .ci/run does this)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    from reports.live import LiveLipSync
+    from reports.live_io import FrameServer, run_stream
+
+    live = LiveLipSync(system)
+    server = FrameServer({"system": system.name, "fps": system.fps, "lookahead_s": live.lookahead_s}, port=0)
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = browser
+    for a in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage"):
+        opts.add_argument(a)
+    drv = webdriver.Chrome(service=Service(driver), options=opts)
+    try:
+        drv.get(server.url)
+        deadline = time.time() + 30
+        while server.n_clients < 1 and time.time() < deadline:
+            time.sleep(0.05)
+        assert server.n_clients == 1, "the page did not connect"
+        sent = []
+        run_stream(live, (speech[a:a + 320] for a in range(0, len(speech), 320)), [sent.append, server.send])
+        server.close()
+        deadline = time.time() + 30
+        while not drv.execute_script("return window.vsynth.closed") and time.time() < deadline:
+            time.sleep(0.05)
+        state = drv.execute_script("return window.vsynth")
+        assert state["frames"] == len(sent) and state["last"]["frame"] == sent[-1]["frame"]
+        assert state["info"]["system"] == system.name
+        assert drv.find_element("id", "shape").text == sent[-1]["shape"]
+        # the mouth was drawn: the canvas holds lip-coloured pixels
+        lip = drv.execute_script(
+            "const c = document.getElementById('mouth'), d = c.getContext('2d').getImageData(0, 0, c.width, "
+            "c.height).data; let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i] === 0xa8 && "
+            "d[i + 1] === 0x42) n++; return n;")
+        assert lip > 500
+    finally:
+        drv.quit()
+
+
+def test_ctrl_c_stops_cleanly_and_flushes_what_is_final(speech, tmp_path):
+    import signal
+
+    from common.video import write_wav
+
+    write_wav(tmp_path / "line.wav", np.concatenate([speech] * 3), 16000)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    p = subprocess.Popen([str(Path(sys.executable).parent / "vsynth"), "lipsync", "--live", "--realtime",
+                          str(tmp_path / "line.wav")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                         cwd=ROOT)
+    first = [p.stdout.readline() for _ in range(5)]
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    lines = [json.loads(x) for x in first + out.splitlines()]
+    assert p.returncode == 0, err.decode()
+    assert [f["frame"] for f in lines] == list(range(len(lines)))          # none lost, none twice
+    assert b"stopped by Ctrl-C" in err and b"Traceback" not in err
+    assert len(lines) < 3 * len(speech) / 16000 * 25 - 10                  # it did stop early
+
+
+def test_the_microphone_source_yields_what_the_device_records(monkeypatch):
+    """sounddevice's callback API, faked: blocks recorded on the device's thread come out in order."""
+    import types
+
+    from reports.live_io import from_microphone
+
+    made = {}
+
+    class FakeStream:
+        def __init__(self, samplerate, channels, dtype, blocksize, device, callback):
+            assert (samplerate, channels, dtype) == (16000, 1, "int16")
+            made.update(blocksize=blocksize, callback=callback, stopped=False)
+
+        def start(self):
+            def record():
+                for k in range(5):
+                    made["callback"](np.full((made["blocksize"], 1), k, np.int16), made["blocksize"], None, None)
+            threading.Thread(target=record).start()
+
+        def stop(self):
+            made["stopped"] = True
+
+        def close(self):
+            pass
+    monkeypatch.setitem(sys.modules, "sounddevice", types.SimpleNamespace(InputStream=FakeStream))
+    mic = from_microphone(320)
+    blocks = [next(mic) for _ in range(5)]
+    mic.close()
+    assert [int(b[0]) for b in blocks] == list(range(5)) and all(len(b) == 320 for b in blocks)
+    assert made["stopped"]
