@@ -18,6 +18,8 @@ taken out). Systems on audio
 features (AUDIO_DNN) get the clip's sound as well; their timing only places the pauses (without a transcript
 from the sound's energy: :func:`reports.lipsync.time_sound`). Time: seconds of work per second of speech on one thread, split
 into reading the audio, timing it, and features + prediction; "x real time" is speech over work.
+The track is the one the lip-sync outputs show (with the model folder's motion scale, where it has one:
+:meth:`reports.model_folder.TrainedSystem.for_animation`).
 ``main`` returns the figures, per clip as well (``r_by_clip``), for paired comparisons of two systems.
 Without arguments (``make bench``) it says what it needs and returns.
 """
@@ -79,7 +81,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
                 r["failed"].append(f"{uid}: {exc}")
                 continue
             t1 = time.perf_counter()
-            track = system.predict([utt])[0]
+            track = system.for_animation(system.predict([utt])[0])     # as vsynth lipsync shows it
             t2 = time.perf_counter()
             r["time"] += t1 - t0
             r["predict"] += t2 - t1

@@ -194,6 +194,37 @@ def _naming(exc: VsynthError, where: str) -> VsynthError:
     return VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}")
 
 
+MOTION_SCALE_RANGE = (1.0, 3.0)
+"""The motion scale widens a coefficient's deviations by the real face's spread over the prediction's, kept in
+this range: never narrowed, at most tripled."""
+
+
+def motion_scale(system, corpus, split: str = "val", log=print) -> dict:
+    """The motion scale of a trained system (:meth:`reports.model_folder.TrainedSystem.for_animation`),
+    measured on ``split`` of its corpus (the validation split: the test split is not looked at): per AAM
+    coefficient, the real tracks' mean and the ratio of their standard deviation to the predictions'
+    (:data:`MOTION_SCALE_RANGE`), the recordings timed as lip-sync times them (with their transcripts for a
+    system that reads phones, else from the sound)."""
+    from common.corpus.cache import corpus_tracks
+
+    ids = corpus.split(split)
+    if not ids:
+        raise VsynthError(f"{corpus.info.name}: no {split} split to measure the motion scale on")
+    real = corpus_tracks(corpus, system.aam, ids, log=log)
+    pred, ref = [], []
+    for uid in ids:
+        text = corpus.utterance(uid).text if system.needs_phones else None
+        utt, _ = time_sound(corpus.audio(uid), system, text, uid)
+        p, r = system.predict([utt])[0], real[uid]
+        m = min(len(p), len(r))
+        pred.append(p[:m])
+        ref.append(r[:m])
+    pred, ref = np.concatenate(pred), np.concatenate(ref)
+    ratio = np.clip(ref.std(0) / np.maximum(pred.std(0), 1e-9), *MOTION_SCALE_RANGE)
+    return {"mean": [round(float(v), 5) for v in ref.mean(0)], "ratio": [round(float(v), 5) for v in ratio],
+            "split": split, "utterances": len(ids), "frames": int(len(ref))}
+
+
 def modelled_groups(aam) -> dict:
     """The lip and jaw groups of the AAM's modelled points (indices into its shapes)."""
     pos = {p: i for i, p in enumerate(aam.modelled_)}
@@ -214,7 +245,7 @@ def rest_pose(system) -> np.ndarray:
     if system.needs_audio:              # a quiet room (RMS 100 of 32767), not digital zeros, which no corpus has
         noise = np.random.default_rng(0).normal(0.0, 100.0, 16000)
         utt = utt.with_audio(np.round(noise).astype(np.int16))
-    track = system.predict([utt])[0]
+    track = system.for_animation(system.predict([utt])[0])
     rest = system.aam.inverse_transform([track[len(track) // 2][None]])[0][0].reshape(-1, 2)
     system._rest_pose = rest
     return rest
@@ -312,7 +343,7 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     system = system or _worker["systems"][1 if text else 0]
     samples, notes = read_speech(path, where)
     utt, how = time_sound(samples, system, text, where)
-    track = system.predict([utt])[0]
+    track = system.for_animation(system.predict([utt])[0])
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))
     return {"file": where, "output": str(out_path), "timing": how, "notes": notes, "seconds": len(samples) / 16000,

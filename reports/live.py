@@ -6,7 +6,8 @@ and returns the frames that became final; :meth:`LiveLipSync.finish` ends the st
 Frames come out in order, each exactly once, and depend only on the samples, not on how they were chunked:
 every step works on a fixed-size piece (one 25 ms mel window, one row of the mapper), so the same samples
 give the same numbers bit for bit. For the same model the track equals the offline one
-(``system.predict``) frame for frame, to float rounding.
+(``system.for_animation(system.predict(...))``, what the offline exports show) frame for frame, to float
+rounding.
 
 When a frame is final. Video frame ``j`` (at the model's ``fps``) has its log-mel features once the last
 10 ms mel window centred inside it has been computed (its 25 ms of samples arrived); the mapper's row ``i``
@@ -310,6 +311,7 @@ class LiveLipSync:
             for i, r in rows:
                 acc += r[k - i + half]
             track = ((acc / len(rows)).astype(np.float32) * self.mapper.y_std_ + self.mapper.y_mean_).astype(np.float32)
+            track = self.system.for_animation(track)
             h = min(k + self.lookahead, (n_frames or 10 ** 12) - 1)
             ready = max(self._feat_at.get(h, self._n), self._quiet_at.get(h, self._n)) / RATE
             out.append(self._frame(k, track, ready))

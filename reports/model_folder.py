@@ -255,6 +255,17 @@ class TrainedSystem:
         steps = getattr(self.model, "steps", None)
         return not self.needs_audio or getattr(steps[0][1], "phones", None) is not None
 
+    def for_animation(self, track: np.ndarray) -> np.ndarray:
+        """A predicted track as the lip-sync outputs show it: with the folder's motion scale
+        (``system.json``'s ``motion_scale``, :func:`reports.lipsync.motion_scale`) where it has one, each AAM
+        coefficient's deviation from the speaker's mean widened to the real face's spread (a mapper's output
+        is smoother than a face); the track itself otherwise."""
+        ms = self.info.get("motion_scale")
+        if not ms:
+            return track
+        mean, ratio = np.asarray(ms["mean"], np.float32), np.asarray(ms["ratio"], np.float32)
+        return (mean + (np.asarray(track, np.float32) - mean) * ratio).astype(np.float32)
+
     def predict(self, utterances) -> list[np.ndarray]:
         """AAM tracks of timed utterances (systems on reference DVs need utterances with reference tracks)."""
         return self.model.predict(list(utterances))

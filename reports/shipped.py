@@ -6,7 +6,7 @@ appearance model, no face image, no plate.
 
 - ``lipsync-grid-s1``: ``AUDIO_DNN_LA2`` (:data:`reports.systems.SYSTEMS`: the sound's log-mel frames to the
   AAM vector, 80 ms of lookahead), what ``vsynth lipsync`` and ``rhubarb`` use for a recording without a
-  transcript, and ``vsynth lipsync --live`` (:mod:`reports.live`) always;
+  transcript, and ``vsynth lipsync --live`` (:mod:`reports.live`);
 - ``lipsync-grid-s1-text``: ``AUDIO_PH_DNN`` (the sound and the phones aligned to the transcript), what they
   use for a recording with one (where it cannot be aligned, ``rhubarb`` falls back on the first).
 
@@ -19,7 +19,8 @@ GRID folder::
 which imports the clips (``vsynth corpus import-grid``, into ``--work``, default a folder in the cache;
 ``--imported`` names a corpus imported before), trains each system of :data:`SHIPPED` at the fast preset
 with seed 0 (their AAM the corpus's, built once), and writes each folder: ``model.npz``, the shape-only
-``aam.npz``, ``system.json`` (their checksums, the corpus and its licence) and ``README.md`` (the credit).
+``aam.npz``, ``system.json`` (their checksums, the corpus and its licence, and the motion scale measured on
+the corpus's validation split: :func:`reports.lipsync.motion_scale`) and ``README.md`` (the credit).
 The folders together must stay under :data:`MAX_BYTES`.
 """
 
@@ -57,7 +58,7 @@ corpus and its authors as above when you use or redistribute it. Rebuild it with
 
 
 ROLES = {SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording without a transcript when no `--model` "
-                 "is given, and `vsynth lipsync --live` always (its lookahead is 80 ms: see `reports/live.py`).",
+                 "is given, and `vsynth lipsync --live` (its lookahead is 80 ms: see `reports/live.py`).",
          TEXT_SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording with a transcript (`--text-dir`, "
                       "`--dialogFile`) when no `--model` is given."}
 
@@ -68,18 +69,22 @@ def shipped_model(folder: Path = SHIPPED_DIR) -> Path | None:
     return folder if (folder / "system.json").is_file() else None
 
 
-def strip(model_dir, out, log=print, budget: int = MAX_BYTES) -> Path:
+def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES) -> Path:
     """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
-    part of its AAM, ``system.json`` with new checksums and the corpus's credit, and ``README.md``; refused
+    part of its AAM, ``system.json`` with new checksums, the corpus's credit and the motion scale measured
+    on ``corpus``'s validation split (:func:`reports.lipsync.motion_scale`), and ``README.md``; refused
     (nothing written) over ``budget`` bytes."""
     from common.files import atomic_write_text
+    from .lipsync import motion_scale
     from .model_folder import TrainedSystem, write_folder
 
     system = TrainedSystem.load(model_dir)
+    system.aam.check_corpus(corpus)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
-                                                          "credit": CREDIT, "aam": "shape part only"}}
+                                                          "credit": CREDIT, "aam": "shape part only"},
+            "motion_scale": motion_scale(system, corpus, log=log)}
     model = system.model                # where it checkpointed while training is no one else's business
     model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
 
@@ -115,11 +120,12 @@ def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print) -> list
         log(f"importing {grid_src} into {corpus_dir} (about 5 minutes) ...")
         import_grid(grid_src, corpus_dir)
     done, budget = [], MAX_BYTES
+    corpus = load_corpus(corpus_dir)
     for name, system in SHIPPED.items():
         model_dir = work / f"{system}-{PRESET}-seed{SEED}"
         if not (model_dir / "system.json").is_file():       # (an interrupted training goes on from its checkpoint)
-            train(system, load_corpus(corpus_dir), PRESET, model_dir, log=log, seed=SEED, resume=True)
-        folder = strip(model_dir, Path(out) / name, log, budget)
+            train(system, corpus, PRESET, model_dir, log=log, seed=SEED, resume=True)
+        folder = strip(model_dir, Path(out) / name, corpus, log, budget)
         budget -= sum(p.stat().st_size for p in folder.iterdir() if p.is_file())
         done.append(folder)
     return done
@@ -133,15 +139,20 @@ def main(argv=None) -> int:
                                                                      "--from-model: the folder itself)")
     p.add_argument("--imported", type=Path, help="a corpus imported from it before (vsynth corpus import-grid)")
     p.add_argument("--work", type=Path, help="where the import and the trained model go (default: the cache)")
-    p.add_argument("--from-model", type=Path, help="strip this trained system's folder into -o instead of training")
+    p.add_argument("--from-model", type=Path, help="strip this trained system's folder into -o instead of training "
+                                                      "(with --imported, the corpus it was trained on)")
     args = p.parse_args(argv)
     if not args.from_model and not args.grid and not args.imported:
         p.error("give the GRID s1 folder (or --imported CORPUS, or --from-model MODEL_DIR)")
     try:
         if args.from_model:
-            if args.out == MODELS_DIR:
-                p.error("--from-model needs -o, the model folder to write (e.g. reports/models/lipsync-grid-s1)")
-            strip(args.from_model, args.out)
+            if args.out == MODELS_DIR or not args.imported:
+                p.error("--from-model needs -o, the model folder to write (e.g. reports/models/lipsync-grid-s1), "
+                        "and --imported CORPUS, the corpus it was trained on (its validation split sets the "
+                        "motion scale)")
+            from common.corpus import load_corpus
+
+            strip(args.from_model, args.out, load_corpus(args.imported))
         else:
             build(args.grid, args.out, args.imported, args.work)
     except VsynthError as exc:

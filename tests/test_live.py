@@ -91,7 +91,7 @@ def test_the_live_track_is_the_offline_track(system, speech):
 
     frames, _, _ = _stream(system, speech, sizes=2000, aam=True)
     utt, _ = time_sound(speech, system, None, "speech.wav")
-    offline = system.predict([utt])[0]
+    offline = system.for_animation(system.predict([utt])[0])          # what the offline exports show
     live = np.array([f["aam"] for f in frames], np.float32)
     assert live.shape == offline.shape
     assert np.allclose(live, offline, atol=1e-3 * np.abs(offline).max())
@@ -116,9 +116,15 @@ def test_the_quiet_room_around_the_line_is_rest(system, speech):
     lead, tail = shapes[int(0.1 * fps):int(0.4 * fps)], shapes[-int(0.4 * fps):]
     assert set(lead) == {"X"} and set(tail) == {"X"}, shapes
     assert len(set(shapes)) >= 3
-    # weights measured from the rest seen so far: the room's frames, once rest is learnt, weigh next to nothing
-    late_rest = [f for f in frames[-int(0.3 * fps):]]
-    assert max(max(f["weights"].values()) for f in late_rest) < 0.1
+    # weights are measured from the rest seen so far: over the room's frames (those the mapper's 0.28 s of left
+    # context no longer reaches from the speech) every weight's median stays low, while speech opens the jaw.
+    # (The shipped model widens its motion to a real face's spread, pauses' small wobbles with it; on GRID's
+    # own pauses the medians stay under 0.02, on espeak's voice in synthetic noise under 0.1.)
+    seconds = len(speech) / 16000
+    room = [f for f in frames if f["time"] < 0.45 or f["time"] >= seconds - 0.5 + 0.28]
+    talk = [f for f in frames if 0.6 <= f["time"] < seconds - 0.6]
+    assert max(np.median([f["weights"][n] for f in room]) for n in room[0]["weights"]) < 0.1
+    assert np.percentile([f["weights"]["jawOpen"] for f in talk], 95) > 0.25
     assert all(0.0 <= w <= 1.0 for f in frames for w in f["weights"].values())
 
 

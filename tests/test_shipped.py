@@ -69,3 +69,23 @@ def test_the_shipped_pair_one_on_the_sound_one_with_the_transcript():
     assert LiveLipSync(sound).lookahead_s <= 0.1
     one = lipsync_systems(SHIPPED_DIR)                  # a model given: that one for every recording
     assert one[0].path == one[1].path == SHIPPED_DIR
+
+
+def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():
+    """Each shipped folder carries the motion scale measured on GRID's validation split (never the test
+    split): each coefficient's deviation from the real face's mean times its spread over the prediction's."""
+    from reports.lipsync import MOTION_SCALE_RANGE
+    from reports.model_folder import TrainedSystem
+
+    for folder in (SHIPPED_DIR, TEXT_DIR):
+        system = TrainedSystem.load(folder)
+        ms = system.info["motion_scale"]
+        assert ms["split"] == "val" and ms["utterances"] == 79 and len(ms["ratio"]) == system.aam.n_components_
+        lo, hi = MOTION_SCALE_RANGE
+        assert all(lo <= r <= hi for r in ms["ratio"]) and max(ms["ratio"]) > 1.1
+        mean, ratio = np.array(ms["mean"]), np.array(ms["ratio"])
+        y = np.random.default_rng(0).normal(size=(5, len(mean))).astype(np.float32)
+        assert np.allclose(system.for_animation(y), mean + (y - mean) * ratio, atol=1e-4)
+        assert np.allclose(system.for_animation(mean[None]), mean[None], atol=1e-4)    # the mean stays put
+    bare = TrainedSystem({"system": "X", "fps": 25.0}, None, None)
+    assert bare.for_animation(y) is y                                            # no scale: the track itself
