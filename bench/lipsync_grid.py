@@ -10,7 +10,8 @@ correlated (Pearson r per clip, then averaged) with the aperture of the clip's t
 of issue #18, on which Rhubarb Lip Sync 1.14 scores 0.64 with the transcript and 0.57 without. Mouth shapes:
 the share of frames whose Rhubarb shape (:func:`common.lipsync.frame_shapes`) from the predicted geometry
 equals the one from the tracked geometry; rest: the share of frames inside the corpus's pauses of 0.2 s or
-more (its alignment's silences) that the cues make X, as ``vsynth lipsync`` writes them. Blendshapes (as
+more (its alignment's silences) that the cues make X, as ``vsynth lipsync`` writes them, and the share of
+frames inside its speech (no pause phone) that they make X (a rest where the speaker talks). Blendshapes (as
 ``vsynth lipsync --format csv`` writes them, against the rest pose of :func:`reports.lipsync.rest_shape`):
 the median of each weight over those pause frames, and jawOpen's 95th percentile beside the tracked face's
 (the same formula and rest rule on the clip's real AAM track, the face as tracked with head pose and light
@@ -56,7 +57,8 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     lip_groups = {k: v for k, v in real_groups.items() if k in groups}
     real_tracks = corpus_tracks(corpus, system.aam, ids, log=lambda *a: None)
     tracked_jaw = []
-    res = {how: {"r": [], "r_by_clip": {}, "agree": [], "rest": [], "jaw": [], "pause_w": [], "time": 0.0, "predict": 0.0, "failed": []} for how in ("transcript", "none")}
+    res = {how: {"r": [], "r_by_clip": {}, "agree": [], "rest": [], "false_rest": [], "jaw": [], "pause_w": [], "time": 0.0,
+                 "predict": 0.0, "failed": []} for how in ("transcript", "none")}
     speech, t_read = 0.0, 0.0
     for uid in ids:
         t0 = time.perf_counter()
@@ -100,6 +102,10 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             pause[: len(real_pause)] = real_pause[: len(pause)]
             if pause.any():
                 r["rest"].append((np.sum(np.array(cue_shapes)[pause] == "X"), int(pause.sum())))
+            speaking = np.zeros(len(cue_shapes), bool)       # frames of the corpus's own phones, no pause at all
+            talk = ~pause_frames(corpus.utterance(uid), 1e-6)
+            speaking[: len(talk)] = talk[: len(speaking)]
+            r["false_rest"].append((np.sum(np.array(cue_shapes)[speaking] == "X"), int(speaking.sum())))
             w = ls.blendshapes(ls.geometry(shapes, groups, rest_shape(system, shapes, utt)))
             r["jaw"].append(w["jawOpen"])
             if pause.any():
@@ -114,7 +120,8 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
         print(f"  {label}: aperture r mean {np.mean(r['r']):.3f}, median {np.median(r['r']):.3f} "
               f"({len(r['r'])} clips); same mouth shape as the tracked lips on {100 * np.mean(r['agree']):.1f}% of "
               f"frames; X on {100 * sum(a for a, _ in r['rest']) / max(sum(b for _, b in r['rest']), 1):.1f}% of "
-              f"the frames in pauses >= 0.2 s; timing {r['time'] / speech:.3f} + prediction {r['predict'] / speech:.3f} s per s of speech: "
+              f"the frames in pauses >= 0.2 s and on {100 * sum(a for a, _ in r['false_rest']) / max(sum(b for _, b in r['false_rest']), 1):.1f}% "
+              f"of those in speech; timing {r['time'] / speech:.3f} + prediction {r['predict'] / speech:.3f} s per s of speech: "
               f"{speech / work:.1f}x real time; {len(r['failed'])} clips refused")
         med = {k: float(np.median(np.concatenate([d[k] for d in r["pause_w"]]))) for k in r["pause_w"][0]}
         worst = max(med, key=med.get)
