@@ -7,7 +7,7 @@ STAMP := $(VENV)/.vsynth-installed
 # Elsewhere, see README "Choosing a CPU or CUDA build of torch".
 TORCH_SPEC ?= torch==2.13.0
 
-.PHONY: demo test bench lipsync-model clean-venv
+.PHONY: demo test test-fast bench lipsync-model clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,7 +23,11 @@ demo: $(STAMP)
 	@echo "demo: the talking lower face is in out/demo.mp4 (AAM track in out/demo.csv)"
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
+
+# everything but the tests marked slow (end-to-end runs of more than about 1.5 s each)
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
 
 # the shipped lip-sync models (reports/models/lipsync-grid-s1 and its live variant -live), rebuilt from GRID speaker s1 (CC BY 4.0)
 GRID ?= ../shared/data/grid_s1

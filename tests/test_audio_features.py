@@ -86,6 +86,7 @@ def test_bad_input_is_named():
         AudioFeatures().transform(X)
 
 
+@pytest.mark.slow
 def test_audio_system_fits_and_predicts():
     """AUDIO_DNN from the registry: sound -> AAM track, one frame per video frame."""
     from reports.systems import EXTRA, estimator, uses_audio, spec

@@ -55,6 +55,7 @@ def test_corpus_make_and_info(tmp_path, capsys):
     assert "not found" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_aam_build_eval_render(tmp_path, capsys, small_corpus):
     model = tmp_path / "aam.npz"
     assert main(["aam", "build", str(small_corpus.root), "-o", str(model)]) == 0

@@ -108,6 +108,7 @@ def test_outputs_are_well_formed(fe):
     assert frames[(aa.start + aa.end) // 2][mouth].min() < frames[b.start + 1][mouth].min()
 
 
+@pytest.mark.slow
 def test_generation_is_deterministic_and_resumable(tmp_path):
     a = generate(tmp_path / "a", n=4, seed=3, jobs=1)
     b = generate(tmp_path / "b", n=4, seed=3, jobs=2)
@@ -120,6 +121,7 @@ def test_generation_is_deterministic_and_resumable(tmp_path):
     assert a.info.stats["diphones"] > 50
 
 
+@pytest.mark.slow
 def test_sentence_choice_does_not_depend_on_hash_seed():
     import os
     import subprocess

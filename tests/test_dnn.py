@@ -248,6 +248,7 @@ def test_a_checkpoint_of_another_precision_resumes_and_says_so(data, tmp_path, m
     assert m.n_epochs_ == 3
 
 
+@pytest.mark.slow
 def test_a_loaded_dnn_predicts_without_torch(data, tmp_path):
     """In a process that has not imported torch, a saved DNN predicts with NumPy, the same function as the
     torch module (fp32 on the CPU), and torch is never imported; asking for it (``module_``) still works."""

@@ -136,6 +136,7 @@ def test_contract(data):
         m.fit(utts[:2], [noisy[0], bad])
 
 
+@pytest.mark.slow
 def test_grid_search_by_utterance(data):
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
@@ -158,6 +159,7 @@ def test_embedded_re_estimation(data):
     assert np.corrcoef(p[0][:, 0], clean[40][:, 0])[0, 1] > 0.7
 
 
+@pytest.mark.slow
 def test_dynamic_viseme_units(data):
     utts, _, noisy = data
     # a stand-in DV tier: gestures of 4 frames, labelled by whether they hold a bilabial
@@ -179,6 +181,7 @@ def test_dynamic_viseme_units(data):
     assert any(q.startswith("V-") for q in asked) and any(q.startswith("C-") for q in asked)
 
 
+@pytest.mark.slow
 def test_own_questions_compile_to_exact_field_tests(generated_utterances):
     qs = questions()
     compiled = compile_questions(qs, PH)
@@ -241,6 +244,7 @@ def test_hts_labels_of_training_data_are_what_the_model_asks(data):
     assert [ln.split()[2] for ln in lines] == [format_label(f) for f in unit_contexts(utt, "ph")[1]]
 
 
+@pytest.mark.slow
 def test_a_question_file_of_ones_own(data, tmp_path):
     """Questions come from an HTS question file; one glob that is no single-field test is still asked."""
     utts, clean, noisy = data

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from common.labels import full_context_labels, parse_label, questions
 from common.phones import QUESTIONS
@@ -17,6 +18,7 @@ def items(generated_utterances, effect, rng, occ=20.0, sd=0.5):
     return labels, o, s1, s2
 
 
+@pytest.mark.slow
 def test_tree_splits_on_the_right_questions_first(generated_utterances):
     rng = np.random.default_rng(0)
 
@@ -33,6 +35,7 @@ def test_tree_splits_on_the_right_questions_first(generated_utterances):
     assert tree.leaf_of(labels[0]) == tree.item_leaf[0]
 
 
+@pytest.mark.slow
 def test_mdl_stops_on_noise(generated_utterances):
     rng = np.random.default_rng(1)
     labels, o, s1, s2 = items(generated_utterances, lambda f: 0.0, rng)
@@ -40,6 +43,7 @@ def test_mdl_stops_on_noise(generated_utterances):
     assert tree.n_leaves <= 3
 
 
+@pytest.mark.slow
 def test_minimum_occupancy(generated_utterances):
     rng = np.random.default_rng(2)
     labels, o, s1, s2 = items(generated_utterances, lambda f: 3.0 * (f["p3"] == "zh"), rng, occ=2.0)

@@ -129,6 +129,7 @@ def test_a_corpus_changed_in_place_is_projected_again(small_corpus, tmp_path):
     assert corpus_key(load_corpus(root)) != before
 
 
+@pytest.mark.slow
 def test_an_interrupted_write_leaves_nothing_behind_on_sigterm(tmp_path):
     """SIGTERM cleans up as Ctrl-C does: the corpus writer's half-written utterance is removed, the command
     says so and exits 143."""
@@ -147,6 +148,7 @@ def test_an_interrupted_write_leaves_nothing_behind_on_sigterm(tmp_path):
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
 
 
+@pytest.mark.slow
 def test_a_closed_pipe_ends_quietly_with_status_0():
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     text = " ".join(["Steve collects rare and novel coins."] * 40)

@@ -260,6 +260,7 @@ def test_question_file_parses_back():
         assert sum(q.name[len(pos) + 1:] in PHONES for q in qs if q.name.startswith(pos + "-")) == 41
 
 
+@pytest.mark.slow
 def test_questions_agree_with_fields(generated_utterances):
     """Every glob question, evaluated on the label string, equals the same test on the parsed fields:
     the layout's delimiters make each pattern hit only its own field."""

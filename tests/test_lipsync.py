@@ -322,6 +322,7 @@ def test_blendshape_rest_is_the_mouth_in_the_pauses():
     assert w["jawOpen"][15] > 0.3
 
 
+@pytest.mark.slow
 def test_the_bundled_espeak_speaks():
     """The espeakng-loader wheel's libespeak-ng (vsynth[speech], what ``make demo`` installs) speaks with its
     own data, chosen where the system has no library (here forced by VSYNTH_ESPEAK_LIBRARY, in a fresh

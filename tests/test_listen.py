@@ -212,6 +212,7 @@ def _chromium():
     return None
 
 
+@pytest.mark.slow
 def test_a_participant_in_headless_chromium(study):
     pytest.importorskip("selenium", reason="selenium is not installed (pip install -e .[dev])")
     browser, driver = _chromium(), shutil.which("chromedriver")
@@ -387,6 +388,7 @@ def test_fifty_participants_with_a_server_crash(tmp_path, capsys):
               f"{sum(p.retries for p in people)} requests retried; 0 lost, 0 duplicated; participant codes on")
 
 
+@pytest.mark.slow
 def test_prepare_renders_a_study(small_corpus, tmp_path, monkeypatch):
     from common.video import video_info
     from reports.cli import main
@@ -462,6 +464,7 @@ def test_open_studies_rate_limit_new_participants(study):
     assert r.status_code == 429 and int(r.headers["Retry-After"]) >= 1 and "too many" in r.json["error"]
 
 
+@pytest.mark.slow
 def test_a_stuffed_study_counts_no_vote(tmp_path):
     """Scripted sessions that answer without fetching the videos, or faster than the videos play, count for
     nothing under --complete-only; an honest participant's votes count."""
@@ -547,6 +550,7 @@ def test_hostile_inputs_get_clear_answers(study, tmp_path):
         Study.load(study.root)
 
 
+@pytest.mark.slow
 def test_a_locked_database_is_a_quick_503(study):
     from reports.listen.server import create_app
 

@@ -245,6 +245,7 @@ def _vsynth(*args, stdin=None, timeout=120):
                           capture_output=True, env=env, cwd=ROOT, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_live_from_stdin_writes_one_json_line_per_frame(speech, system):
     r = _vsynth("--live", "-", stdin=_wav_bytes(speech))
     assert r.returncode == 0, r.stderr.decode()
@@ -258,6 +259,7 @@ def test_live_from_stdin_writes_one_json_line_per_frame(speech, system):
     assert bad.returncode != 0 and b"stdin: a WAV of 8000 Hz" in bad.stderr and not bad.stdout
 
 
+@pytest.mark.slow
 def test_a_reader_that_goes_away_ends_the_stream_cleanly(speech):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     p = subprocess.Popen([str(Path(sys.executable).parent / "vsynth"), "lipsync", "--live", "-"], stdin=subprocess.PIPE,
@@ -424,6 +426,7 @@ def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(sys
         drv.quit()
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_cleanly_and_flushes_what_is_final(speech, tmp_path):
     import signal
 

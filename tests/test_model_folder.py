@@ -84,6 +84,7 @@ def test_audio_path_on_grid(trained, grid_dir, tmp_path):
         utterance_from_audio(np.zeros(16000, np.int16), "hello", 29.97)
 
 
+@pytest.mark.slow
 def test_hmm_systems_train_evaluate_say(small_corpus, tmp_path, isolated_cache, capsys):
     """HMM_PH and HMM_DV go through the same train / evaluate / say path as the deep systems."""
     out = train("HMM_PH", small_corpus, "fast", tmp_path / "hmm", **QUIET, n_mono_iter=1, n_tied_iter=1)

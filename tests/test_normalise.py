@@ -104,6 +104,7 @@ def test_number_words():
 
 @settings(max_examples=300, deadline=None)
 @given(st.text(max_size=200))
+@pytest.mark.slow
 def test_arbitrary_unicode_never_crashes(text):
     """Through the whole front end: a timed utterance or a FrontendError, nothing else."""
     from common.frontend import FrontEnd

@@ -111,6 +111,7 @@ def test_mappers(data, tmp_path, make):
 
 
 @pytest.mark.parametrize("gv", [False, True])
+@pytest.mark.slow
 def test_hsmm(data, tmp_path, gv):
     X, y, Xt, _ = data
     f = ContextLabels().fit(X)
@@ -119,6 +120,7 @@ def test_hsmm(data, tmp_path, gv):
     same(again.predict(f.transform(Xt)), m.predict(f.transform(Xt)))
 
 
+@pytest.mark.slow
 def test_pipelines_and_predicted_dvs(data, tmp_path):
     X, y, Xt, _ = data
     first = Pipeline([("features", LinguisticFeatures()), ("model", DNNRegressor(**TINY))])

@@ -135,6 +135,7 @@ def _reversed(f, base):
     return r, facts
 
 
+@pytest.mark.slow
 def test_every_finding_holds_on_the_papers_numbers_and_is_contradicted_when_reversed():
     """Our test of each claim holds on data shaped as the paper's own numbers (and sweeps shaped as it describes
     them); reversing what a finding compares makes it contradicted."""
@@ -182,6 +183,7 @@ def test_table_has_the_papers_cells():
     assert "mean over 3 seeds" in md3
 
 
+@pytest.mark.slow
 def test_table3_context_ordering_on_a_small_corpus(small_corpus, isolated_cache):
     """System B (M = 11) beats System A (M = 1) in Corr on held-out utterances of the 16-utterance built-in
     corpus. One held-out utterance is not enough to make the ordering reliable (per-utterance margins go
@@ -202,6 +204,7 @@ def test_table3_context_ordering_on_a_small_corpus(small_corpus, isolated_cache)
     assert np.mean(diffs) > 0.02 and sum(d > 0 for d in diffs) >= 7, diffs
 
 
+@pytest.mark.slow
 def test_report_end_to_end_and_cached(small_corpus, isolated_cache, tmp_path):
     out = tmp_path / "rep"
     rep = Report(small_corpus, "fast", out, overrides=TINY, log=lambda *a: None, progress=False)
@@ -259,6 +262,7 @@ def test_report_over_seeds_in_parallel(small_corpus, isolated_cache, tmp_path):
         Report(small_corpus, seeds=(1, 1))
 
 
+@pytest.mark.slow
 def test_grid_search_over_contexts(small_corpus, isolated_cache):
     from reports.gridsearch import context_search
 
@@ -277,6 +281,7 @@ def test_grid_search_over_contexts(small_corpus, isolated_cache):
     ("LSTM_DV", {"features__units": ["dv", "ph+dv"], "dvs__n_classes": [12]}),
     ("DNN_PH_DV_PRED", {"first__features__context": [1, 3], "second__dvs__n_classes": [12]}),
 ])
+@pytest.mark.slow
 def test_grid_search_for_every_model_family(small_corpus, isolated_cache, system, grid):
     """The units of the HSMM are searched like the deep mappers' (one featurizer parameter), and a _PRED
     system's stages are searchable through the meta-estimator."""
@@ -288,6 +293,7 @@ def test_grid_search_for_every_model_family(small_corpus, isolated_cache, system
     assert list(res[f"param_{param}"]) == values and np.isfinite(res["mean_test_corr"]).all()
 
 
+@pytest.mark.slow
 def test_grid_search_on_a_dask_local_cluster(small_corpus, isolated_cache):
     pytest.importorskip("distributed")
     from reports.gridsearch import context_search

@@ -63,6 +63,7 @@ def _check_cues(doc, setup, shapes="ABCDEFGHX"):
     return cues
 
 
+@pytest.mark.slow
 def test_blender_addon_command_line(setup):
     """The Blender add-ons: ``rhubarb -f json --machineReadable --extendedShapes GHX -r pocketSphinx
     [--dialogFile F] audio.wav``, the JSON read from stdout, progress events from stderr."""
@@ -84,6 +85,7 @@ def test_blender_addon_command_line(setup):
     _check_cues(json.loads(r.stdout), setup)
 
 
+@pytest.mark.slow
 def test_after_effects_script_command_lines(setup):
     """After Effects: ``rhubarb --version`` matched against its pattern (version 1.x), then the run with
     ``--logFile`` and ``--output``; an empty log means success, the output file is read whole."""
@@ -103,6 +105,7 @@ def test_after_effects_script_command_lines(setup):
     assert r.returncode == 1 and "missing.wav" in log.read_text()
 
 
+@pytest.mark.slow
 def test_spine_exporter_command_line(setup):
     """Spine: ``--machineReadable --recognizer pocketSphinx --exportFormat json --extendedShapes '""'``: a
     literal pair of quotes for a rig of the six basic shapes; every stderr line is a JSON event."""
@@ -118,6 +121,7 @@ def test_spine_exporter_command_line(setup):
     assert last["type"] == "failure" and "missing.wav" in last["reason"]
 
 
+@pytest.mark.slow
 def test_godot_plugin_command_line(setup):
     """Godot: ``-o OUT audio -r phonetic -f tsv --extendedShapes GHX`` (the input between the options), then
     it polls for the file and reads "start<TAB>shape" lines."""
@@ -140,6 +144,7 @@ def test_godot_plugin_command_line(setup):
     assert all(re.fullmatch(r"\d+\.\d\d", t) and s in ls.SHAPES for t, s in rows)
 
 
+@pytest.mark.slow
 def test_dialog_is_a_hint(setup):
     """One word off still aligns and gives cues; a wholly unrelated dialog is reported and the recording is
     timed without it (exit 0, as Rhubarb treats dialog as a hint)."""
@@ -155,6 +160,7 @@ def test_dialog_is_a_hint(setup):
     _check_cues(json.loads(r.stdout), setup)
 
 
+@pytest.mark.slow
 def test_silence_rests_and_the_log_starts_empty(setup):
     """A silent recording is all X (Rhubarb's answer), not a failure; the log of an earlier failed run does
     not survive a success (the After Effects script reads a non-empty log as failure); shapes are named in any
@@ -173,6 +179,7 @@ def test_silence_rests_and_the_log_starts_empty(setup):
     assert r.returncode == 0 and r.stdout == "0.00\tA\n1.50\tA\n"          # no X in the rig: A
 
 
+@pytest.mark.slow
 def test_bad_command_lines_fail_as_rhubarb_does(setup):
     r = run(setup, "-f", "yaml", setup["wav"])
     assert r.returncode == 1 and "Invalid command-line arguments" in r.stderr and r.stdout == ""
