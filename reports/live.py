@@ -291,8 +291,7 @@ class LiveLipSync:
             seq = FeatureSequence(np.zeros((1, 0), np.int32), np.ascontiguousarray(num, np.float32), 0)
             self._rows[i] = self.mapper.predict_windows(seq)[0]
             self._n_rows = i + 1
-            for j in [j for j in self._feat if j < i + 1 - self.left]:
-                del self._feat[j]
+            self._feat.pop(i - self.left, None)        # no later row reads it (keys are every frame in turn)
 
     # --- frames out -----------------------------------------------------------------------------------------
     def _emit(self, n_frames: int | None = None) -> list[dict]:
@@ -316,11 +315,9 @@ class LiveLipSync:
             ready = max(self._feat_at.get(h, self._n), self._quiet_at.get(h, self._n)) / RATE
             out.append(self._frame(k, track, ready))
             self._emitted = k + 1
-            for i in [i for i in self._rows if i < k + 1 - half]:
-                del self._rows[i]
+            self._rows.pop(k - half, None)             # what no later frame reads (keys are every frame in turn)
             for d in (self._feat_at, self._quiet_at, self._quiet):
-                for f in [f for f in d if f < k - 1]:
-                    del d[f]
+                d.pop(k - 2, None)
         return out
 
     def _long_pause(self, k: int) -> tuple[bool, bool]:

@@ -100,6 +100,8 @@ def _wav_header(stream, head: bytes, where: str) -> int | None:
         cid, size = hdr[:4], struct.unpack("<I", hdr[4:])[0]
         if cid == b"fmt ":
             body = _read_exact(stream, size + (size & 1))
+            if len(body) < 16:
+                raise VsynthError(f"{where}: a WAV whose format chunk is cut short ({len(body)} bytes)")
             tag, channels, rate, _, _, bits = struct.unpack("<HHIIHH", body[:16])
             if tag == 0xFFFE and len(body) >= 26:          # WAVE_FORMAT_EXTENSIBLE: the sub-format's tag
                 tag = struct.unpack("<H", body[24:26])[0]
@@ -125,6 +127,9 @@ def from_stream(stream, chunk: int, where: str = "stdin"):
     pending = b""
     if head == b"RIFF":
         left = _wav_header(stream, head, where)
+    elif head in (b"RF64", b"RIFX", b"FORM"):
+        raise VsynthError(f"{where}: a {head.decode()} file; live lip-sync takes a plain WAV (RIFF) or raw 16 kHz "
+                          f"16-bit mono PCM (convert on the way: ffmpeg -i IN -ar 16000 -ac 1 -f wav -)")
     else:
         pending = head
     while left is None or left > 0:
@@ -198,6 +203,7 @@ class FrameServer:
         self.info = info
         self._clients: list[queue.Queue] = []
         self._lock = threading.Lock()
+        self._closing = False
         self.dropped = 0
         server = self
 
@@ -225,6 +231,11 @@ class FrameServer:
                     key = self.headers.get("Sec-WebSocket-Key")
                     if not key or "websocket" not in self.headers.get("Upgrade", "").lower():
                         self._send(400, b"a WebSocket endpoint: connect with a WebSocket client\n", "text/plain")
+                        return
+                    origin = self.headers.get("Origin")
+                    if origin and origin != f"http://{self.headers.get('Host', '')}":
+                        # a page of another site in the user's browser: the microphone's motion is not its to read
+                        self._send(403, b"only the page this server serves may read the stream\n", "text/plain")
                         return
                     self.send_response(101, "Switching Protocols")
                     self.send_header("Upgrade", "websocket")
@@ -256,11 +267,22 @@ class FrameServer:
         q: queue.Queue = queue.Queue(maxsize=CLIENT_QUEUE)
         q.put(ws_text(json.dumps({"info": self.info})))
         with self._lock:
-            self._clients.append(q)
+            if self._closing:
+                q.put(None)
+            else:
+                self._clients.append(q)
         conn.settimeout(5.0)
         try:
             while True:
-                msg = q.get()
+                try:
+                    msg = q.get(timeout=0.5)
+                except queue.Empty:
+                    with self._lock:
+                        gone = q not in self._clients           # dropped for falling behind
+                    if gone or self._closing:
+                        msg = None
+                    else:
+                        continue
                 if msg is None:
                     try:                                   # a close frame, status 1001 (going away)
                         conn.sendall(b"\x88\x02\x03\xe9")
@@ -292,6 +314,7 @@ class FrameServer:
     def close(self, timeout: float = 2.0):
         """Tell the clients the stream has ended (a close frame after their last frames), then stop."""
         with self._lock:
+            self._closing = True
             clients = list(self._clients)
         for q in clients:
             try:
@@ -353,8 +376,8 @@ def parse_host_port(text: str, default_host: str = "127.0.0.1") -> tuple[str, in
         p = int(port)
     except ValueError:
         raise VsynthError(f"{text!r}: give PORT or HOST:PORT") from None
-    if not 0 < p < 65536:
-        raise VsynthError(f"{text!r}: a port is 1-65535")
+    if not 0 <= p < 65536:
+        raise VsynthError(f"{text!r}: a port is 0-65535 (0: any free one)")
     return host or default_host, p
 
 
@@ -371,11 +394,13 @@ def run_stream(live, chunks, outputs) -> dict:
     of audio, how it ended, per-frame wall-clock compute times."""
     import signal
 
-    ended, frames, compute = "the end of the input", 0, []
+    from collections import deque
+
+    ended, frames, compute, failed = "the end of the input", 0, deque(maxlen=100_000), None
     busy = {"now": False, "stop": False}
 
     def on_sigint(signum, frame):
-        if busy["now"]:
+        if busy["now"] and not busy["stop"]:        # a second Ctrl-C does not wait (a stalled reader of stdout)
             busy["stop"] = True
         else:
             raise KeyboardInterrupt
@@ -403,9 +428,13 @@ def run_stream(live, chunks, outputs) -> dict:
                 if busy["stop"]:
                     raise KeyboardInterrupt
         except KeyboardInterrupt:
+            busy["now"] = True                     # from here on a (first) Ctrl-C waits for the last frames
             ended = "Ctrl-C"
+        except VsynthError as exc:                 # the source failed (e.g. a stream cut mid-sample): what it
+            busy["now"] = True                     # gave is still lip-synced, then the error is reported
+            ended, failed = f"an error of the input ({exc})", exc
         finally:
-            busy["now"] = True                     # from here on a Ctrl-C waits for the last frames
+            busy["now"] = True
             close = getattr(chunks, "close", None)
             if close is not None:
                 close()
@@ -415,4 +444,6 @@ def run_stream(live, chunks, outputs) -> dict:
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
-    return {"frames": frames, "seconds": live.audio_seconds, "ended": ended, "compute": compute}
+    if failed is not None:
+        raise failed
+    return {"frames": frames, "seconds": live.audio_seconds, "ended": ended, "compute": list(compute)}

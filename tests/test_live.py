@@ -477,3 +477,63 @@ def test_the_microphone_source_yields_what_the_device_records(monkeypatch):
     mic.close()
     assert [int(b[0]) for b in blocks] == list(range(5)) and all(len(b) == 320 for b in blocks)
     assert made["stopped"]
+
+
+def test_a_page_of_another_site_may_not_read_the_stream():
+    from reports.live_io import FrameServer
+
+    server = FrameServer({"system": "x"}, port=0)
+    try:
+        s = socket.create_connection(("127.0.0.1", server.port), timeout=10)
+        s.sendall((f"GET /stream HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\nUpgrade: websocket\r\n"
+                   f"Connection: Upgrade\r\nSec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}\r\n"
+                   f"Origin: http://example.com\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
+        assert s.recv(200).split(b"\r\n")[0].endswith(b"403 Forbidden")
+        s.close()
+    finally:
+        server.close()
+
+
+def test_a_client_too_far_behind_is_dropped_and_closed(monkeypatch):
+    from reports import live_io
+
+    monkeypatch.setattr(live_io, "CLIENT_QUEUE", 2)
+    server = live_io.FrameServer({"system": "x"}, port=0)
+    s = _ws_connect(server.port)                       # it never reads while the frames pile up
+    deadline = time.time() + 10
+    while server.n_clients < 1 and time.time() < deadline:
+        time.sleep(0.01)
+    for k in range(3000):
+        server.send({"frame": k, "pad": "x" * 2000})
+    assert server.dropped == 1 and server.n_clients == 0
+    got = []
+    try:
+        got = _ws_messages(s)                          # what it had, then the close frame
+    finally:
+        s.close()
+        server.close()
+    assert got[0] == {"info": {"system": "x"}}
+
+
+def test_a_source_that_fails_still_gets_its_frames_out_first(system, speech):
+    from reports.live import LiveLipSync
+    from reports.live_io import run_stream
+
+    def chunks():
+        yield speech[:16000]
+        raise VsynthError("stdin: ended in the middle of a sample")
+    out = []
+    with pytest.raises(VsynthError, match="middle of a sample"):
+        run_stream(LiveLipSync(system), chunks(), [out.append])
+    assert [f["frame"] for f in out] == list(range(25))          # the whole second, to its last frame
+
+
+@pytest.mark.parametrize("data, match", [(b"RF64" + b"\0" * 60, "RF64"),
+                                         (b"RIFF\0\0\0\0WAVEfmt \x0e\0\0\0" + b"\0" * 14, "format chunk is cut short")])
+def test_wav_like_headers_live_does_not_read_are_refused(data, match):
+    import io
+
+    from reports.live_io import from_stream
+
+    with pytest.raises(VsynthError, match=match):
+        list(from_stream(io.BytesIO(data), 320))

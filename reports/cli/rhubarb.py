@@ -215,7 +215,7 @@ def lip_sync(args, events: Events) -> str:
             utt, how = time_sound(samples, text_system, text, where)
             system = text_system
         except VsynthError as exc:
-            instead = "the sound alone times it" if system.needs_audio else "its phones are recognised instead"
+            instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
             events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
     if utt is None:
         try:
