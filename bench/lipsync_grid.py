@@ -83,7 +83,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
                 r["failed"].append(f"{uid}: {exc}")
                 continue
             t1 = time.perf_counter()
-            track = system.for_animation(system.predict([utt])[0])     # as vsynth lipsync shows it
+            track = system.animate(utt)                                 # as vsynth lipsync shows it
             t2 = time.perf_counter()
             r["time"] += t1 - t0
             r["predict"] += t2 - t1

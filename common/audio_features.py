@@ -176,7 +176,7 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
             raise NotFittedError("AudioFeatures is not fitted: call fit(utterances) first")
         X = list(X)
         out = []
-        ling = self.phones_.transform(X) if getattr(self, "phones_", None) is not None else [None] * len(X)
+        ling = self.phones_.transform(X) if self.phones_ is not None else [None] * len(X)
         for u, lf in zip(X, ling):
             f = (self.frames(u) - self.mean_) / self.std_
             num = windows(f, self.left, self.right)

@@ -252,16 +252,27 @@ def _t(x: float) -> str:
     return f"{int(x * 100 + 1e-6) / 100:.2f}"
 
 
-def limit_shapes(cue_list, shapes: str = "GHX"):
-    """Cues with each extended shape outside ``shapes`` replaced by its fallback (:data:`BASIC`), and
-    neighbouring cues of one shape joined."""
-    keep = set("ABCDEF") | set(shapes)
+def check_shapes(shapes: str) -> str:
+    """``shapes``, the extended shapes a rig has (Rhubarb's ``--extendedShapes``: any of G, H, X), or an error
+    naming the first that is not one."""
     bad = sorted(set(shapes) - set("GHX"))
     if bad:
         raise LipSyncError(f"{bad[0]} is not a valid extended shape (G, H and X are)")
+    return shapes
+
+
+def rig_shape(shape: str, shapes: str = "GHX") -> str:
+    """The shape a rig with the extended ``shapes`` shows for ``shape``: itself, or its fallback (:data:`BASIC`)."""
+    return shape if shape in "ABCDEF" or shape in shapes else BASIC.get(shape, shape)
+
+
+def limit_shapes(cue_list, shapes: str = "GHX"):
+    """Cues with each extended shape outside ``shapes`` replaced by its fallback (:data:`BASIC`), and
+    neighbouring cues of one shape joined."""
+    check_shapes(shapes)
     out = []
     for a, b, s in cue_list:
-        s = s if s in keep else BASIC.get(s, s)
+        s = rig_shape(s, shapes)
         if out and out[-1][2] == s:
             out[-1] = (out[-1][0], b, s)
         else:

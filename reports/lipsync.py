@@ -113,6 +113,13 @@ its energy in dB, the noise floor) to its loud ones (95th), or with an RMS under
 the floor is about 42-46 dB and speech about 70: the threshold sits near 60, above 90% of the pause frames."""
 
 
+def pause_threshold(low: float, high: float) -> float:
+    """The energy (dB) under which a 10 ms frame is quiet, for a recording whose quiet and loud frames are at
+    ``low`` and ``high`` (its 5th and 95th percentiles): :data:`PAUSE_SHARE` of the way up, at least
+    :data:`PAUSE_BELOW_DB` under the loud frames, and never under 20 dB (an RMS of 10 of 32767)."""
+    return max(min(low + PAUSE_SHARE * (high - low), high - PAUSE_BELOW_DB), 20.0)
+
+
 def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     """An utterance that only places the pauses of a recording, from its energy: runs of 10 ms frames
     :data:`PAUSE_SHARE` quiet, lasting at least :data:`common.lipsync.REST_PAUSE` are ``sil``, the
@@ -129,8 +136,8 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     low, high = np.percentile(energy, [5, 95])
     if high - low < PAUSE_RANGE_DB and high > 20.0:
         quiet = np.zeros(n, bool)        # no floor well below the speech (a line trimmed to its speech): no pauses
-    else:                                 # 20 dB: an RMS of 10 of 32767
-        quiet = energy < max(min(low + PAUSE_SHARE * (high - low), high - PAUSE_BELOW_DB), 20.0)
+    else:
+        quiet = energy < pause_threshold(low, high)
     segs, k = [], 0
     while k < n:
         j = k
@@ -245,7 +252,7 @@ def rest_pose(system) -> np.ndarray:
     if system.needs_audio:              # a quiet room (RMS 100 of 32767), not digital zeros, which no corpus has
         noise = np.random.default_rng(0).normal(0.0, 100.0, 16000)
         utt = utt.with_audio(np.round(noise).astype(np.int16))
-    track = system.for_animation(system.predict([utt])[0])
+    track = system.animate(utt)
     rest = system.aam.inverse_transform([track[len(track) // 2][None]])[0][0].reshape(-1, 2)
     system._rest_pose = rest
     return rest
@@ -343,7 +350,7 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     system = system or _worker["systems"][1 if text else 0]
     samples, notes = read_speech(path, where)
     utt, how = time_sound(samples, system, text, where)
-    track = system.for_animation(system.predict([utt])[0])
+    track = system.animate(utt)
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))
     return {"file": where, "output": str(out_path), "timing": how, "notes": notes, "seconds": len(samples) / 16000,

@@ -67,12 +67,11 @@ def offline_frames(n_samples: int, fps: float) -> int:
 
 def _live_parts(system):
     """``(AudioFeatures, DNNRegressor)`` of a system that can run live, or a clear error."""
-    from common.audio_features import AudioFeatures
     from dnn import DNNRegressor
 
     steps = getattr(system.model, "steps", None) or []
     feats, mapper = (steps[0][1], steps[-1][1]) if len(steps) == 2 else (None, None)
-    if not isinstance(feats, AudioFeatures) or feats.phones is not None or not isinstance(mapper, DNNRegressor):
+    if not (system.needs_audio and not system.needs_phones) or not isinstance(mapper, DNNRegressor):
         where = f" ({system.path})" if getattr(system, "path", None) else ""
         raise VsynthError(f"{system.name}{where} cannot run live: live lip-sync needs a system on the sound "
                           f"itself with a feedforward mapper (AUDIO_DNN or AUDIO_DNN_LA0-4), not one on "
@@ -110,10 +109,7 @@ class LiveLipSync:
         self.L = int(self.mapper.n_output_frames)
         self.lookahead = self.right + self.L // 2
         self.lookahead_s = self.lookahead / self.fps
-        bad = sorted(set(shapes) - set("GHX"))
-        if bad:
-            raise VsynthError(f"{bad[0]} is not a valid extended shape (G, H and X are)")
-        self.shapes, self.lips, self.aam = shapes, lips, aam
+        self.shapes, self.lips, self.aam = ls.check_shapes(shapes), lips, aam
         self._filters = mel_filterbank(self.feats.n_mels, 512, RATE, self.feats.fmin, self.feats.fmax).T.astype(np.float32)
         self._groups = modelled_groups(system.aam)
         self._rest = rest_pose(system)
@@ -126,7 +122,7 @@ class LiveLipSync:
         self._base = 0
         self._n = 0                           # samples received
         self._mel_next = 0                    # next 25 ms window
-        self._acc = None                      # [video frame, sum, count, samples needed] being filled
+        self._acc = None                      # [video frame, sum, count] being filled
         self._last_mel = None
         self._feat: dict[int, np.ndarray] = {}  # standardised features of complete video frames
         self._feat_at: dict[int, int] = {}    # ... and the sample count each needed
@@ -208,20 +204,20 @@ class LiveLipSync:
             if end:
                 v = min(v, n_frames - 1)
             if self._acc is not None and v != self._acc[0]:
-                j, total, count, _ = self._acc
+                j, total, count = self._acc
                 self._complete(j, (total / count).astype(np.float32), at)
                 self._acc = None
             for gap in range(self._n_feat, v):      # a frame no window is centred in: the nearest, the next one
                 self._complete(gap, mel.astype(np.float32), at)
             if self._acc is None:
-                self._acc = [v, np.zeros_like(mel), 0, at]
+                self._acc = [v, np.zeros_like(mel), 0]
             self._acc[1] += mel
             self._acc[2] += 1
             self._last_mel = mel
             self._mel_next += 1
         if end:
             if self._acc is not None:
-                j, total, count, _ = self._acc
+                j, total, count = self._acc
                 self._complete(j, (total / count).astype(np.float32), self._n)
                 self._acc = None
             for j in range(self._n_feat, n_frames):      # frames after the last window: the last window
@@ -229,7 +225,7 @@ class LiveLipSync:
 
     # --- pauses -------------------------------------------------------------------------------------------------
     def _pauses(self, n_frames: int | None):
-        from .lipsync import PAUSE_BELOW_DB, PAUSE_RANGE_DB, PAUSE_SHARE
+        from .lipsync import PAUSE_RANGE_DB, pause_threshold
 
         end = n_frames is not None
         while (self._hop_next + 1) * HOP <= self._n or (end and self._hop_next == 0):
@@ -248,7 +244,7 @@ class LiveLipSync:
             if high - low < PAUSE_RANGE_DB:
                 quiet = value < low + PAUSE_RANGE_DB
             else:
-                quiet = value < max(min(low + PAUSE_SHARE * (high - low), high - PAUSE_BELOW_DB), 20.0)
+                quiet = value < pause_threshold(low, high)
             self._energy.pop(h - 1, None)
             self._smooth_next += 1
             j = int(np.floor((h + 0.5) * HOP / RATE * self.fps))
@@ -344,7 +340,7 @@ class LiveLipSync:
             if raw != self._shape:
                 self._shape, self._held = raw, 0
         self._held += 1
-        s = self._shape if self._shape in set("ABCDEF") | set(self.shapes) else ls.BASIC[self._shape]
+        s = ls.rig_shape(self._shape, self.shapes)
         if long_pause:
             self._rest_seen.append(shape)
             self._rest_new += 1

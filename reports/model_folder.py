@@ -266,6 +266,11 @@ class TrainedSystem:
         mean, ratio = np.asarray(ms["mean"], np.float32), np.asarray(ms["ratio"], np.float32)
         return (mean + (np.asarray(track, np.float32) - mean) * ratio).astype(np.float32)
 
+    def animate(self, utt) -> np.ndarray:
+        """The track the lip-sync outputs show for one timed utterance: :meth:`predict`, then
+        :meth:`for_animation`."""
+        return self.for_animation(self.predict([utt])[0])
+
     def predict(self, utterances) -> list[np.ndarray]:
         """AAM tracks of timed utterances (systems on reference DVs need utterances with reference tracks)."""
         return self.model.predict(list(utterances))

@@ -82,3 +82,17 @@ def isolated_cache(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("VSYNTH_CACHE", str(tmp_path_factory.mktemp("cache")))
         yield
+
+
+@pytest.fixture
+def chromium():
+    """``(headless Chromium, chromedriver)`` paths for the browser tests, or a skip that says what is missing."""
+    import shutil
+
+    pytest.importorskip("selenium", reason="selenium is not installed (pip install -e .[dev])")
+    browser = next((shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+    driver = shutil.which("chromedriver")
+    if browser is None or driver is None:
+        pytest.skip("headless Chromium and chromedriver are not installed (apt-get install chromium "
+                    "chromium-driver; .ci/run does this)")
+    return browser, driver

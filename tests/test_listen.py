@@ -205,20 +205,9 @@ def test_results_need_responses(study):
 
 # --- a real browser ------------------------------------------------------------------------------------------------
 
-def _chromium():
-    for b in ("chromium", "chromium-browser", "google-chrome"):
-        if shutil.which(b):
-            return shutil.which(b)
-    return None
-
-
 @pytest.mark.slow
-def test_a_participant_in_headless_chromium(study):
-    pytest.importorskip("selenium", reason="selenium is not installed (pip install -e .[dev])")
-    browser, driver = _chromium(), shutil.which("chromedriver")
-    if browser is None or driver is None:
-        pytest.skip("headless Chromium and chromedriver are not installed (apt-get install chromium "
-                    "chromium-driver; .ci/run does this)")
+def test_a_participant_in_headless_chromium(study, chromium):
+    browser, driver = chromium
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By

@@ -5,7 +5,6 @@ WebSocket stream (a raw-socket client, and the page in headless Chromium); VMC o
 import base64
 import json
 import os
-import shutil
 import socket
 import struct
 import subprocess
@@ -374,19 +373,8 @@ def test_vmc_messages_are_osc_bundles_of_blendshapes():
                                         ("/VMC/Ext/Blend/Val", ["mouthClose", 0.25]), ("/VMC/Ext/Blend/Apply", [])]
 
 
-def _chromium():
-    for b in ("chromium", "chromium-browser", "google-chrome"):
-        if shutil.which(b):
-            return shutil.which(b)
-    return None
-
-
-def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(system, speech):
-    pytest.importorskip("selenium", reason="selenium is not installed (pip install -e .[dev])")
-    browser, driver = _chromium(), shutil.which("chromedriver")
-    if browser is None or driver is None:
-        pytest.skip("headless Chromium and chromedriver are not installed (apt-get install chromium "
-                    "chromium-driver; .ci/run does this)")
+def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(system, speech, chromium):
+    browser, driver = chromium
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 

@@ -104,13 +104,13 @@ def cmd_live(args) -> int:
 def _stdout_frames(frame):
     from reports.live_io import Stopped, json_line
 
+    from . import _quiet_stdout
+
     try:
         sys.stdout.write(json_line(frame) + "\n")
         sys.stdout.flush()
     except BrokenPipeError:
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())    # no second error at exit
+        _quiet_stdout()                    # no second error at exit
         raise Stopped() from None
 
 

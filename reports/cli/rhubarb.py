@@ -226,7 +226,7 @@ def lip_sync(args, events: Events) -> str:
             return resting("no speech found in the recording")
     events.info(f"{where}: timing from {how}")
     events.progress(0.6)
-    track = system.for_animation(system.predict([utt])[0])
+    track = system.animate(utt)
     events.progress(0.9)
     opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
                    shapes=shapes)
