@@ -105,10 +105,10 @@ def run_ours(est, F, y, Fv, yv, n_updates, batch):
     h = est._hyper()
     est.device_, est.precision_ = est._device(), est._precision(est._device(), est._hyper())
     est.n_dims_, est.n_onehot_, est.n_numeric_ = y[0].shape[1], F[0].n_onehot, F[0].numeric.shape[1]
-    from dnn.estimators import _Batches
+    from dnn.device import Batches
 
-    tr = _Batches(est._examples(F, y), est.device_)
-    va = _Batches(est._examples(Fv, yv), est.device_)
+    tr = Batches(est._examples(F, y), est.device_)
+    va = Batches(est._examples(Fv, yv), est.device_)
     torch.manual_seed(0)
     est.module_ = est._new_module(h)
     opt = est._optimizer(est.module_.parameters(), h)

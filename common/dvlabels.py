@@ -19,11 +19,15 @@ paper trains it) maps phonemes and those DVs to the output. Both stages are fitt
 
 from __future__ import annotations
 
-from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin, clone
+from sklearn.base import BaseEstimator, TransformerMixin, clone
 
 from .errors import VsynthError
+from .estimator import SequenceRegressor, init_from, params_of
 from .persist import Persistent
 from .visemes import DynamicVisemes
+
+#: the inventory parameters a DVLabeller exposes, with :class:`~common.visemes.DynamicVisemes`' defaults
+_LABELLER_PARAMS = ("n_classes", "n_dims", "sigma", "distance", "random_state")
 
 
 class DVLabeller(Persistent, TransformerMixin, BaseEstimator):
@@ -32,24 +36,18 @@ class DVLabeller(Persistent, TransformerMixin, BaseEstimator):
     Parameters
     ----------
     n_classes, n_dims, sigma, distance, random_state :
-        Those of :class:`~common.visemes.DynamicVisemes` (V = 160, the paper's, by default).
+        Those of :class:`~common.visemes.DynamicVisemes`, with its defaults (V = 160, the paper's); the
+        others of its parameters keep their defaults.
 
     Attributes
     ----------
     inventory_ : DynamicVisemes
     """
 
-    def __init__(self, n_classes: int = 160, n_dims: int = 8, sigma: float = 2.0, distance: str = "euclidean",
-                 random_state: int = 0):
-        self.n_classes = n_classes
-        self.n_dims = n_dims
-        self.sigma = sigma
-        self.distance = distance
-        self.random_state = random_state
+    __init__ = init_from(params_of(DynamicVisemes, _LABELLER_PARAMS))
 
     def _inventory(self) -> DynamicVisemes:
-        return DynamicVisemes(n_classes=self.n_classes, n_dims=self.n_dims, sigma=self.sigma,
-                              distance=self.distance, random_state=self.random_state)
+        return DynamicVisemes(**self.get_params())
 
     def fit(self, X, y=None):
         if y is None:
@@ -67,10 +65,9 @@ class DVLabeller(Persistent, TransformerMixin, BaseEstimator):
 
     def transform(self, X):
         """Each utterance labelled from its ``reference`` track."""
-        if not hasattr(self, "inventory_"):
-            from sklearn.exceptions import NotFittedError
+        from sklearn.utils.validation import check_is_fitted
 
-            raise NotFittedError("DVLabeller is not fitted: call fit(utterances, tracks) first")
+        check_is_fitted(self, "inventory_", msg="DVLabeller is not fitted: call fit(utterances, tracks) first")
         out = []
         for u in X:
             if u.reference is None:
@@ -88,7 +85,7 @@ class DVLabeller(Persistent, TransformerMixin, BaseEstimator):
         self.inventory_ = state["inventory"]
 
 
-class PredictedDVs(Persistent, RegressorMixin, BaseEstimator):
+class PredictedDVs(SequenceRegressor):
     """Figure 6: phonemes -> AAM (``first``) -> dynamic visemes -> phonemes + DVs -> AAM (``second``).
 
     Parameters
@@ -103,6 +100,17 @@ class PredictedDVs(Persistent, RegressorMixin, BaseEstimator):
     ----------
     first_, second_ : the fitted stages
     """
+
+    _fitted_attr = "second_"
+    _state_attrs = ("first", "second")
+
+    def _check_input(self, u, name):
+        if not hasattr(u, "n_frames") or not hasattr(u, "with_reference"):
+            raise VsynthError(f"utterance {name}: PredictedDVs takes utterances (common.labels.Utterance), got "
+                              f"{type(u).__name__}")
+
+    def _n_frames(self, u):
+        return u.n_frames
 
     def __init__(self, first=None, second=None):
         self.first = first
@@ -122,8 +130,9 @@ class PredictedDVs(Persistent, RegressorMixin, BaseEstimator):
         mapper stops early on (:func:`common.validation.fit_validated`)."""
         from .validation import fit_validated
 
+        X, y = list(X), list(y) if y is not None else None   # the tracks as given: each stage converts them
+        self._check_sequences(X, y)                            # as it does when fitted alone
         self._check()
-        X, y = list(X), list(y)
         self.first_ = fit_validated(clone(self.first), X, y, validation)
         self.second_ = fit_validated(clone(self.second), X, y, validation)
         return self
@@ -138,21 +147,7 @@ class PredictedDVs(Persistent, RegressorMixin, BaseEstimator):
         return est
 
     def predict(self, X):
-        if not hasattr(self, "second_"):
-            from sklearn.exceptions import NotFittedError
-
-            raise NotFittedError("PredictedDVs is not fitted: call fit() first")
+        self._check_fitted()
         X = list(X)
         synthesised = self.first_.predict(X)
         return self.second_.predict([u.with_reference(t) for u, t in zip(X, synthesised)])
-
-    def score(self, X, y, sample_weight=None):
-        from .metrics import evaluate
-
-        return evaluate(list(y), self.predict(X))["corr_mean"]
-
-    def _get_state(self) -> dict:
-        return {"first": self.first_, "second": self.second_}
-
-    def _set_state(self, state: dict) -> None:
-        self.first_, self.second_ = state["first"], state["second"]

@@ -5,17 +5,16 @@ models."""
 from __future__ import annotations
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.linear_model import Ridge
 
-from .errors import VsynthError
+from .estimator import SequenceRegressor
 
 
 def _dense(seq) -> np.ndarray:
     return seq.toarray() if hasattr(seq, "toarray") else np.asarray(seq, dtype=np.float32)
 
 
-class FramewiseRidge(RegressorMixin, BaseEstimator):
+class FramewiseRidge(SequenceRegressor):
     """Ridge regression from each frame's feature vector to its AAM vector.
 
     Parameters
@@ -23,34 +22,44 @@ class FramewiseRidge(RegressorMixin, BaseEstimator):
     alpha : float
         L2 penalty.
 
+    Attributes
+    ----------
+    model_ : sklearn.linear_model.Ridge
+    n_dims_ : int
+
     ``fit(X, y)``: X a list of per-utterance feature sequences (:class:`~common.features.FeatureSequence`
     or arrays ``(n_frames, n_features)``), y a list of ``(n_frames, n_dims)`` tracks. ``predict(X)`` returns
-    a list of tracks. ``score`` is the mean Corr of the paper on the first 5 dimensions.
+    a list of float32 tracks. ``score`` is :meth:`common.estimator.SequenceRegressor.score`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = [np.eye(5, 2, dtype=np.float32)]
+    >>> model = FramewiseRidge(alpha=1e-6).fit(X, [X[0] @ np.full((2, 5), 2.0)])
+    >>> np.round(model.predict(X)[0][0], 3)
+    array([2., 2., 2., 2., 2.], dtype=float32)
     """
+
+    _fitted_attr = "model_"
 
     def __init__(self, alpha: float = 1.0):
         self.alpha = alpha
 
     def fit(self, X, y):
-        X, y = list(X), list(y)
-        if len(X) != len(y) or not X:
-            raise VsynthError(f"need one track per utterance: {len(X)} feature sequences, {len(y)} tracks")
-        for k, (a, b) in enumerate(zip(X, y)):
-            if len(a) != len(b):
-                raise VsynthError(f"utterance {k}: {len(a)} feature frames but the track has {len(b)} frames")
-        self.model_ = Ridge(alpha=self.alpha).fit(np.concatenate([_dense(a) for a in X]),
-                                                  np.concatenate([np.asarray(b) for b in y]))
-        self.n_outputs_ = np.asarray(y[0]).shape[1]
+        X, y = self._check_sequences(X, y, dtype=None)
+        self.model_ = Ridge(alpha=self.alpha).fit(np.concatenate([_dense(a) for a in X]), np.concatenate(y))
+        self.n_dims_ = y[0].shape[1]
         return self
 
     def predict(self, X):
-        if not hasattr(self, "model_"):
-            from sklearn.exceptions import NotFittedError
-
-            raise NotFittedError("FramewiseRidge is not fitted")
+        self._check_fitted()
         return [self.model_.predict(_dense(a)).astype(np.float32) for a in X]
 
-    def score(self, X, y, sample_weight=None):
-        from .metrics import evaluate
+    def _get_state(self) -> dict:
+        return {"coef": self.model_.coef_, "intercept": self.model_.intercept_, "n_dims": self.n_dims_}
 
-        return evaluate(list(y), self.predict(X))["corr_mean"]
+    def _set_state(self, state: dict) -> None:
+        model = Ridge(alpha=self.alpha)
+        model.coef_, model.intercept_ = np.asarray(state["coef"]), np.asarray(state["intercept"])
+        model.n_features_in_ = model.coef_.shape[1]
+        self.model_, self.n_dims_ = model, int(state["n_dims"])

@@ -11,8 +11,9 @@ of these tagged forms: ``{"$array": key}`` (an array of the npz), ``{"$tuple": [
 ...}`` (a nested estimator, fitted or not), ``{"$pipeline": [[name, step], ...]}`` and ``{"$object": class,
 "value": ...}`` (a small value object of vsynth's with ``_to_json`` / ``_from_json``, such as a viseme
 map). Classes are only ever
-imported from vsynth's own packages (``common``, ``hsmm``, ``dnn``, ``reports``) or be scikit-learn's
-Pipeline, and must be :class:`Persistent`, so loading a file runs no code of the file's choosing.
+imported from the packages of vsynth's own distribution (read from its installed metadata; in a source tree
+that is not installed, the packages beside this one) or be scikit-learn's Pipeline, and must be
+:class:`Persistent`, so loading a file runs no code of the file's choosing.
 
 A class takes part by subclassing :class:`Persistent` and implementing ``_get_state() -> dict`` and
 ``_set_state(state: dict)``; its ``save(path)`` and ``load(path)`` are this module's.
@@ -21,6 +22,7 @@ A class takes part by subclassing :class:`Persistent` and implementing ``_get_st
 from __future__ import annotations
 
 import importlib
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +32,20 @@ from .npzfile import load_checked, save_checked
 
 FORMAT = "vsynth-estimator"
 FORMAT_VERSION = 1
-_PACKAGES = ("common.", "hsmm.", "dnn.", "reports.")
+
+
+@cache
+def own_packages() -> tuple[str, ...]:
+    """Module prefixes (``"pkg."``) of vsynth's distribution: the only modules a file may name."""
+    from importlib import metadata
+
+    try:
+        top = metadata.distribution("vsynth").read_text("top_level.txt") or ""
+    except metadata.PackageNotFoundError:
+        top = ""
+    names = top.split() or [p.name for p in Path(__file__).resolve().parents[1].iterdir()
+                            if (p / "__init__.py").is_file()]
+    return tuple(sorted(f"{n}." for n in names))
 
 
 class Persistent:
@@ -82,7 +97,7 @@ class _Encoder:
             return {"$estimator": self.estimator(v)}
         if hasattr(v, "fit") and hasattr(v, "get_params"):
             raise VsynthError(f"{type(v).__name__} cannot be saved: only vsynth's estimators and Pipelines of them")
-        if hasattr(v, "_to_json") and type(v).__module__.startswith(_PACKAGES):
+        if hasattr(v, "_to_json") and type(v).__module__.startswith(own_packages()):
             cls = type(v)
             return {"$object": f"{cls.__module__}:{cls.__qualname__}", "value": self.value(v._to_json())}
         if isinstance(v, np.ndarray):
@@ -114,7 +129,7 @@ def _class(name: str, where, values: bool = False):
     from sklearn.pipeline import Pipeline
 
     module, _, qual = name.partition(":")
-    if not module.startswith(_PACKAGES):
+    if not module.startswith(own_packages()):
         raise ModelFileError(f"{where}: names class {name!r}, which is not one of vsynth's")
     try:
         cls = getattr(importlib.import_module(module), qual)

@@ -39,13 +39,13 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
-from sklearn.base import BaseEstimator, RegressorMixin
 
 from common.errors import ModelFileError, VsynthError, VsynthWarning
+from common.estimator import SequenceRegressor
 from common.labels.hts import Question
-from common.persist import Persistent
 
 from .context import CompiledQuestion, answers, compile_questions, verify_compiled
 from .model import TiedHSMM
@@ -78,11 +78,6 @@ def model_frames(n: int, fps: float, rate: float) -> int:
     return max(int(round(n * rate / fps)), 1)
 
 
-def _seq_obs(obs, starts, ends, k, i0, i1) -> np.ndarray:
-    """Observations of unit instances ``i0 .. i1 - 1`` (all of utterance ``k``) as float64."""
-    return obs[k][starts[i0]: ends[i1 - 1]].astype(np.float64)
-
-
 def state_durations(mean: np.ndarray, var: np.ndarray, T: int) -> np.ndarray:
     """Integer state durations summing to ``T``: ``mu + rho sigma2`` (HTS), at least one frame per state where
     ``T`` allows, the remainder shared by largest remainders."""
@@ -100,7 +95,31 @@ def state_durations(mean: np.ndarray, var: np.ndarray, T: int) -> np.ndarray:
     return out
 
 
-class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
+@dataclass
+class _Training:
+    """What the training steps share: per-utterance observations at the model rate (float32), every unit
+    instance's context, unit and boundaries (all utterances in a row), the training sequences ``(utterance,
+    first instance, end instance)``, the observations' global variance and their number of frames."""
+
+    obs: list
+    contexts: list
+    inst_unit: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
+    seqs: list
+    global_var: np.ndarray
+    n_frames: int
+
+    def slices(self):
+        """The observations of each training sequence as float64, made as they are read."""
+        return (self.obs[k][self.starts[i0]: self.ends[i1 - 1]].astype(np.float64) for k, i0, i1 in self.seqs)
+
+    def segments(self):
+        """Each training sequence's unit edges, relative to its first frame."""
+        return [np.append(self.starts[i0:i1], self.ends[i1 - 1]) - self.starts[i0] for _, i0, i1 in self.seqs]
+
+
+class HSMMRegressor(SequenceRegressor):
     """Five-state explicit-duration HSMM over full-context units with tree-clustered states (see the module
     docstring).
 
@@ -141,6 +160,11 @@ class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
     fit_seconds_ : float
     """
 
+    _fitted_attr = "means_"
+    _covers = "labels cover"
+    _state_attrs = ("fps", "n_dims", "max_duration", "n_instances", "log_likelihood", "fit_seconds", "means", "vars",
+                    "dur_mean", "dur_var", "gv_mean", "gv_var", "state_offsets")
+
     def __init__(self, n_states: int = 5, frame_rate: float = 200.0, boundaries: str = "fixed",
                  n_mono_iter: int = 3, n_tied_iter: int = 2, alpha: float = 1.0, min_occupancy: float = 10.0,
                  var_floor: float = 0.01, dur_var_floor: float = 0.5, max_duration: int | None = None,
@@ -166,11 +190,17 @@ class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
         if int(self.n_states) < 1 or float(self.frame_rate) <= 0:
             raise VsynthError("n_states must be at least 1 and frame_rate positive")
 
-    def _units(self, seq):
-        """``(labels, model-rate starts, ends)`` of the units of a :class:`~hsmm.labels.UnitSequence`."""
+    def _check_input(self, seq, name):
         if not hasattr(seq, "contexts"):
             raise VsynthError(f"the HSMM takes unit sequences from hsmm.ContextLabels, got {type(seq).__name__}: "
                               f"use Pipeline([('features', ContextLabels(units=...)), ('model', HSMMRegressor())])")
+
+    def _n_frames(self, seq):
+        return seq.n_frames
+
+    def _units(self, seq):
+        """``(labels, model-rate starts, ends)`` of the units of a :class:`~hsmm.labels.UnitSequence`."""
+        self._check_input(seq, "")
         k = self.frame_rate / seq.fps
         n = model_frames(seq.n_frames, seq.fps, self.frame_rate)
         edges = np.minimum(np.round(np.append(seq.starts, seq.ends[-1]) * k).astype(np.int64), n)
@@ -183,41 +213,35 @@ class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
 
     # --- fit -------------------------------------------------------------------------------------------------
     def fit(self, X, y):
+        """Steps 1-6 of the module docstring on unit sequences ``X`` and tracks ``y``."""
         t_start = time.perf_counter()
         self._check_params()
-        X, y = list(X), [np.asarray(a, dtype=np.float64) for a in y]
-        if len(X) != len(y) or not X:
-            raise VsynthError(f"fit needs as many tracks as utterances (got {len(X)} utterances, {len(y)} tracks)")
-        dims = {a.shape[1] if a.ndim == 2 else -1 for a in y}
-        if len(dims) != 1 or -1 in dims:
-            raise VsynthError(f"tracks must all be (n_frames, n_dims) with one n_dims, got {sorted(dims)}")
+        X, y = self._check_sequences(X, y, dtype=np.float64)
         fps = {float(u.fps) for u in X}
         if len(fps) != 1:
             raise VsynthError(f"utterances have different frame rates {sorted(fps)}")
-        for u, a in zip(X, y):
-            self._units(u)
-            if len(a) != u.n_frames:
-                raise VsynthError(f"utterance {u.id}: labels cover {u.n_frames} frames but its track has {len(a)}")
-            if not np.isfinite(a).all():
-                bad = int(np.flatnonzero(~np.isfinite(a).all(1))[0])
-                raise VsynthError(f"utterance {u.id}: track frame {bad} is not finite")
-        self.fps_ = fps.pop()
-        self.n_dims_ = dims.pop()
-        N, rate = int(self.n_states), float(self.frame_rate)
+        self.fps_, self.n_dims_ = fps.pop(), y[0].shape[1]
+        data = self._training_data(X, y)
+        mono, chains = self._train_monophones(data)
+        stats = self._instance_statistics(mono, data, chains)
+        self._grow_trees(X, data, stats)
+        self._train_tied(data, stats)
+        self.fit_seconds_ = time.perf_counter() - t_start
+        return self
 
-        # observations and units at the model rate
+    def _training_data(self, X, y) -> "_Training":
+        """Step 1: observations and unit boundaries at the model rate, the training sequences."""
+        N, rate = int(self.n_states), float(self.frame_rate)
         obs, spans, contexts, lab = [], [], [], []
         for u, a in zip(X, y):
-            up = upsample(a, self.fps_, rate)
-            obs.append(deltas(up).astype(np.float32))
+            obs.append(deltas(upsample(a, self.fps_, rate)).astype(np.float32))
             labels, st, en = self._units(u)
             spans.append((st, en))
             contexts += u.contexts
             lab += labels
         self.units_ = sorted(set(lab))
         unit_id = {p: k for k, p in enumerate(self.units_)}
-        inst_unit = np.array([unit_id[p] for p in lab], dtype=np.int64)
-        self.n_instances_ = n_inst = len(lab)
+        self.n_instances_ = len(lab)
         longest = max(int((en - st).max()) for st, en in spans)
         if self.max_duration:
             self.max_duration_ = int(self.max_duration)
@@ -225,98 +249,102 @@ class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
             self.max_duration_ = max(longest - N + 1, 1)
         else:   # free boundaries: long enough for the longest unit spread over its states, with slack
             self.max_duration_ = max(2 * int(np.ceil(longest / N)), 10)
-        allobs = np.concatenate(obs).astype(np.float64)
-        global_var = allobs.var(0)
+        global_var = np.concatenate(obs).astype(np.float64).var(0)
         self.gv_mean_, self.gv_var_ = self._gv_stats(obs)
-        del allobs
-
         starts = np.concatenate([st for st, _ in spans])       # unit boundaries, all instances in a row
         ends = np.concatenate([en for _, en in spans])
-        seqs = self._sequences(obs, spans, N)
-        n_frames_total = sum(len(o) for o in obs)
+        return _Training(obs=obs, contexts=contexts, inst_unit=np.array([unit_id[p] for p in lab], dtype=np.int64),
+                         starts=starts, ends=ends, seqs=self._sequences(obs, spans, N), global_var=global_var,
+                         n_frames=sum(len(o) for o in obs))
 
-        # monophones
+    def _train_monophones(self, data):
+        """Steps 2-3: one model per unit, a flat start within the given boundaries, ``n_mono_iter`` EM."""
+        N = int(self.n_states)
         mono = TiedHSMM(len(self.units_) * N, 3 * self.n_dims_, self.max_duration_, self.var_floor,
                         self.dur_var_floor)
-        mono.set_floor(global_var)
-        chains = [self._chain(inst_unit[i0:i1] * N, N) for _, i0, i1 in seqs]
-        self._flat_start(mono, obs, seqs, chains, N, starts, ends)
+        mono.set_floor(data.global_var)
+        chains = [self._chain(data.inst_unit[i0:i1] * N, N) for _, i0, i1 in data.seqs]
+        mono.flat_start(data.slices(), chains, data.segments())
         self.log_likelihood_ = {"monophone": [], "tied": []}
         for it in range(int(self.n_mono_iter)):
-            ll = self._em(mono, obs, seqs, chains, None, starts, ends)
-            self.log_likelihood_["monophone"].append(ll / n_frames_total)
-            self._log(f"monophone EM {it + 1}: log likelihood per frame {ll / n_frames_total:.3f}")
+            ll = mono.em_step(data.slices(), chains) / data.n_frames
+            self.log_likelihood_["monophone"].append(ll)
+            self._log(f"monophone EM {it + 1}: log likelihood per frame {ll:.3f}")
+        return mono, chains
 
-        # full-context statistics of every instance
-        occ = np.zeros((n_inst, N))
-        s1 = np.zeros((n_inst, N, 3 * self.n_dims_))
-        s2 = np.zeros_like(s1)
-        d1 = np.zeros((n_inst, N))
-        d2 = np.zeros((n_inst, N))
+    def _instance_statistics(self, mono, data, chains) -> dict:
+        """Step 4: occupancy, first and second moments and expected durations of every state of every unit
+        instance, from one more E-step of the monophones."""
+        N, D3 = int(self.n_states), 3 * self.n_dims_
+        n_inst = self.n_instances_
+        st = {"occ": np.zeros((n_inst, N)), "s1": np.zeros((n_inst, N, D3)), "s2": np.zeros((n_inst, N, D3)),
+              "d1": np.zeros((n_inst, N)), "d2": np.zeros((n_inst, N))}
         dgrid = np.arange(1, self.max_duration_ + 1, dtype=np.float64)
-        for (o_i, i0, i1), chain in zip(seqs, chains):
-            o = _seq_obs(obs, starts, ends, o_i, i0, i1)
+        for (_, i0, i1), o, chain in zip(data.seqs, data.slices(), chains):
             _, gamma, dur = mono.posteriors(o, chain)
             inst = np.repeat(np.arange(i0, i1), N)
             pos = np.tile(np.arange(N), i1 - i0)
-            occ[inst, pos] += gamma.sum(0)
-            s1[inst, pos] += gamma.T @ o
-            s2[inst, pos] += gamma.T @ (o ** 2)
+            st["occ"][inst, pos] += gamma.sum(0)
+            st["s1"][inst, pos] += gamma.T @ o
+            st["s2"][inst, pos] += gamma.T @ (o ** 2)
             g = dgrid[: dur.shape[1]]
             mass = np.maximum(dur.sum(1), 1e-12)
-            d1[inst, pos] += (dur * g).sum(1) / mass
-            d2[inst, pos] += (dur * g ** 2).sum(1) / mass
+            st["d1"][inst, pos] += (dur * g).sum(1) / mass
+            st["d2"][inst, pos] += (dur * g ** 2).sum(1) / mass
+        return st
 
-        # trees
+    def _grow_trees(self, X, data, stats):
+        """Step 5: a context tree per state position and one for the duration vectors."""
+        N = int(self.n_states)
         qs = list(X[0].questions)
         self.questions_, self.layout_ = qs, tuple(tuple(f) for f in X[0].layout)
-        compiled = verify_compiled(compile_questions(qs, self.layout_), contexts, self.layout_)
-        self._compiled_qs = compiled
-        A = answers(contexts, compiled, self.layout_)
-        floor = self.var_floor * global_var + 1e-12
+        self._compiled_qs = verify_compiled(compile_questions(qs, self.layout_), data.contexts, self.layout_)
+        A = answers(data.contexts, self._compiled_qs, self.layout_)
+        floor = self.var_floor * data.global_var + 1e-12
         self.trees_ = []
         for s in range(N):
             t0 = time.perf_counter()
-            tree = grow(None, occ[:, s], s1[:, s], s2[:, s], qs, alpha=self.alpha,
+            tree = grow(None, stats["occ"][:, s], stats["s1"][:, s], stats["s2"][:, s], qs, alpha=self.alpha,
                         min_occupancy=self.min_occupancy, var_floor=floor, answers=A)
             self.trees_.append(tree)
             self._log(f"state {s + 2} tree: {tree.n_leaves} leaves ({time.perf_counter() - t0:.1f} s)")
-        self.duration_tree_ = grow(None, np.ones(n_inst), d1, d2, qs, alpha=self.alpha,
+        self.duration_tree_ = grow(None, np.ones(self.n_instances_), stats["d1"], stats["d2"], qs, alpha=self.alpha,
                                    min_occupancy=self.min_occupancy,
                                    var_floor=np.full(N, self.dur_var_floor), answers=A)
         self._log(f"duration tree: {self.duration_tree_.n_leaves} leaves")
 
-        # tied models, started from the pooled statistics of their leaves
+    def _train_tied(self, data, stats):
+        """Step 6: the tied models, started from the pooled statistics of their leaves, ``n_tied_iter`` EM."""
+        N = int(self.n_states)
         offsets = np.cumsum([0] + [t.n_leaves for t in self.trees_])
         self.state_offsets_ = offsets
-        n_out = int(offsets[-1])
         n_dur = self.duration_tree_.n_leaves * N
-        tied = TiedHSMM(n_out, 3 * self.n_dims_, self.max_duration_, self.var_floor, self.dur_var_floor,
+        tied = TiedHSMM(int(offsets[-1]), 3 * self.n_dims_, self.max_duration_, self.var_floor, self.dur_var_floor,
                         n_dur_states=n_dur)
-        tied.set_floor(global_var)
+        tied.set_floor(data.global_var)
         acc = tied.accumulator()
         out_id = np.stack([offsets[s] + self.trees_[s].item_leaf for s in range(N)], axis=1)   # (n_inst, N)
         dur_id = self.duration_tree_.item_leaf[:, None] * N + np.arange(N)[None]
-        np.add.at(acc.occ, out_id.ravel(), occ.ravel())
+        s1, s2 = stats.pop("s1"), stats.pop("s2")
+        np.add.at(acc.occ, out_id.ravel(), stats["occ"].ravel())
         np.add.at(acc.sum, out_id.ravel(), s1.reshape(-1, s1.shape[2]))
         np.add.at(acc.sq, out_id.ravel(), s2.reshape(-1, s2.shape[2]))
         del s1, s2
         tied.update(acc)
+        d1, d2 = stats["d1"], stats["d2"]
         cnt = np.bincount(dur_id.ravel(), minlength=n_dur).astype(np.float64)
         dm = np.bincount(dur_id.ravel(), weights=d1.ravel(), minlength=n_dur) / np.maximum(cnt, 1)
         dv = np.bincount(dur_id.ravel(), weights=d2.ravel(), minlength=n_dur) / np.maximum(cnt, 1) - dm ** 2
         tied.dur_mean, tied.dur_var = dm, np.maximum(dv, self.dur_var_floor)
-        t_chains = [out_id[i0:i1].ravel() for _, i0, i1 in seqs]
-        d_chains = [dur_id[i0:i1].ravel() for _, i0, i1 in seqs]
+        t_chains = [out_id[i0:i1].ravel() for _, i0, i1 in data.seqs]
+        d_chains = [dur_id[i0:i1].ravel() for _, i0, i1 in data.seqs]
         for it in range(int(self.n_tied_iter)):
-            ll = self._em(tied, obs, seqs, t_chains, d_chains, starts, ends)
-            self.log_likelihood_["tied"].append(ll / n_frames_total)
-            self._log(f"tied EM {it + 1}: log likelihood per frame {ll / n_frames_total:.3f}")
+            ll = tied.em_step(data.slices(), t_chains, d_chains) / data.n_frames
+            self.log_likelihood_["tied"].append(ll)
+            self._log(f"tied EM {it + 1}: log likelihood per frame {ll:.3f}")
         self.means_, self.vars_ = tied.means.astype(np.float64), tied.vars.astype(np.float64)
         self.dur_mean_ = tied.dur_mean.reshape(-1, N)
         self.dur_var_ = tied.dur_var.reshape(-1, N)
-        self.fit_seconds_ = time.perf_counter() - t_start
-        return self
 
     # --- training helpers ----------------------------------------------------------------------------------------
     def _gv_stats(self, obs):
@@ -353,56 +381,17 @@ class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
     def _chain(first_ids, N):
         return (first_ids[:, None] + np.arange(N)[None]).ravel()
 
-    def _flat_start(self, model, obs, seqs, chains, N, st, en):
-        """Each unit's frames split evenly over its states, within the given boundaries."""
-        acc = model.accumulator()
-        for (k, i0, i1), chain in zip(seqs, chains):
-            o = _seq_obs(obs, st, en, k, i0, i1)
-            T = len(o)
-            gamma = np.zeros((T, len(chain)))
-            dur = np.zeros((len(chain), model.max_duration))
-            base = st[i0]
-            for u in range(i1 - i0):
-                a, b = st[i0 + u] - base, en[i0 + u] - base
-                edges = np.linspace(a, b, N + 1).round().astype(int)
-                for s in range(N):
-                    gamma[edges[s]:edges[s + 1], u * N + s] = 1.0
-                    dur[u * N + s, min(max(edges[s + 1] - edges[s], 1), model.max_duration) - 1] = 1.0
-            acc.add(o, chain, gamma, dur)
-        model.update(acc)
-
-    def _em(self, model, obs, seqs, chains, dchains, starts, ends):
-        acc = model.accumulator()
-        total = 0.0
-        for j, ((k, i0, i1), chain) in enumerate(zip(seqs, chains)):
-            o = _seq_obs(obs, starts, ends, k, i0, i1)
-            dchain = None if dchains is None else dchains[j]
-            ll, gamma, dur = model.posteriors(o, chain, dchain)
-            acc.add(o, chain, gamma, dur, dchain)
-            total += ll
-        model.update(acc)
-        return total
-
     # --- predict -----------------------------------------------------------------------------------------------
-    def _require(self):
-        if not hasattr(self, "means_"):
-            from sklearn.exceptions import NotFittedError
-
-            raise NotFittedError(f"this {type(self).__name__} is not fitted: call fit() or load()")
-
-    def _compiled(self):
-        return self._compiled_qs
-
     def predict(self, X):
         """AAM tracks ``(n_frames, n_dims)`` float32 of ``X``'s utterances at their own unit timing."""
-        self._require()
+        self._check_fitted()
         out = []
         N, rate = int(self.n_states), float(self.frame_rate)
         for utt in X:
             if abs(float(utt.fps) - self.fps_) > 1e-6:
                 raise VsynthError(f"utterance {utt.id}: {utt.fps} fps, but the model was trained at {self.fps_} fps")
             _, st, en = self._units(utt)
-            A = answers(utt.contexts, self._compiled(), self.layout_)
+            A = answers(utt.contexts, self._compiled_qs, self.layout_)
             out_ids = np.stack([self.state_offsets_[s] + self.trees_[s].leaves(A) for s in range(N)], axis=1)
             dur_leaf = self.duration_tree_.leaves(A)
             T = model_frames(utt.n_frames, utt.fps, rate)
@@ -421,35 +410,24 @@ class HSMMRegressor(Persistent, RegressorMixin, BaseEstimator):
             out.append(downsample(traj, utt.n_frames, utt.fps, rate).astype(np.float32))
         return out
 
-    def score(self, X, y, sample_weight=None):
-        from common.metrics import evaluate
-
-        return evaluate(list(y), self.predict(X), dims=min(5, self.n_dims_))["corr_mean"]
-
     # --- persistence (common.persist) ---------------------------------------------------------------------------
     def _get_state(self) -> dict:
-        st = {"fps": self.fps_, "n_dims": self.n_dims_, "units": list(self.units_),
-              "max_duration": self.max_duration_, "n_instances": self.n_instances_,
-              "questions": [[q.name, list(q.patterns)] for q in self.questions_],
-              "layout": [list(f) for f in self.layout_],
-              "question_tests": [[c.field, sorted(c.values)] for c in self._compiled_qs],
-              "split_order": [t.split_order for t in self.trees_] + [self.duration_tree_.split_order],
-              "log_likelihood": self.log_likelihood_, "fit_seconds": self.fit_seconds_,
-              "means": self.means_, "vars": self.vars_, "dur_mean": self.dur_mean_, "dur_var": self.dur_var_,
-              "gv_mean": self.gv_mean_, "gv_var": self.gv_var_, "state_offsets": self.state_offsets_,
-              "trees": [t.to_arrays() for t in self.trees_ + [self.duration_tree_]]}
-        return st
+        return {**super()._get_state(), "units": list(self.units_),
+                "questions": [[q.name, list(q.patterns)] for q in self.questions_],
+                "layout": [list(f) for f in self.layout_],
+                "question_tests": [[c.field, sorted(c.values)] for c in self._compiled_qs],
+                "split_order": [t.split_order for t in self.trees_] + [self.duration_tree_.split_order],
+                "trees": [t.to_arrays() for t in self.trees_ + [self.duration_tree_]]}
 
     def _set_state(self, st: dict) -> None:
+        super()._set_state(st)
         self.fps_, self.n_dims_, self.units_ = float(st["fps"]), int(st["n_dims"]), list(st["units"])
         self.max_duration_, self.n_instances_ = int(st["max_duration"]), int(st["n_instances"])
+        self.fit_seconds_ = float(st["fit_seconds"])
         self.questions_ = [Question(n, tuple(p)) for n, p in st["questions"]]
         self.layout_ = tuple(tuple(f) for f in st["layout"])
         self._compiled_qs = [CompiledQuestion(q, f, frozenset(v)) for q, (f, v) in
                              zip(self.questions_, st["question_tests"], strict=True)]
-        self.log_likelihood_, self.fit_seconds_ = st["log_likelihood"], float(st["fit_seconds"])
-        for k in ("means", "vars", "dur_mean", "dur_var", "gv_mean", "gv_var", "state_offsets"):
-            setattr(self, k + "_", st[k])
         trees = [ContextTree.from_arrays(t, self.questions_, order) for t, order in zip(st["trees"], st["split_order"])]
         self.trees_, self.duration_tree_ = trees[:-1], trees[-1]
         N = int(self.n_states)

@@ -67,21 +67,41 @@ class TiedHSMM:
         self.floor = self.var_floor * np.asarray(global_var, dtype=np.float64) + 1e-12
 
     def init_uniform(self, sequences, chains, dur_chains=None) -> None:
-        """Statistics from an even split of every sequence over its chain (a flat start)."""
-        allobs = np.concatenate(sequences)
-        self.set_floor(allobs.var(0))
+        """A flat start (:meth:`flat_start`, one segment per sequence) with the variance floor set from the
+        variance of all the sequences' frames."""
+        sequences = list(sequences)
+        self.set_floor(np.concatenate(sequences).var(0))
+        self.flat_start(sequences, chains, dur_chains=dur_chains)
+
+    def flat_start(self, sequences, chains, segments=None, dur_chains=None) -> None:
+        """Statistics from an even split of every segment of every sequence over its states.
+
+        Parameters
+        ----------
+        sequences : iterable of arrays ``(T, n_dims)``
+        chains : list of int arrays
+            The state ids of each sequence; with ``S`` segments, ``len(chain) / S`` states per segment.
+        segments : list of int arrays, optional
+            Each sequence's segment edges (frame offsets, 0 first, its length last: the given unit
+            boundaries, HTS's initialisation from labelled segments); by default the whole sequence is one.
+        dur_chains : list of int arrays, optional
+            Duration ids (default: the chains).
+        """
         acc = self.accumulator()
-        for obs, chain, dchain in zip(sequences, chains, dur_chains if dur_chains is not None else chains):
-            T, N = len(obs), len(chain)
-            if N > T:
-                raise VsynthError(f"a sequence of {T} frames cannot hold {N} states")
-            edges = np.linspace(0, T, N + 1).round().astype(int)
-            gamma = np.zeros((T, N))
-            dur = np.zeros((N, self.max_duration))
-            for j in range(N):
-                gamma[edges[j]:edges[j + 1], j] = 1.0
-                dur[j, min(edges[j + 1] - edges[j], self.max_duration) - 1] = 1.0
-            acc.add(obs, chain, gamma, dur, dchain)
+        for j, (obs, chain) in enumerate(zip(sequences, chains)):
+            T, n = len(obs), len(chain)
+            if n > T:
+                raise VsynthError(f"a sequence of {T} frames cannot hold {n} states")
+            edges_u = np.array([0, T]) if segments is None else np.asarray(segments[j])
+            N = n // (len(edges_u) - 1)
+            gamma = np.zeros((T, n))
+            dur = np.zeros((n, self.max_duration))
+            for u in range(len(edges_u) - 1):
+                edges = np.linspace(edges_u[u], edges_u[u + 1], N + 1).round().astype(int)
+                for s in range(N):
+                    gamma[edges[s]:edges[s + 1], u * N + s] = 1.0
+                    dur[u * N + s, min(max(edges[s + 1] - edges[s], 1), self.max_duration) - 1] = 1.0
+            acc.add(obs, chain, gamma, dur, None if dur_chains is None else dur_chains[j])
         self.update(acc)
 
     # --- EM -------------------------------------------------------------------------------------------------
@@ -95,7 +115,8 @@ class TiedHSMM:
         return forward_backward(self.log_output(obs, chain), logP[:, : max(len(obs) - len(chain) + 1, 1)])
 
     def em_step(self, sequences, chains, dur_chains=None) -> float:
-        """One EM iteration; returns the total log likelihood before the update."""
+        """One EM iteration over ``sequences`` (any iterable of arrays, read once: e.g. slices made on the
+        fly); returns the total log likelihood before the update."""
         acc = self.accumulator()
         total = 0.0
         for obs, chain, dchain in zip(sequences, chains, dur_chains if dur_chains is not None else chains):

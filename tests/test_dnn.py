@@ -170,7 +170,7 @@ def test_bf16_autocast_runs(data):
 
 
 def test_device_choice_and_errors(data):
-    from dnn.estimators import resolve_device, resolve_precision
+    from dnn.device import resolve_device, resolve_precision
 
     X, y = data
     F = LinguisticFeatures(context=3).fit(X[:2]).transform(X[:2])

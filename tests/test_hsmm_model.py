@@ -60,3 +60,23 @@ def test_viterbi_recovers_the_segmentation(truth, trained):
         right += int((lab_true == lab_est).sum())
         total += len(lab_true)
     assert right / total > 0.98
+
+
+def test_flat_start_within_given_boundaries_is_the_estimators_start(truth):
+    # HSMMRegressor starts its monophones this way (each unit's frames split evenly over its states within
+    # the unit's given boundaries), then runs em_step: the same path recovers the generating model
+    m = TiedHSMM(N_UNITS * STATES, D, max_duration=20, var_floor=1e-3)
+    m.set_floor(np.concatenate(truth["seqs"]).var(0))
+    bounds = [np.concatenate([[0], ends[STATES - 1::STATES] + 1]) for ends in truth["ends"]]
+    m.flat_start(truth["seqs"], truth["chains"], bounds)
+    start_err = np.abs(m.means - truth["means"]).max()
+    for _ in range(4):
+        m.em_step(iter(truth["seqs"]), truth["chains"])       # sequences read once, as the estimator's slices
+    assert np.abs(m.means - truth["means"]).max() < min(0.15, start_err)
+    # one segment per sequence is init_uniform's flat start
+    a = TiedHSMM(N_UNITS * STATES, D, max_duration=20, var_floor=1e-3)
+    b = TiedHSMM(N_UNITS * STATES, D, max_duration=20, var_floor=1e-3)
+    a.init_uniform(truth["seqs"], truth["chains"])
+    b.set_floor(np.concatenate(truth["seqs"]).var(0))
+    b.flat_start(truth["seqs"], truth["chains"], [np.array([0, len(s)]) for s in truth["seqs"]])
+    assert np.array_equal(a.means, b.means) and np.array_equal(a.dur_mean, b.dur_mean)

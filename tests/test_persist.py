@@ -1,6 +1,6 @@
 """One save/load protocol for every estimator (common.persist): each saved and loaded estimator predicts what
 the fitted one does, for the parameters that change behaviour; the file refuses tampering and foreign
-classes; and scikit-learn's own checks that apply to sequence estimators pass for every estimator class."""
+classes; and each fitted estimator's ``score`` (common.estimator) is the paper's Corr of its prediction."""
 
 import json
 import zipfile
@@ -41,6 +41,16 @@ def same(a, b):
     assert len(a) == len(b)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)
+
+
+def scores_as_corr(est, X, y):
+    """``est.score`` (through a Pipeline too) is the mean per-utterance Corr on the first five dims of its
+    prediction, and the saved-and-loaded estimator scores the same."""
+    from common.metrics import evaluate
+
+    want = float(np.mean(evaluate(list(y), est.predict(X), dims=min(5, y[0].shape[1]))["corr"]))
+    got = est.score(X, y)
+    assert got == pytest.approx(want) and -1.0 <= got <= 1.0
 
 
 def test_aam(small_aam, small_corpus, tmp_path):
@@ -101,34 +111,38 @@ def test_context_labels(data, tmp_path):
     lambda: LSTMRegressor(architecture="many_to_one", window=5, **TINY),
 ], ids=["dnn-L3", "dnn-bf16-L1", "encoder-decoder", "many-to-one"])
 def test_mappers(data, tmp_path, make):
-    X, y, Xt, _ = data
+    X, y, Xt, yt = data
     f = LinguisticFeatures(context=3).fit(X)
     m = make().fit(f.transform(X), y)
     again = round_trip(m, tmp_path / "m.npz")
     assert again.get_params() == m.get_params() and again.n_epochs_ == m.n_epochs_
     same(again.predict(f.transform(Xt)), m.predict(f.transform(Xt)))
     assert type(m).load(tmp_path / "m.npz").loss_curve_ == m.loss_curve_
+    scores_as_corr(m, f.transform(Xt), yt)
+    assert again.score(f.transform(Xt), yt) == m.score(f.transform(Xt), yt)
 
 
 @pytest.mark.parametrize("gv", [False, True])
 @pytest.mark.slow
 def test_hsmm(data, tmp_path, gv):
-    X, y, Xt, _ = data
+    X, y, Xt, yt = data
     f = ContextLabels().fit(X)
     m = HSMMRegressor(n_mono_iter=1, n_tied_iter=1, min_occupancy=20, gv=gv).fit(f.transform(X), y)
     again = round_trip(m, tmp_path / "h.npz")
     same(again.predict(f.transform(Xt)), m.predict(f.transform(Xt)))
+    scores_as_corr(m, f.transform(Xt), yt)
 
 
 @pytest.mark.slow
 def test_pipelines_and_predicted_dvs(data, tmp_path):
-    X, y, Xt, _ = data
+    X, y, Xt, yt = data
     first = Pipeline([("features", LinguisticFeatures()), ("model", DNNRegressor(**TINY))])
     second = Pipeline([("dvs", DVLabeller(n_classes=12)), ("features", LinguisticFeatures(units="ph+dv")),
                        ("model", DNNRegressor(**TINY))])
     pred = PredictedDVs(first=first, second=second).fit(X, y)
     again = round_trip(pred, tmp_path / "p.npz")
     same(again.predict(Xt), pred.predict(Xt))
+    scores_as_corr(pred, Xt, yt)
     # the chain: the second stage reads the DVs of the first stage's synthesised track, not the reference
     synth = pred.first_.predict(Xt)
     same(pred.predict(Xt), pred.second_.predict([u.with_reference(t) for u, t in zip(Xt, synth)]))
@@ -139,6 +153,7 @@ def test_pipelines_and_predicted_dvs(data, tmp_path):
     hmm = Pipeline([("dvs", DVLabeller(n_classes=12)), ("features", ContextLabels(units="ph+dv")),
                     ("model", HSMMRegressor(n_mono_iter=1, n_tied_iter=1, min_occupancy=20))]).fit(X, y)
     same(round_trip(hmm, tmp_path / "hmm.npz").predict(Xt), hmm.predict(Xt))
+    scores_as_corr(hmm, Xt, yt)
 
 
 def test_damaged_and_foreign_files(small_aam, tmp_path):
@@ -170,15 +185,13 @@ def test_damaged_and_foreign_files(small_aam, tmp_path):
         DNNRegressor.load(tmp_path / "b.npz")
 
 
-ESTIMATORS = [AAM(), DynamicVisemes(), DVLabeller(), LinguisticFeatures(), ContextLabels(), DNNRegressor(),
-              LSTMRegressor(), HSMMRegressor(), PredictedDVs()]
-
-
-@pytest.mark.parametrize("est", ESTIMATORS, ids=lambda e: type(e).__name__)
-def test_sklearn_checks(est):
+def test_sklearn_api_checks_of_the_aam():
+    # the AAM transforms frames with their landmarks, not sample arrays, and is no TransformerMixin, so
+    # scikit-learn's check generator refuses it; these API checks apply (every other estimator runs the
+    # generator's checks in test_estimator.py)
     from sklearn.utils import estimator_checks as ec
 
-    name = type(est).__name__
+    est, name = AAM(), "AAM"
     for check in ("check_no_attributes_set_in_init", "check_get_params_invariance", "check_set_params",
                   "check_estimator_cloneable", "check_estimator_repr", "check_parameters_default_constructible"):
         getattr(ec, check)(name, est)

@@ -21,7 +21,7 @@ def _device(device: str) -> str | None:
     """``--device``: checked now (a clear error before any training), None for ``auto``."""
     if device in (None, "auto"):
         return None
-    from dnn.estimators import resolve_device
+    from dnn.device import resolve_device
 
     resolve_device(device)
     return device

@@ -1,0 +1,119 @@
+"""Where the mappers train and in what precision: ``torch`` imported on first use, the device and precision
+policy (see :mod:`dnn.estimators`), and training examples kept on the device."""
+
+from __future__ import annotations
+
+from common.errors import VsynthError
+
+
+class _Torch:
+    """``torch``, imported on first use: importing it costs a second or more, and a saved DNN predicts
+    without it (:meth:`dnn.estimators.DNNRegressor.predict`), so ``vsynth say`` never pays for it."""
+
+    def __getattr__(self, name):
+        import torch as module
+
+        return getattr(module, name)
+
+
+torch = _Torch()
+
+CUDA_HELP = ("install a CUDA build of torch, e.g. pip install torch==2.13.0 --index-url "
+             "https://download.pytorch.org/whl/cu126 (see the README, 'Choosing a CPU or CUDA build of torch')")
+
+
+def resolve_device(device, fallback: bool = False) -> torch.device:
+    """``"auto"`` -> cuda, then mps, then cpu; an explicit device must be available (a clear error otherwise,
+    or with ``fallback`` the CPU and a warning: a saved model trained on a GPU still loads without one)."""
+    d = "auto" if device is None else str(device)
+    if d == "auto":
+        if torch.cuda.is_available():
+            return torch.device("cuda")
+        mps = getattr(torch.backends, "mps", None)
+        return torch.device("mps") if mps is not None and mps.is_available() else torch.device("cpu")
+    try:
+        dev = torch.device(d)
+    except RuntimeError:
+        raise VsynthError(f"device must be 'auto', 'cpu', 'cuda', 'cuda:N' or 'mps', got {device!r}") from None
+    problem = None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        problem = (f"device {d!r}: this torch ({torch.__version__}) has no CUDA" if torch.version.cuda is None else
+                   f"device {d!r}: no CUDA GPU is visible") + f"; {CUDA_HELP}"
+    elif dev.type == "cuda" and (dev.index or 0) >= torch.cuda.device_count():
+        problem = f"device {d!r}: only {torch.cuda.device_count()} CUDA device(s)"
+    elif dev.type == "mps" and not (getattr(torch.backends, "mps", None) and torch.backends.mps.is_available()):
+        problem = f"device {d!r}: Apple's MPS is not available here"
+    elif dev.type not in ("cpu", "cuda", "mps"):
+        problem = f"device must be 'auto', 'cpu', 'cuda', 'cuda:N' or 'mps', got {device!r}"
+    if problem is None:
+        return dev
+    if fallback:
+        import warnings
+
+        from common.errors import VsynthWarning
+
+        warnings.warn(f"{problem}; using the CPU", VsynthWarning)
+        return torch.device("cpu")
+    raise VsynthError(problem)
+
+
+def resolve_precision(precision: str, device: torch.device) -> str:
+    """``"auto"``: bf16 where the device computes it natively (CUDA with bf16, CPUs with AVX512-BF16/AMX),
+    fp16 with gradient scaling on other GPUs, fp32 otherwise; or ``"fp32"``, ``"bf16"``, ``"fp16"``."""
+    if precision not in ("auto", "fp32", "bf16", "fp16"):
+        raise VsynthError(f"precision must be 'auto', 'fp32', 'bf16' or 'fp16', got {precision!r}")
+    if precision == "auto":
+        if device.type == "cuda":
+            return "bf16" if torch.cuda.is_bf16_supported() else "fp16"
+        if device.type == "cpu":
+            return "bf16" if torch.ops.mkldnn._is_mkldnn_bf16_supported() else "fp32"
+        return "fp32"
+    if precision == "fp16" and device.type == "cpu":
+        raise VsynthError("precision 'fp16' needs a GPU; on the CPU use 'bf16' or 'fp32'")
+    return precision
+
+
+def to_cpu(obj):
+    """Tensors of a (nested) state dict moved to the CPU."""
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().cpu()
+    if isinstance(obj, dict):
+        return {k: to_cpu(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [to_cpu(v) for v in obj]
+    return obj
+
+
+class Batches:
+    """Training examples (index-coded inputs, numeric inputs, targets) kept on the training device, so a
+    batch is one gather there: no per-batch Python loop over utterances and, on a GPU, no per-batch copy.
+    Examples too large for the GPU stay in pinned host memory and each batch is copied asynchronously."""
+
+    MAX_DEVICE_BYTES = 2 << 30
+
+    def __init__(self, tensors, device: torch.device):
+        self.n = len(tensors[0])
+        self.device = device
+        size = sum(t.element_size() * t.numel() for t in tensors)
+        self.on_device = device.type == "cpu" or size <= self.MAX_DEVICE_BYTES
+        if self.on_device:
+            self.tensors = tuple(t.to(device) for t in tensors)
+        else:
+            self.tensors = tuple(t.pin_memory() for t in tensors)
+
+    def shuffled(self, batch: int, subsample: int = 1, epoch: int = 0):
+        """Shuffled batches of the examples; with ``subsample`` k > 1 only every k-th example, starting at
+        ``epoch`` mod k, so k epochs together see every example once."""
+        perm = torch.randperm(self.n, device=self.device if self.on_device else "cpu")
+        if subsample > 1:
+            perm = perm[perm % subsample == epoch % subsample]
+        return [perm[b0:b0 + batch] for b0 in range(0, len(perm), batch)]
+
+    def ordered(self, batch: int):
+        idx = torch.arange(self.n, device=self.device if self.on_device else "cpu")
+        return [idx[b0:b0 + batch] for b0 in range(0, self.n, batch)]
+
+    def batch(self, sel):
+        if self.on_device:
+            return tuple(t[sel] for t in self.tensors)
+        return tuple(t[sel].to(self.device, non_blocking=True) for t in self.tensors)
