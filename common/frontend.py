@@ -16,6 +16,7 @@ silence ``sil`` at each sentence end inside the text.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -128,11 +129,8 @@ class FrontEnd:
         return Utterance.from_alignment(id, self.fps, words_iv, phones, text=text)
 
 
-_LEXICON: Lexicon | None = None
-
-
+@lru_cache(maxsize=1)
 def _default_lexicon() -> Lexicon:
-    global _LEXICON
-    if _LEXICON is None:
-        _LEXICON = Lexicon()
-    return _LEXICON
+    """The lexicon front ends share when given none (CMUdict with the shipped letter-to-sound model): read
+    once per process, never changed."""
+    return Lexicon()

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-# tests cache what they build (the letter-to-sound model, AAMs, tracks) inside the checkout, not in the
+# tests cache what they build (AAMs, tracks, corpora) inside the checkout, not in the
 # user's ~/.cache; the folder is ignored by git
 os.environ.setdefault("VSYNTH_CACHE", str(Path(__file__).resolve().parents[1] / ".cache" / "test"))
 

@@ -13,6 +13,8 @@ anti-aliased edges.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 WIDTH, HEIGHT = 128, 112
@@ -95,6 +97,7 @@ def apply_pose(points: np.ndarray, rot, scale, dx, dy) -> np.ndarray:
     return np.stack([x, y], -1).astype(np.float32)
 
 
+@lru_cache(maxsize=4)
 def _background(supersample: int) -> np.ndarray:
     h, w = HEIGHT * supersample, WIDTH * supersample
     yy, xx = np.mgrid[0:h, 0:w] / supersample
@@ -103,7 +106,6 @@ def _background(supersample: int) -> np.ndarray:
     return np.clip(shade, 0, 255).astype(np.uint8)
 
 
-_BG_CACHE: dict[int, np.ndarray] = {}
 
 
 def render(points: np.ndarray, params: np.ndarray, supersample: int = 2) -> np.ndarray:
@@ -111,9 +113,7 @@ def render(points: np.ndarray, params: np.ndarray, supersample: int = 2) -> np.n
     from PIL import Image, ImageDraw, ImageFilter
 
     s = supersample
-    if s not in _BG_CACHE:
-        _BG_CACHE[s] = _background(s)
-    img = Image.fromarray(_BG_CACHE[s].copy())
+    img = Image.fromarray(_background(s).copy())
     draw = ImageDraw.Draw(img)
     P = [(float(x) * s, float(y) * s) for x, y in points]
     jaw = P[20:34]

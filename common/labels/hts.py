@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -351,13 +352,7 @@ class Question:
 
     @property
     def regex(self) -> re.Pattern:
-        cached = _REGEX_CACHE.get(self.patterns)
-        if cached is None:
-            alts = ["".join(".*" if c == "*" else "." if c == "?" else re.escape(c) for c in p)
-                    for p in self.patterns]
-            cached = re.compile("^(?:" + "|".join(alts) + ")$", re.DOTALL)
-            _REGEX_CACHE[self.patterns] = cached
-        return cached
+        return glob_regex(self.patterns)
 
     def matches(self, label: str) -> bool:
         return self.regex.match(label) is not None
@@ -366,7 +361,12 @@ class Question:
         return f'QS "{self.name}" {{{",".join(self.patterns)}}}'
 
 
-_REGEX_CACHE: dict[tuple[str, ...], re.Pattern] = {}
+@lru_cache(maxsize=None)
+def glob_regex(patterns: tuple[str, ...]) -> re.Pattern:
+    """One regular expression matching a whole label against any of the HTS glob ``patterns`` (``*`` any run,
+    ``?`` one character), compiled once per pattern set."""
+    alts = ["".join(".*" if c == "*" else "." if c == "?" else re.escape(c) for c in p) for p in patterns]
+    return re.compile("^(?:" + "|".join(alts) + ")$", re.DOTALL)
 
 POSITIONS = (("LL", "p1"), ("L", "p2"), ("C", "p3"), ("R", "p4"), ("RR", "p5"))
 
