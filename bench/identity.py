@@ -71,7 +71,11 @@ def main(argv=None) -> int:
     ap.add_argument("corpus")
     ap.add_argument("--train", type=int, default=60)
     ap.add_argument("--test", type=int, default=12)
+    ap.add_argument("--aam", type=int, default=0, metavar="N",
+                    help="instead: fit an AAM on the first N training clips and hash it and its test tracks")
     a = ap.parse_args(argv)
+    if a.aam:
+        return aam_identity(a.corpus, a.aam, a.test)
 
     from threadpoolctl import threadpool_limits
 
@@ -111,6 +115,24 @@ def main(argv=None) -> int:
                 saved, again = saved_digest(path), digest(persist.load(path).predict(Xt))
             print(f"{name:16s} predict {digest(pred)}  score {est.score(Xt, yt):.10f}  saved {saved}  "
                   f"reloaded {again}", flush=True)
+    return 0
+
+
+def aam_identity(corpus_path, n: int, n_test: int) -> int:
+    """What ``AAM.fit`` learns from ``n`` training clips (its saved file) and its projection of test clips."""
+    from common.aam import AAM, corpus_clips
+    from common.corpus import load_corpus
+
+    corpus = load_corpus(corpus_path)
+    ids, test = corpus.split("train")[:n], corpus.split("test")[:n_test]
+    aam = AAM().fit(corpus_clips(corpus, ids), landmark_groups=corpus.info.landmark_groups,
+                    corpus_name=corpus.info.name, fps=corpus.info.fps)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "aam.npz"
+        aam.save(path)
+        saved = saved_digest(path)
+    tracks = [aam.project(corpus.frames(u), corpus.landmarks(u), where=u) for u in test]
+    print(f"AAM of {corpus.info.name} ({n} clips)  saved {saved}  tracks {digest(tracks)}  dims {aam.dims_}")
     return 0
 
 

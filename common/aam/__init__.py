@@ -1,5 +1,6 @@
 """Active appearance model of the lower face: Procrustes, shape and appearance PCA, warps, fitting, rendering."""
 
-from .model import AAM, AAMError, corpus_clips
+from .building import corpus_clips
+from .model import AAM, AAMError
 
 __all__ = ["AAM", "AAMError", "corpus_clips"]

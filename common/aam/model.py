@@ -57,58 +57,16 @@ from ..npzfile import load_checked
 from ..persist import Persistent, loaded
 from . import pose as posemod
 from . import procrustes as pr
+from .building import Building, _clip
 from .light import Light, LightModel
 from .pose import Pose, PoseRegression
-from .render import Rendering, _chroma, _gray
-from .warp import Template, point_in_polygon
+from .render import Rendering, _gray
+from .warp import Template
 
 FORMAT_VERSION = 4       # 1: vsynth-aam files; 2: never released; 3: common.persist; 4: photometric normalisation
-DECODER_FRAMES = 20000     # training frames (evenly spaced) from which the appearance decoder is fitted
 
 
-def _pca(sum_x: np.ndarray, sum_xx: np.ndarray, n: int, variance: float):
-    """Mean, components ``(k, d)``, variances ``(k,)`` keeping ``variance`` of the total, and the total."""
-    mean = sum_x / n
-    cov = sum_xx / n - np.outer(mean, mean)
-    cov = (cov + cov.T) / 2
-    evals, evecs = np.linalg.eigh(cov)
-    order = np.argsort(evals)[::-1]
-    evals = np.maximum(evals[order], 0)
-    evecs = evecs[:, order]
-    total = evals.sum()
-    if total <= 0:
-        raise AAMError("the training data do not vary: every frame is the same")
-    k = int(np.searchsorted(np.cumsum(evals) / total, variance) + 1)
-    k = min(k, len(evals))
-    # a sign convention so that repeated builds give identical components
-    signs = np.sign(evecs[np.abs(evecs).argmax(0), np.arange(evecs.shape[1])])
-    evecs = evecs * signs
-    return mean, evecs[:, :k].T.copy(), evals[:k].copy(), float(total)
-
-
-def _solve(gram: np.ndarray, rhs: np.ndarray, ridge: float = 1e-6) -> np.ndarray:
-    """Least-squares coefficients from normal equations, with a ridge relative to the diagonal's mean."""
-    lam = ridge * max(float(np.mean(np.diag(gram))), 1e-12)
-    return np.linalg.solve(gram + lam * np.eye(len(gram)), rhs)
-
-
-def _solve_decoder(gram: np.ndarray, rhs: np.ndarray, ridge: float = 1e-6) -> np.ndarray:
-    """The decoder's least squares: each input's ridge relative to its own scale and none on the intercept
-    (column 0), so that inputs of very different scales (AAM coefficients, light features) are each barely
-    regularised and the mean appearance is reproduced exactly."""
-    lam = ridge * np.maximum(np.diag(gram), 1e-12)
-    lam[0] = 0.0
-    return np.linalg.solve(gram + np.diag(lam), rhs)
-
-
-def _clip(item, k):
-    """``(frames, landmarks, where)`` of one training clip, ``where`` naming it in errors."""
-    if len(item) == 3:
-        return item[0], item[1], f"utterance {item[2]}"
-    return item[0], item[1], f"clip {k}"
-
-
-class AAM(Rendering, Persistent, BaseEstimator):
+class AAM(Building, Rendering, Persistent, BaseEstimator):
     """Active appearance model of the lower face (see the module docstring).
 
     Parameters
@@ -234,21 +192,6 @@ class AAM(Rendering, Persistent, BaseEstimator):
             return "cootes" if self.head_pose_ == "regression" else "none"
         return self.photometric
 
-    def _skin_mask(self) -> np.ndarray:
-        """Template pixels on which the light is measured: outside the outer lip contour (the jaw-and-lips
-        region without the lips where there is an ``outer_lip`` group)."""
-        tpl = self.template_
-        skin = ~tpl.mouth
-        if "outer_lip" in self.landmark_groups_:
-            a, b = self.landmark_groups_["outer_lip"]
-            poly = tpl.mean_shape[[self.modelled_.index(i) for i in range(a, b)]]
-            skin &= ~point_in_polygon(poly, tpl.pixels)
-        if skin.sum() < 16:
-            raise AAMError("photometric normalisation needs skin outside the lips in the face region; the template "
-                           "has almost none (use photometric='none')")
-        return skin
-
-    # --- pose normalisation -------------------------------------------------------------------------------
     def _similarity(self, lm: np.ndarray):
         """Per-frame similarity image -> template coordinates, and the reference residuals (or None).
 
@@ -277,238 +220,6 @@ class AAM(Rendering, Persistent, BaseEstimator):
         return self.pose_model_.design(None if pose is None else pose.features, n)
 
     # --- fitting --------------------------------------------------------------------------------------------
-    def fit(self, X, y=None, landmark_groups=None, corpus_name: str = "", fps: float | None = None):
-        """Build the model from training clips.
-
-        Parameters
-        ----------
-        X : list of (frames, landmarks) or (frames, landmarks, utterance id)
-            ``frames`` uint8 ``(n, h, w)`` or ``(n, h, w, 3)``, or a callable returning them (decoded on
-            demand, so that clips need not all be in memory); ``landmarks`` ``(n, n_points, 2)`` pixels.
-        landmark_groups : dict, optional
-            Point index ranges (``outer_lip``, ``inner_lip``, ``jaw``, ``reference``); by default all
-            points are modelled and there is no inner-mouth region.
-        fps : float, optional
-            Frame rate of the clips; needed for the pose regression's smoothing (seconds).
-        """
-        if not X:
-            raise AAMError("no training clips")
-        clips = [_clip(item, k) for k, item in enumerate(X)]
-        first_lm = np.asarray(clips[0][1])
-        n_points = first_lm.shape[1] if first_lm.ndim == 3 else 0
-        self.landmark_groups_, self.modelled_, self.reference_, self.inner_lip_ = self._groups(n_points,
-                                                                                              landmark_groups)
-        method = self._pose_method()
-        self.head_pose_ = method
-        self.photometric_ = self._photometric_method()
-        self._appearance_sigma()
-        if method == "regression" and self.pose_smoothing and not fps:
-            raise AAMError("the pose regression smooths over time: give the clips' frame rate (fit(..., fps=...))")
-        if self.photometric_ == "cootes" and self.light_smoothing and not fps:
-            raise AAMError("the light normalisation smooths over time: give the clips' frame rate (fit(..., fps=...))")
-        lms = [self._check_landmarks(lm, where) for _, lm, where in clips]
-        if any(lm.shape[1] != n_points for lm in lms):
-            raise AAMError("clips have different numbers of landmarks")
-        self.n_points_ = n_points
-        self.corpus_name_ = corpus_name
-        allpts = np.concatenate(lms)
-        if self.reference_:
-            self.ref_mean_, _ = pr.generalised_procrustes(allpts[:, self.reference_])
-        self.align_mean_, (s, R, t) = pr.generalised_procrustes(allpts[:, self.modelled_])
-        if self.reference_ and method == "similarity":
-            s, R, t = pr.similarity_batch(allpts[:, self.reference_], self.ref_mean_)
-        aligned = pr.apply_batch(s, R, t, allpts[:, self.modelled_])
-        mean = aligned.mean(0)
-        base = self._template_base(aligned, allpts)
-        lo, hi = mean.min(0), mean.max(0)
-        self.t_scale_ = (self.template_width - 4) / (hi[0] - lo[0])
-        self.source_scale_ = float(np.median(1.0 / (s * self.t_scale_)))     # image pixels per template pixel
-        blo, bhi = np.minimum(lo, base.min(0)), np.maximum(hi, base.max(0))
-        self.t_offset_ = 2 - blo * self.t_scale_
-        width = int(np.ceil((bhi[0] - blo[0]) * self.t_scale_ + 4))
-        height = int(np.ceil((bhi[1] - blo[1]) * self.t_scale_ + 4))
-        base_t = base * self.t_scale_ + self.t_offset_
-        tip = None
-        if self.reference_:     # the nose tip (first reference point), on average, in template pixels
-            tip = pr.apply_batch(s, R, t, allpts[:, self.reference_[:1]]).mean((0, 1)) * self.t_scale_ + self.t_offset_
-        self.template_ = Template(base_t, (width, height), self.inner_lip_, self._region_top(base_t, tip))
-        tshapes = aligned * self.t_scale_ + self.t_offset_
-        flat = tshapes.reshape(len(tshapes), -1)
-        # out-of-plane pose: features per clip, and its effect on the shape
-        design = None
-        if method == "regression":
-            resid = [posemod.residuals(lm[:, self.reference_], self.ref_mean_)[1] for lm in lms]
-            self.pose_model_ = PoseRegression(self.pose_components, self.pose_smoothing).fit(resid, fps)
-            design = np.concatenate([self.pose_model_.design(self.pose_model_.features(r), len(r)) for r in resid])
-            gram = design.T @ design
-            self.pose_shape_ = _solve(gram, design.T @ flat)      # the design is centred
-            flat = flat - design @ self.pose_shape_
-        # shape model
-        self.shape_mean_, self.shape_components_, self.shape_var_, shape_total = _pca(
-            flat.sum(0), flat.T @ flat, len(flat), self.variance)
-        # appearance: warp every frame once, keep as float16; keep the unsmoothed luminance (and the chroma) of
-        # an even sample of frames for the decoder
-        tpl = self.template_
-        every = max(1, int(np.ceil(len(allpts) / DECODER_FRAMES)))
-        apps, raw, raw_rows, offset = [], [], [], 0
-        for k, ((frames, _, where), lm) in enumerate(zip(clips, lms)):
-            frames = frames() if callable(frames) else np.asarray(frames)
-            if k == 0:
-                self.image_size_ = tuple(int(v) for v in frames.shape[1:3][::-1])
-                self.channels_ = 1 if frames.ndim == 3 else 3
-            self._check_frames(frames, lm, where)
-            if (frames.ndim == 4) != (self.channels_ == 3):
-                raise AAMError(f"{where}: frames are {'colour' if frames.ndim == 4 else 'gray'}, earlier clips "
-                               f"are not")
-            unsmoothed = self._sample(frames, lm, smooth=False)
-            apps.append(tpl.smooth(unsmoothed, self._appearance_sigma()).astype(np.float16))
-            pts = lm[:, self.modelled_]
-            for i in range(-offset % every, len(frames), every):
-                val = unsmoothed[i][:, None]
-                if self.channels_ == 3:
-                    val = np.concatenate([val, tpl.sample(_chroma(frames[i]), pts[i])], 1)
-                raw.append(val.T.ravel().astype(np.float16))
-                raw_rows.append(offset + i)
-            offset += len(frames)
-        app = np.concatenate(apps)
-        del apps
-        light = self._fit_light(app, clips, lms, fps)
-        if light is not None:
-            for c0 in range(0, len(app), 4096):
-                sl = slice(c0, c0 + 4096)
-                app[sl] = light[sl].normalise(app[sl].astype(np.float32)).astype(np.float16)
-            n_pix = tpl.n_pixels
-            for j, row in enumerate(raw_rows):
-                raw[j][:n_pix] = light[row].normalise(raw[j][None, :n_pix].astype(np.float32))[0]
-        if design is not None:     # the pose effect on the appearance, from streamed normal equations
-            rhs = np.zeros((design.shape[1], tpl.n_pixels))
-            for c0 in range(0, len(app), 4096):      # the design is centred, so no mean is needed
-                rhs += design[c0:c0 + 4096].T @ app[c0:c0 + 4096].astype(np.float64)
-            self.pose_app_ = _solve(gram, rhs)
-
-        def rows_app(rows):
-            a = app[rows].astype(np.float64)
-            return a if design is None else a - design[rows] @ self.pose_app_
-
-        def chunk(c0):
-            return rows_app(slice(c0, c0 + 4096))
-
-        regions = {"mouth": tpl.mouth, "jaw": ~tpl.mouth}
-        self.app_ = {}
-        app_total = 0.0
-        self.explained_ = {"shape": float(self.shape_var_.sum() / shape_total)}
-        for name, mask in regions.items():
-            if not mask.any():
-                self.app_[name] = (np.zeros(0), np.zeros((0, 0)), np.zeros(0))
-                continue
-            sx = np.zeros(mask.sum())
-            sxx = np.zeros((mask.sum(), mask.sum()))
-            for c0 in range(0, len(app), 4096):
-                part = chunk(c0)[:, mask]
-                sx += part.sum(0)
-                sxx += part.T @ part
-            mean_a, comp, var, total = _pca(sx, sxx, len(app), self.variance)
-            self.app_[name] = (mean_a, comp, var)
-            self.explained_[name] = float(var.sum() / total)
-            app_total += total
-        self.shape_weight_ = float(np.sqrt(app_total / shape_total))
-        # combined model, streamed over chunks of frames
-        sb, sbb = 0.0, 0.0
-        for c0 in range(0, len(app), 4096):
-            b = self._parts(flat[c0:c0 + 4096], chunk(c0))
-            sb, sbb = sb + b.sum(0), sbb + b.T @ b
-        self.comb_mean_, self.comb_components_, self.comb_var_, comb_total = _pca(sb, sbb, len(app), self.variance)
-        self.n_components_ = len(self.comb_var_)
-        self.explained_["combined"] = float(self.comb_var_.sum() / comb_total)
-        self.explained_["combined_first5"] = float(self.comb_var_[:5].sum() / comb_total)
-        self.dims_ = {"shape": len(self.shape_var_), "mouth": len(self.app_["mouth"][2]),
-                      "jaw": len(self.app_["jaw"][2]), "combined": self.n_components_}
-
-        def vectors(rows):
-            rows = np.asarray(rows)
-            parts = self._parts(flat[rows], rows_app(rows))
-            return (parts - self.comb_mean_) @ self.comb_components_.T
-
-        # the decoder: unsmoothed luminance (and chroma) as a linear function of [1, AAM vector, pose design]
-        rows = np.array(raw_rows)
-        A = self._decoder_inputs(vectors(rows), design[rows] if design is not None else None,
-                                 light[rows] if light is not None else None)
-        rhs = np.zeros((A.shape[1], len(raw[0])))
-        V = np.stack(raw)
-        for c0 in range(0, len(V), 4096):
-            rhs += A[c0:c0 + 4096].T @ V[c0:c0 + 4096].astype(np.float64)
-        self.decoder_ = _solve_decoder(A.T @ A, rhs).astype(np.float32)
-        self._choose_plate(clips, lms, design, vectors, light)
-        return self
-
-    def _fit_light(self, app, clips, lms, fps) -> Light | None:
-        """The light model on the warped training frames, and each frame's light (None without normalisation)."""
-        if self.photometric_ != "cootes":
-            return None
-        self.skin_ = self._skin_mask()
-        bounds, start = [], 0
-        for (_, _, where), lm in zip(clips, lms):
-            bounds.append((start, start + len(lm), where))
-            start += len(lm)
-        skin = app[:, self.skin_]
-        self.light_model_ = LightModel(self.light_smoothing).fit(skin, bounds, fps or 1.0)
-        return self.light_model_.measure_all(skin, bounds)
-
-    def _choose_plate(self, clips, lms, design, vectors, light) -> None:
-        """Keep the training frame nearest the average pose, the average face and the average light (see the
-        module docstring)."""
-        rows = np.arange(0, sum(len(lm) for lm in lms), max(1, sum(len(lm) for lm in lms) // 2000))
-        v = vectors(rows) / np.sqrt(self.comb_var_)
-        score = (v ** 2).mean(1)
-        if design is not None:
-            f = np.concatenate([self.pose_model_.features(posemod.residuals(lm[:, self.reference_],
-                                                                            self.ref_mean_)[1]) for lm in lms])
-            score = score + (f[rows] ** 2).mean(1)
-        if light is not None:
-            lf = light[rows].features()
-            score = score + ((lf / np.maximum(lf.std(0), 1e-9)) ** 2).mean(1)
-        best = int(rows[np.argmin(score)])
-        ends = np.cumsum([len(lm) for lm in lms])
-        k = int(np.searchsorted(ends, best, side="right"))
-        i = best - (ends[k - 1] if k else 0)
-        frames = clips[k][0]() if callable(clips[k][0]) else np.asarray(clips[k][0])
-        self.plate_ = np.ascontiguousarray(frames[i]).astype(np.uint8)
-        pose, _ = self._pose_of(lms[k][i:i + 1])
-        self.plate_pose_ = Pose(pose.s, pose.R, pose.t, None)
-        self.plate_light_ = light[best] if light is not None else Light.neutral(1)
-
-    def _template_base(self, aligned: np.ndarray, allpts: np.ndarray) -> np.ndarray:
-        """The shape the frames are warped to: the mean shape, or (``template_shape="open"``) the mean of the
-        most open quarter of the training frames, so that the inside of the mouth keeps its pixels."""
-        if self.template_shape not in ("mean", "open"):
-            raise AAMError(f"template_shape must be 'mean' or 'open', got {self.template_shape!r}")
-        if self.template_shape == "mean":
-            return aligned.mean(0)
-        from ..lips import lip_aperture
-
-        g = self.landmark_groups_
-        if "outer_lip" not in g or "inner_lip" not in g:
-            raise AAMError("template_shape='open' needs the outer_lip and inner_lip landmark groups")
-        ap = lip_aperture(allpts, g)
-        return aligned[ap >= np.quantile(ap, 0.75)].mean(0)
-
-    def _region_top(self, base_t: np.ndarray, tip) -> float:
-        """First template row of the face region: with reference points (a real face) the region stops below
-        the nose, 60% of the way from the nose tip down to the top of the upper lip (the paper leaves the nose
-        out: it "introduces noise into the model"); otherwise the whole hull of the landmarks."""
-        region = self.face_region
-        if region not in ("auto", "hull", "lower"):
-            raise AAMError(f"face_region must be 'auto', 'hull' or 'lower', got {region!r}")
-        if region == "auto":
-            region = "lower" if len(self.reference_) >= 3 and "outer_lip" in self.landmark_groups_ else "hull"
-        if region == "hull":
-            return 0.0
-        if tip is None or "outer_lip" not in self.landmark_groups_:
-            raise AAMError("face_region='lower' needs a reference group (its first point the nose tip) and outer_lip")
-        a, b = self.landmark_groups_["outer_lip"]
-        lip_top = base_t[[self.modelled_.index(i) for i in range(a, b)], 1].min()
-        return float(max(0.0, tip[1] + 0.6 * (lip_top - tip[1])))
-
     def _parts(self, tshape_flat: np.ndarray, app: np.ndarray) -> np.ndarray:
         """``[r b_s, b_mouth, b_jaw]`` per frame (pose-free shapes and appearances)."""
         bs = (tshape_flat - self.shape_mean_) @ self.shape_components_.T * self.shape_weight_
@@ -784,8 +495,3 @@ class AAM(Rendering, Persistent, BaseEstimator):
                            f"{self.image_size_[0]}x{self.image_size_[1]} frames) but corpus {info.name!r} has "
                            f"{info.n_points} landmarks and {info.image_size[0]}x{info.image_size[1]} frames; "
                            f"build an AAM on this corpus")
-
-
-def corpus_clips(corpus, ids):
-    """``(frames callable, landmarks, utterance id)`` triples for :meth:`AAM.fit` / :meth:`AAM.transform`."""
-    return [((lambda u=u: corpus.frames(u)), corpus.landmarks(u), u) for u in ids]
