@@ -21,14 +21,53 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
-def cache_dir() -> Path:
-    """Where vsynth caches what it learns or builds: ``$VSYNTH_CACHE``, else ``$XDG_CACHE_HOME/vsynth``,
-    else ``~/.cache/vsynth``."""
-    root = os.environ.get("VSYNTH_CACHE")
-    if root:
-        return Path(root)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return Path(xdg) / "vsynth" if xdg else Path.home() / ".cache" / "vsynth"
+class Cache:
+    """Where vsynth keeps what it learns or builds (corpora, AAMs, tracks, models, a report's fitted steps),
+    as an object passed in, the way ``joblib.Memory`` is: every function that caches takes ``cache=`` (a
+    :class:`Cache`, a path, or None for ``Cache()``).
+
+    ``Cache()`` is the platform's user cache folder, ``$XDG_CACHE_HOME/vsynth`` or ``~/.cache/vsynth``;
+    ``Cache(path)`` any folder. The ``vsynth`` command's default is ``$VSYNTH_CACHE`` where set
+    (:meth:`from_env`); the library itself never reads that variable. What goes where, and the keys, are in
+    docs/contributing.md ("Caches").
+
+    >>> Cache("/tmp/c") / "aam"
+    PosixPath('/tmp/c/aam')
+    """
+
+    def __init__(self, root=None):
+        if root is None:
+            xdg = os.environ.get("XDG_CACHE_HOME")
+            root = Path(xdg) / "vsynth" if xdg else Path.home() / ".cache" / "vsynth"
+        self.root = Path(root)
+
+    @classmethod
+    def from_env(cls) -> "Cache":
+        """The command line's cache: ``$VSYNTH_CACHE``, else :class:`Cache()`."""
+        return cls(os.environ.get("VSYNTH_CACHE") or None)
+
+    def __truediv__(self, part) -> Path:
+        return self.root / part
+
+    def __fspath__(self) -> str:
+        return str(self.root)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Cache) and other.root == self.root
+
+    def __hash__(self) -> int:
+        return hash(self.root)
+
+    def __repr__(self) -> str:
+        return f"Cache({str(self.root)!r})"
+
+    def __str__(self) -> str:
+        return str(self.root)
+
+
+def as_cache(cache) -> Cache:
+    """``cache`` as a :class:`Cache`: itself, a folder path, or None for ``Cache()``."""
+    return cache if isinstance(cache, Cache) else Cache(cache)
 
 
 def writable(path) -> Path:

@@ -28,9 +28,10 @@ from common.errors import VsynthError
 
 def context_search(corpus, system: str = "DNN_PH", grid: dict | None = None, preset: str = "fast", cv: int = 3,
                    n_jobs: int = 1, backend: str = "loky", scheduler: str | None = None,
-                   overrides: dict | None = None, split: str = "train", log=print):
+                   overrides: dict | None = None, split: str = "train", log=print, cache=None):
     """GridSearchCV of ``system``'s estimator over ``grid`` (default: ``features__context`` 1, 5, 11, 17)
-    on ``corpus``'s ``split``; returns ``(DataFrame of cv_results_, seconds)``."""
+    on ``corpus``'s ``split`` (its AAM tracks kept in ``cache``); returns ``(DataFrame of cv_results_,
+    seconds)``."""
     import pandas as pd
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
@@ -53,7 +54,7 @@ def context_search(corpus, system: str = "DNN_PH", grid: dict | None = None, pre
     for k, values in grid.items():
         if not values:
             raise VsynthError(f"--grid {k}= lists no values")
-    X, y = corpus_data(corpus, split, log=log)
+    X, y = corpus_data(corpus, split, log=log, cache=cache)
     ids = [u.id for u in X]
     if len(ids) < cv:
         raise VsynthError(f"{len(ids)} utterances in the {split} split cannot make {cv} folds")

@@ -206,7 +206,7 @@ MOTION_SCALE_RANGE = (1.0, 3.0)
 this range: never narrowed, at most tripled."""
 
 
-def motion_scale(system, corpus, split: str = "val", log=print) -> dict:
+def motion_scale(system, corpus, split: str = "val", log=print, cache=None) -> dict:
     """The motion scale of a trained system (:meth:`reports.model_folder.TrainedSystem.for_animation`),
     measured on ``split`` of its corpus (the validation split: the test split is not looked at): per AAM
     coefficient, the real tracks' mean and the ratio of their standard deviation to the predictions'
@@ -217,7 +217,7 @@ def motion_scale(system, corpus, split: str = "val", log=print) -> dict:
     ids = corpus.split(split)
     if not ids:
         raise VsynthError(f"{corpus.info.name}: no {split} split to measure the motion scale on")
-    real = corpus_tracks(corpus, system.aam, ids, log=log)
+    real = corpus_tracks(corpus, system.aam, ids, log=log, cache=cache)
     pred, ref = [], []
     for uid in ids:
         text = corpus.utterance(uid).text if system.needs_phones else None
@@ -320,10 +320,10 @@ def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_secon
 _worker = {}
 
 
-def _init(model_dir):
+def _init(model_dir, cache=None):
     from .model_folder import lipsync_systems
 
-    _worker["systems"] = lipsync_systems(model_dir, log=lambda m: None)
+    _worker["systems"] = lipsync_systems(model_dir, log=lambda m: None, cache=cache)
 
 
 def _transcript(path) -> str | None:
@@ -369,9 +369,10 @@ def _safe(args):
         return {"file": str(path), "error": f"{path}: failed ({type(exc).__name__}: {exc})"}
 
 
-def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, progress: bool = True):
+def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, progress: bool = True, cache=None):
     """Lip-sync every file of ``paths`` (see the module docstring); returns one result dict per file (with
-    ``error`` for those that failed), in input order."""
+    ``error`` for those that failed), in input order. Without ``model_dir`` the default systems are used (the
+    fallback one kept in ``cache``)."""
     from concurrent.futures import ProcessPoolExecutor
 
     if opts.fmt not in FORMATS:
@@ -412,13 +413,14 @@ def run(paths, model_dir, out, opts: Options, text_dir=None, jobs: int = 1, prog
 
     bar = tqdm(total=len(tasks), desc="lip-sync", unit="file", disable=not progress or None)
     results = [None] * len(tasks)
+    init = (None if model_dir is None else str(model_dir), None if cache is None else str(cache))
     if jobs == 1:
-        _init(None if model_dir is None else str(model_dir))
+        _init(*init)
         for k, t in enumerate(tasks):
             results[k] = _safe(t)
             bar.update()
     else:
-        with ProcessPoolExecutor(jobs, initializer=_init, initargs=(None if model_dir is None else str(model_dir),)) as pool:
+        with ProcessPoolExecutor(jobs, initializer=_init, initargs=init) as pool:
             futures = {pool.submit(_safe, t): k for k, t in enumerate(tasks)}
             from concurrent.futures import as_completed
 

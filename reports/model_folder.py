@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import ModelFileError, VsynthError
-from common.files import atomic_write_text, cache_dir, claim_output_dir, replace_files, staging_dir
+from common.files import as_cache, atomic_write_text, claim_output_dir, replace_files, staging_dir
 
 from .systems import describe, estimator, is_pred, spec, uses_audio
 
@@ -61,23 +61,24 @@ def claim(out) -> Path:
 
 
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, device: str | None = None,
-          seed: int | None = None, memory=None, resume: bool = False, **overrides) -> Path:
+          seed: int | None = None, memory=None, resume: bool = False, cache=None, **overrides) -> Path:
     """Fit ``estimator(system, preset)`` on ``corpus``'s training split, the deep mappers stopping early on its
     validation split (on a share of the training split if it has none) and training on ``device``, and
     write the model folder ``out``. ``seed`` sets every ``random_state`` of the estimator (mapper
     initialisation and data order, the DV inventory's k-means); ``memory`` (a ``joblib.Memory``) caches the
     DV labelling and features for other systems that share them; ``resume``: the deep mappers go on from a
-    checkpoint of this very training in ``out/checkpoints`` (after a kill)."""
+    checkpoint of this very training in ``out/checkpoints`` (after a kill); ``cache``
+    (:class:`common.files.Cache`) holds the corpus's AAM and tracks."""
     from common.corpus.cache import corpus_aam, corpus_data
     from common.validation import fit_validated
 
     spec(system)
     out = claim(out)
     t0 = time.perf_counter()
-    aam, _ = corpus_aam(corpus, log)
+    aam, _ = corpus_aam(corpus, log, cache)
     audio = not is_pred(system) and uses_audio(spec(system))
-    X, y = corpus_data(corpus, "train", aam, log, audio=audio)
-    validation = corpus_data(corpus, "val", aam, log, audio=audio) if corpus.split("val") else None
+    X, y = corpus_data(corpus, "train", aam, log, audio=audio, cache=cache)
+    validation = corpus_data(corpus, "val", aam, log, audio=audio, cache=cache) if corpus.split("val") else None
     est = estimator(system, preset, checkpoint_dir=str(out / "checkpoints"), device=device, memory=memory,
                     **overrides)
     if seed is not None:
@@ -280,13 +281,14 @@ class TrainedSystem:
         systems on reference DVs, as the paper's are)."""
         return self.predict([u.with_reference(t) for u, t in zip(utterances, reference_tracks)])
 
-    def evaluate(self, corpus, split: str = "test", log=print) -> dict:
-        """Corr / NRMSE / GV on ``split`` of ``corpus``, through this model's own AAM."""
+    def evaluate(self, corpus, split: str = "test", log=print, cache=None) -> dict:
+        """Corr / NRMSE / GV on ``split`` of ``corpus``, through this model's own AAM (its tracks kept in
+        ``cache``)."""
         from common.corpus.cache import corpus_data
         from common.metrics import evaluate
 
         self.aam.check_corpus(corpus)
-        X, y = corpus_data(corpus, split, self.aam, log, audio=self.needs_audio)
+        X, y = corpus_data(corpus, split, self.aam, log, audio=self.needs_audio, cache=cache)
         return evaluate(y, self.predict(X), ids=[u.id for u in X])
 
     def say(self, text: str, out, scale: float | None = None, audio=None, utterance=None) -> dict:
@@ -310,35 +312,37 @@ class TrainedSystem:
                 "real_time_factor": dt / utt.duration, "track": track, "utterance": utt}
 
 
-def default_model_dir() -> Path:
-    return cache_dir() / "models" / f"DNN_PH-fast-builtin-v{FORMAT_VERSION}"
+def default_model_dir(cache=None) -> Path:
+    """Where :func:`default_model` keeps the default system in ``cache`` (:class:`common.files.Cache`)."""
+    return as_cache(cache) / "models" / f"DNN_PH-fast-builtin-v{FORMAT_VERSION}"
 
 
-def default_model(log=print) -> Path:
-    """The default system of ``vsynth say``: the fast DNN_PH of the built-in speaker, trained on first use."""
-    model_dir = default_model_dir()
+def default_model(log=print, cache=None) -> Path:
+    """The default system of ``vsynth say``: the fast DNN_PH of the built-in speaker, trained into ``cache`` on
+    first use."""
+    model_dir = default_model_dir(cache)
     if not (model_dir / "system.json").is_file():
         from common.corpus import load_corpus
         from common.corpus.builtin import default_path
 
         log("no --model given: training the default fast DNN_PH on the built-in corpus (once) ...")
-        if not (default_path() / "corpus.json").is_file():
-            log(f"generating the built-in corpus into {default_path()} (once, about a minute) ...")
-        train("DNN_PH", load_corpus("builtin"), preset="fast", out=model_dir, log=log)
+        if not (default_path(cache=cache) / "corpus.json").is_file():
+            log(f"generating the built-in corpus into {default_path(cache=cache)} (once, about a minute) ...")
+        train("DNN_PH", load_corpus("builtin", cache), preset="fast", out=model_dir, log=log, cache=cache)
     return model_dir
 
 
-def default_lipsync_model(log=print) -> Path:
+def default_lipsync_model(log=print, cache=None) -> Path:
     """The default model of ``vsynth lipsync`` and ``rhubarb`` for a recording without a transcript: the
     shipped model learnt from GRID s1 (:mod:`reports.shipped`) where it is installed, else
     :func:`default_model` (``log`` gets its notes: ``rhubarb`` sends them to standard error, never among its
     output)."""
     from .shipped import shipped_model
 
-    return shipped_model() or default_model(log)
+    return shipped_model() or default_model(log, cache)
 
 
-def lipsync_systems(model=None, log=print) -> tuple:
+def lipsync_systems(model=None, log=print, cache=None) -> tuple:
     """``(system for recordings without a transcript, system for those with one)``: ``model`` for both when
     given, else the shipped pair (:mod:`reports.shipped`; the first for both where the second is not
     installed)."""
@@ -347,7 +351,7 @@ def lipsync_systems(model=None, log=print) -> tuple:
     if model is not None:
         one = TrainedSystem.load(model)
         return one, one
-    sound = TrainedSystem.load(default_lipsync_model(log))
+    sound = TrainedSystem.load(default_lipsync_model(log, cache))
     text = shipped_model(TEXT_DIR)
     return sound, (TrainedSystem.load(text) if text is not None and sound.path == shipped_model() else sound)
 

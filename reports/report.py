@@ -2,7 +2,8 @@
 test split, and write the paper's tables and figures with the paper's own numbers beside ours and every
 finding of its Sections 6.1-7.1 checked.
 
-Models are cached by configuration and data: ``cache_dir()/models/report/CORPUS-KEY/`` with ``KEY`` a hash of
+Models are cached by configuration and data: ``models/report/CORPUS-KEY/`` of the cache (``cache=``, a
+:class:`common.files.Cache`) with ``KEY`` a hash of
 the system's settings (features and estimator, not its name, so FEAT_G, UNIT_DNN_PH and DNN_PH are one
 model), the preset, the overrides, the corpus (its path, splits and ``corpus.json``) and the AAM format. A
 model folder is complete once written (:func:`reports.model_folder.train`); a run that was killed resumes
@@ -43,11 +44,10 @@ import numpy as np
 from common.errors import ModelFileError, VsynthError
 from common.files import atomic_write_text
 
-from .systems import EXTRA, SWEEP_X, SWEEPS, SYSTEMS, TABLES, describe, spec
+from .render import FIGURES, METRICS, TABLES_RUN, _finding_json, _paper, findings_table, readme, table
+from .systems import SWEEP_X, SWEEPS, TABLES, spec
 
 FORMAT = 4
-FIGURES = ("3", "4", "5", "7", "8")
-TABLES_RUN = ("table7", "table3", "table4", "table5")
 """The tables a report makes by default, in order."""
 EVAL_VERSION = 3
 """Version of the cached test results: 2 since the deep mappers predict in fp32 on the CPU (bf16 before); 3
@@ -55,34 +55,6 @@ since NRMSE is normalised by each coefficient's range over the test set (Eq. 10'
 FIG_SYSTEMS = {"3": ["FEAT_A", "FEAT_B"], "4": [n for v in SWEEPS["fig4"].values() for n in v],
                "5": [n for v in SWEEPS["fig5"].values() for n in v], "7": ["LSTM_PH_DV", "LSTM_PH_DV_PRED"],
                "8": ["LSTM_PH_DV", "LSTM_PH_DV_PRED"]}
-METRICS = ("corr", "nrmse", "gv")
-NOTES = [
-    "Table 6 gives DNN as the model of LSTM_PH_DV_PRED; its name, Section 7.2 and Table 8 make it the LSTM "
-    "(the LSTM_PH stage, then LSTM_PH_DV on the DVs of its track): we implement the LSTM.",
-    "Table 4's many-to-many row (K = 11) prints exactly Table 7's LSTM_PH_DV (K = 17): 0.88 / 6.07 / 1478. We "
-    "train K = 11 for Table 4, as its caption says, and K = 17 for Tables 5 and 7.",
-    "Table 3's System G (all features, M = 11) is by definition the phoneme DNN of Tables 5 and 7, which the "
-    "paper prints as 0.83 / 7.43 / 992 against G's 0.81 / 9.26 / 964: Table 3 was evidently measured in another "
-    "setting. Here FEAT_G and DNN_PH are one model.",
-    "Table 7's column header says RMSE; its values and Section 6 are NRMSE (x 100).",
-    "Eq. 10's a_max - a_min is read as each coefficient's range over the whole test set (the 'vectors under "
-    "test'), the same normaliser for every utterance; the per-utterance range is the other reading "
-    "(common.metrics, nrmse_range='utterance').",
-    "The standard deviation of DNN_DV's GV is 212.62 in Table 7 and 231 in Table 5 (same system, same mean).",
-    "Section 4.1.3 says the fourth position, single, is used 'when there is only one frame in the syllable'; "
-    "we read it as 'only one unit' (phoneme, viseme, syllable, word, phrase) in it.",
-    "The paper's sentences of Figures 3 ('If dark came they would lose her') and 7-8 ('steve collects rare "
-    "and novel coins') are not in our corpora: we draw the first test sentence.",
-    "Figures 4 and 5 give no numbers: their rows have no paper column. Figure 5's K is the one chosen in "
-    "Section 6.2.2 (11 for the DNN, 17 for the LSTM).",
-    "The paper reports one training run per system. Here each system is trained with every seed of the run "
-    "(mapper initialisation and data order, and the DV inventory's k-means); a table cell is the mean over "
-    "seeds, '(sd)' the spread over test utterances (the mean of each seed's) as the paper prints it, '±' the "
-    "sd of the mean over seeds. HMM_PH has no random element: one model serves every seed.",
-    "The paper stops training on a validation set of its own (Section 5); here every mapper stops early on the "
-    "corpus's validation split, and the fast preset keeps the paper's relative sizes (the DNN, the many-to-one "
-    "and the encoder-decoder LSTM all 3 layers, a quarter of the paper's widths).",
-]
 
 
 REPORT_FORMAT = "vsynth-report"
@@ -96,10 +68,6 @@ def is_report_folder(path) -> bool:
     except (OSError, ValueError, RecursionError):
         return False
     return isinstance(res, dict) and (res.get("format") == REPORT_FORMAT or {"results", "findings", "corpus"} <= set(res))
-
-
-def _paper() -> dict:
-    return json.loads((Path(__file__).parent / "paper.json").read_text())
 
 
 def stochastic(name: str) -> bool:
@@ -151,13 +119,12 @@ def _job(corpus_root: str, preset: str, overrides: dict, device, cache: str, nam
     split, both written to the shared cache; returns its timing."""
     from common.corpus import load_corpus
 
-    os.environ["VSYNTH_CACHE"] = cache
     if threads:
         import torch
 
         torch.set_num_threads(threads)
-    rep = Report(load_corpus(corpus_root), preset, overrides=overrides, progress=False, device=device,
-                 log=lambda *a: print(f"[{name} seed {seed}]", *a, flush=True))
+    rep = Report(load_corpus(corpus_root, cache), preset, overrides=overrides, progress=False, device=device,
+                 log=lambda *a: print(f"[{name} seed {seed}]", *a, flush=True), cache=cache)
     rep.result(name, seed)
     return rep.timing.get((name, seed), {})
 
@@ -167,19 +134,20 @@ class Report:
     class name (``DNNRegressor``, ``LSTMRegressor``, ``HSMMRegressor``) to parameters that replace the
     preset's. ``seeds``: every system is trained once per seed; ``n_jobs``, ``backend`` and ``scheduler``:
     where the (system, seed) jobs run (:mod:`reports.parallel`: worker processes here, or a dask cluster
-    whose workers share this cache folder and see the corpus at the same path)."""
+    whose workers share this cache folder and see the corpus at the same path); ``cache``
+    (:class:`common.files.Cache`) is where models, results and fitted steps are kept."""
 
     def __init__(self, corpus, preset: str = "fast", out=None, overrides: dict | None = None, log=print,
                  progress: bool = True, device: str | None = None, seeds=(0,), n_jobs: int = 1,
-                 backend: str = "loky", scheduler: str | None = None):
-        from common.files import cache_dir
+                 backend: str = "loky", scheduler: str | None = None, cache=None):
+        from common.files import as_cache
 
         from . import parallel
 
         self.corpus, self.preset, self.log = corpus, preset, log
         self.overrides = dict(overrides or {})
         self.out = Path(out) if out is not None else Path("reports") / f"{corpus.info.name}-{preset}"
-        self.cache_root = cache_dir()
+        self.cache_root = as_cache(cache)
         self.cache = self.cache_root / "models" / "report"
         from joblib import Memory
 
@@ -228,7 +196,7 @@ class Report:
                 with warnings.catch_warnings():
                     # joblib notes when hashing the shared steps' inputs takes over half a second: expected here
                     warnings.filterwarnings("ignore", message="Persisting input arguments took", category=UserWarning)
-                    train(name, self.corpus, self.preset, folder, log=self.log, device=self.device,
+                    train(name, self.corpus, self.preset, folder, log=self.log, device=self.device, cache=self.cache_root,
                           seed=seed if stochastic(name) else None, memory=self.memory, resume=True,
                           **self.overrides.get(s["model"][0], {}))
                 sysobj = TrainedSystem.load(folder)
@@ -256,7 +224,7 @@ class Report:
             except (ValueError, KeyError):
                 path.unlink()
         t0 = time.perf_counter()
-        r = system.evaluate(self.corpus, split, log=self.log)
+        r = system.evaluate(self.corpus, split, log=self.log, cache=self.cache_root)
         res = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
         res["eval_seconds"] = time.perf_counter() - t0
         self.timing.setdefault((name, seed), {})["eval_seconds"] = res["eval_seconds"]
@@ -320,10 +288,10 @@ class Report:
         from common.files import claim_output_dir
 
         claim_output_dir(self.out, is_report_folder, "a report")      # before any training
-        aam, _ = corpus_aam(self.corpus, self.log)
+        aam, _ = corpus_aam(self.corpus, self.log, self.cache_root)
         for split in ("train", "val", "test"):          # projected once here, not by every worker
             if self.corpus.split(split):
-                corpus_data(self.corpus, split, aam, self.log)
+                corpus_data(self.corpus, split, aam, self.log, cache=self.cache_root)
         names = list(dict.fromkeys([n for t in tables for n in TABLES[t]] + [n for f in figures
                                                                               for n in FIG_SYSTEMS[f]]))
         self._run_jobs(names)
@@ -340,7 +308,7 @@ class Report:
         written = [f"{t}.md" for t in tables]
         if figures:
             written += self._figures(figures, results)
-        facts = corpus_facts(self.corpus, aam)
+        facts = corpus_facts(self.corpus, aam, cache=self.cache_root)
         checked = fnd.check(results, facts)
         atomic_write_text(self.out / "findings.md", findings_table(checked))
         written.append("findings.md")
@@ -351,7 +319,7 @@ class Report:
         models = {tm["model"]: tm.get("train_seconds", 0.0) for tm in self.timing.values()
                   if "model" in tm and not tm["model"].startswith("stages ")}
         summary = {"format": REPORT_FORMAT, "model_train_seconds": sum(models.values()), "n_models": len(models),
-                   "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus), "preset": self.preset,
+                   "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus, self.cache_root), "preset": self.preset,
                    "overrides": self.overrides, "seeds": self.seeds, "tables": list(tables), "figures": figures,
                    "seconds": seconds, "jobs": self.n_jobs, "backend": self.backend,
                    "test_utterances": len(self.corpus.split("test")), "timing": timing, "corpus_facts": facts,
@@ -416,7 +384,7 @@ class Report:
 
         seed = self.seeds[0]
         aam = self.system(names[0], seed).aam
-        ref = corpus_tracks(self.corpus, aam, [uid], self.log)[uid]
+        ref = corpus_tracks(self.corpus, aam, [uid], self.log, self.cache_root)[uid]
         out = {"ORIG": ref}
         utt = self.corpus.utterance(uid)
         for n in names:
@@ -447,7 +415,7 @@ def aggregate(per_seed: dict) -> dict:
     return out
 
 
-def corpus_facts(corpus, aam, dims: int = 5) -> dict:
+def corpus_facts(corpus, aam, dims: int = 5, cache=None) -> dict:
     """What Sections 4.1.2 and 6 state of the paper's corpus, measured on this one: the share of the AAM's
     variance that its first ``dims`` coefficients hold, over the training tracks the AAM was built from (the
     total variance about their mean, which is what the PCA explains; a bootstrap interval over utterances),
@@ -456,7 +424,7 @@ def corpus_facts(corpus, aam, dims: int = 5) -> dict:
     from common.visemes import DynamicVisemes
 
     train = corpus.split("train")
-    ttracks = corpus_tracks(corpus, aam, train, log=lambda *a: None)
+    ttracks = corpus_tracks(corpus, aam, train, log=lambda *a: None, cache=cache)
     centre = np.concatenate([ttracks[u] for u in train]).astype(np.float64).mean(0)
     var_first = np.array([((np.asarray(ttracks[u], np.float64)[:, :dims] - centre[:dims]) ** 2).sum() for u in train])
     var_all = np.array([((np.asarray(ttracks[u], np.float64) - centre) ** 2).sum() for u in train])
@@ -469,7 +437,7 @@ def corpus_facts(corpus, aam, dims: int = 5) -> dict:
         boots.append(var_first[i].sum() / var_all[i].sum() * kept)
     lo, hi = np.quantile(boots, [0.025, 0.975])
     ids = corpus.split("test")
-    tracks = corpus_tracks(corpus, aam, ids, log=lambda *a: None)
+    tracks = corpus_tracks(corpus, aam, ids, log=lambda *a: None, cache=cache)
     seg = DynamicVisemes()
     dv_ms, phone_ms = [], []
     for u in ids:
@@ -482,166 +450,12 @@ def corpus_facts(corpus, aam, dims: int = 5) -> dict:
             "aam_dims": int(aam.n_components_), "aam_first5_train": aam.explained_.get("combined_first5")}
 
 
-def _finding_json(row) -> dict:
-    f = row["finding"]
-    comps = [{k: (list(v) if isinstance(v, tuple) else v) for k, v in c.items()} for c in row["components"]]
-    return {"claim": f.claim, "where": f.where, "verdict": row["verdict"], "components": comps}
-
-
-# --- tables ----------------------------------------------------------------------------------------------------
-
-def _cell(res, k, digits):
-    seed = f" ±{res[f'{k}_seed_sd']:.{digits}f}" if res.get("n_seeds", 1) > 1 else ""
-    return f"{res[f'{k}_mean']:.{digits}f} ({res[f'{k}_sd']:.{digits}f}){seed}"
-
-
-def _paper_cell(row, k, digits):
-    m, sd = row[k]
-    return f"{m:.{digits}f} ({sd:.{digits}f})"
-
-
-def table(name: str, results: dict, paper: dict | None = None) -> tuple[str, str]:
-    """Markdown and CSV of one table: ours and the paper's cell beside each, mean (sd over utterances) as the
-    paper prints, and ± the sd over seeds when there are several."""
-    paper = paper or _paper()
-    spec_ = paper[name]
-    n_seeds = max(r.get("n_seeds", 1) for r in results.values())
-    how = f"mean over {n_seeds} seeds (sd over utterances) ±sd over seeds" if n_seeds > 1 else "mean (sd over utterances)"
-    lines = [f"**{spec_['title']}** (ours, {how}; then the paper's)", "",
-             "| System | paper's row | Corr | paper | NRMSE | paper | GV | paper |", "|---" * 8 + "|"]
-    csv = ["system,paper_row,corr_mean,corr_sd,corr_seed_sd,nrmse_mean,nrmse_sd,nrmse_seed_sd,gv_mean,gv_sd,gv_seed_sd,"
-           "n_seeds,paper_corr,paper_corr_sd,paper_nrmse,paper_nrmse_sd,paper_gv,paper_gv_sd"]
-    for n, r in results.items():
-        p = spec_["rows"].get(n)
-        row = p["row"] if p else ("ours, not in the paper" if n in EXTRA else "-")
-        pc = [_paper_cell(p, k, d) if p else "-" for k, d in (("corr", 2), ("nrmse", 2), ("gv", 0))]
-        lines.append(f"| {n} | {row} | {_cell(r, 'corr', 3)} | {pc[0]} | {_cell(r, 'nrmse', 2)} | {pc[1]} | "
-                     f"{_cell(r, 'gv', 0)} | {pc[2]} |")
-        pv = [f"{v:g}" for k in ("corr", "nrmse", "gv") for v in p[k]] if p else [""] * 6
-        ours = [f"{r.get(f'{k}_{s}', 0.0):.6g}" for k in METRICS for s in ("mean", "sd", "seed_sd")]
-        csv.append(",".join([n, f'"{row}"'] + ours + [str(r.get("n_seeds", 1))] + pv))
-    return "\n".join(lines) + "\n", "\n".join(csv) + "\n"
-
-
-def sweep_table(name: str, results: dict) -> str:
-    """The numbers of Figure 4 or 5: NRMSE and GV per model at each K (or L), ± the sd over seeds."""
-    x = "K" if name == "fig4" else "L"
-    title = "Figure 4: against the input length K (L = 3)" if name == "fig4" else \
-        "Figure 5: against the output length L (K = 11 for the DNN, 17 for the LSTM)"
-    lines = [f"**{title}**", "", "| model | " + " | ".join(f"{x} = {v}" for v in SWEEP_X[name]) + " |",
-             "|---|" + "---|" * len(SWEEP_X[name])]
-    for model, names in SWEEPS[name].items():
-        for key, lab, d in (("nrmse", "NRMSE", 2), ("gv", "GV", 0)):
-            cells = " | ".join(f"{results[n][f'{key}_mean']:.{d}f}" + (f" ±{results[n][f'{key}_seed_sd']:.{d}f}"
-                                                                     if results[n].get("n_seeds", 1) > 1 else "")
-                               for n in names)
-            lines.append(f"| {model} {lab} | {cells} |")
-    return "\n".join(lines) + "\n"
-
-
-def _fmt_p(p) -> str:
-    return "-" if p is None else f"{p:.2g}" if p >= 1e-4 else f"{p:.1e}"
-
-
-def _fmt_num(x) -> str:
-    return f"{x:+.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:+.2e}"
-
-
-def findings_table(checked, alpha: float | None = None) -> str:
-    """Every finding with its verdict and, per component, the effect, its 95% CI, the raw and Holm-adjusted p
-    and the component's verdict."""
-    from .findings import ALPHA
-
-    alpha = ALPHA if alpha is None else alpha
-    counts = {v: sum(row["verdict"] == v for row in checked) for v in ("holds", "contradicted", "inconclusive",
-                                                                        "not run")}
-    n_comp = sum(len(row["components"]) for row in checked)
-    lines = [f"Of {len(checked)} findings: {counts['holds']} hold, {counts['contradicted']} are contradicted, "
-             f"{counts['inconclusive']} are inconclusive, {counts['not run']} not run. Each is decided by paired "
-             f"tests over the test utterances (per-utterance values averaged over seeds; Wilcoxon signed-rank, TOST "
-             f"for 'similar', per-utterance Spearman for trends; reports/findings.py), Holm-Bonferroni over all "
-             f"{n_comp} tests at alpha = {alpha}. Effect: the mean paired difference (first minus second), or the "
-             f"mean Spearman rho of a trend; CI: 95% paired bootstrap.", "",
-             "| | Where | The paper's finding | Test | Effect [95% CI] | p | p (Holm) | Verdict |",
-             "|---|---|---|---|---|---|---|---|"]
-    for row in checked:
-        f = row["finding"]
-        verdict = row["verdict"] if row["verdict"] in ("holds", "not run") else f"**{row['verdict']}**"
-        if not row["components"]:
-            lines.append(f"| {f.key} | {f.where} | {f.claim} | not run | | | | {verdict} |")
-            continue
-        many = len(row["components"]) > 1
-        for i, c in enumerate(row["components"]):
-            lo, hi = c["ci"]
-            eff = (f"{_fmt_num(c['effect'])} [{_fmt_num(lo)}, {_fmt_num(hi)}]" if c["p"] is not None else
-                   f"{c['effect']:.3f} [{lo:.3f}, {hi:.3f}]")
-            head = f"| {f.key} | {f.where} | {f.claim} |" if i == 0 else "| | | |"
-            lines.append(f"{head} {c['text']} | {eff} | {_fmt_p(c['p'])} | {_fmt_p(c.get('p_holm'))} | "
-                         f"{c['verdict'] if many else verdict} |")
-        if many:
-            lines.append(f"| | | | the finding, from its {len(row['components'])} tests | | | | {verdict} |")
-    return "\n".join(lines) + "\n"
-
-
-def readme(summary: dict, results: dict, tables, written, checked, paper) -> str:
-    seeds = summary["seeds"]
-    if seeds == [0]:
-        seed_arg = ""
-    elif seeds == list(range(len(seeds))):
-        seed_arg = f" --seeds {len(seeds)}"
-    else:                               # a list, never read as a count
-        seed_arg = f" --seeds {','.join(str(s) for s in seeds)}" + ("," if len(seeds) == 1 else "")
-    if list(summary.get("tables", TABLES_RUN)) != list(TABLES_RUN):
-        seed_arg += " --tables " + (",".join(t.removeprefix("table") for t in summary["tables"]) or '""')
-    figs = list(summary.get("figures", FIGURES))
-    if figs != list(FIGURES):
-        seed_arg += " --figures " + ",".join(figs) if figs else " --no-figures"
-    facts = summary.get("corpus_facts") or {}
-    lines = [f"# vsynth report: {summary['corpus']} corpus, {summary['preset']} preset", "",
-             f"Regenerate with `vsynth report --corpus {summary['corpus_path']} --preset {summary['preset']}"
-             f"{seed_arg}` (models and results are cached). This run took {summary['seconds'] / 60:.1f} min on this "
-             f"machine ({summary['jobs']} job{'' if summary['jobs'] == 1 else 's'} at a time); training its "
-             f"{summary['n_models']} distinct models took "
-             f"{summary['model_train_seconds'] / 60:.1f} min in all (the sum of their training times, whenever they "
-             f"were trained).",
-             f"Test split: {summary['test_utterances']} utterances; seeds {', '.join(str(s) for s in seeds)}. Metrics on "
-             "the first 5 AAM coefficients: Corr (mean Pearson correlation per utterance), NRMSE (x 100, each "
-             "coefficient's error over its range across the whole test set: Eq. 10's set under test), GV (global "
-             "variance of the prediction, which depends on the AAM's scale: only its ordering carries across "
-             "corpora). The paper's numbers are of its own corpus (KB-2k, 8 h, one speaker) and its paper-scale "
-             "models."]
-    if facts:
-        lines += ["", f"The corpus ({summary['corpus']}): the AAM has {facts['aam_dims']} dimensions; the "
-                  f"first 5 hold {facts['first5_share']:.1%} of its variance on the training tracks (paper: 80%); on the "
-                  f"test split, mean dynamic viseme segment {np.mean(facts['dv_ms']):.0f} ms, mean phone {np.mean(facts['phone_ms']):.0f} ms "
-                  f"(paper: 183 / 84)."]
-    lines += ["", "## The paper's findings, tested here", "", findings_table(checked)]
-    for t in tables:
-        lines += [table(t, {n: results[n] for n in TABLES[t]}, paper)[0], ""]
-    for f in ("fig4", "fig5"):
-        if f.removeprefix("fig") in summary["figures"]:
-            lines += [sweep_table(f, results), ""]
-    lines += ["## Where the paper is inconsistent or silent, and what we implement", ""] + \
-        [f"- {n}" for n in NOTES] + [""]
-    lines += ["## Systems", "", "| System | Settings | Trained | Train s (per seed) | Eval s |", "|---|---|---|---|---|"]
-    for n in dict.fromkeys(summary["results"]):
-        tms = summary["timing"].get(n, {})
-        first = next(iter(tms.values()), {})
-        how = (f"= {first['same_as']}" if "same_as" in first else "stages" if "stages" in SYSTEMS[n] else
-               "cached" if all(t.get("cached") for t in tms.values()) else "this run")
-        train_s = " / ".join(f"{t.get('train_seconds', 0):.0f}" for t in tms.values())
-        eval_s = sum(t.get("eval_seconds", 0) for t in tms.values())
-        lines.append(f"| {n} | {describe(n)} | {how} | {train_s} | {eval_s:.0f} |")
-    lines += ["", "## Files", ""] + [f"- [{w}]({w})" for w in written] + ["- [results.json](results.json)", ""]
-    return "\n".join(lines)
-
-
-def _corpus_arg(corpus) -> str:
+def _corpus_arg(corpus, cache=None) -> str:
     """What to give ``--corpus`` to get this corpus again: ``builtin`` for the default virtual speaker."""
     from common.corpus.builtin import default_path
 
     try:
-        if corpus.root.resolve() == default_path().resolve():
+        if corpus.root.resolve() == default_path(cache=cache).resolve():
             return "builtin"
     except OSError:
         pass

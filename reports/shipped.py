@@ -69,7 +69,7 @@ def shipped_model(folder: Path = SHIPPED_DIR) -> Path | None:
     return folder if (folder / "system.json").is_file() else None
 
 
-def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES) -> Path:
+def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None) -> Path:
     """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
     part of its AAM, ``system.json`` with new checksums, the corpus's credit and the motion scale measured
     on ``corpus``'s validation split (:func:`reports.lipsync.motion_scale`), and ``README.md``; refused
@@ -84,7 +84,7 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
                                                           "credit": CREDIT, "aam": "shape part only"},
-            "motion_scale": motion_scale(system, corpus, log=log)}
+            "motion_scale": motion_scale(system, corpus, log=log, cache=cache)}
     model = system.model                # where it checkpointed while training is no one else's business
     model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
 
@@ -104,15 +104,15 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES) -> Path:
     return out
 
 
-def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print) -> list[Path]:
+def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print, cache=None) -> list[Path]:
     """Import GRID s1 from ``grid_src`` (unless ``imported`` names a corpus imported before), train each
     shipped system on it (:data:`SHIPPED`), and write their lip-sync folders under ``out`` (:func:`strip`)."""
     from common.corpus import load_corpus
-    from common.files import cache_dir
+    from common.files import as_cache
 
     from .model_folder import train
 
-    work = Path(work) if work else cache_dir() / "shipped"
+    work = Path(work) if work else as_cache(cache) / "shipped"
     corpus_dir = Path(imported) if imported else work / "grid_s1"
     if imported is None and not (corpus_dir / "corpus.json").is_file():
         from common.corpus.grid import import_grid
@@ -124,8 +124,8 @@ def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print) -> list
     for name, system in SHIPPED.items():
         model_dir = work / f"{system}-{PRESET}-seed{SEED}"
         if not (model_dir / "system.json").is_file():       # (an interrupted training goes on from its checkpoint)
-            train(system, corpus, PRESET, model_dir, log=log, seed=SEED, resume=True)
-        folder = strip(model_dir, Path(out) / name, corpus, log, budget)
+            train(system, corpus, PRESET, model_dir, log=log, seed=SEED, resume=True, cache=cache)
+        folder = strip(model_dir, Path(out) / name, corpus, log, budget, cache)
         budget -= sum(p.stat().st_size for p in folder.iterdir() if p.is_file())
         done.append(folder)
     return done
@@ -142,6 +142,8 @@ def main(argv=None) -> int:
     p.add_argument("--from-model", type=Path, help="strip this trained system's folder into -o instead of training "
                                                       "(with --imported, the corpus it was trained on)")
     args = p.parse_args(argv)
+    from common.files import Cache
+
     if not args.from_model and not args.grid and not args.imported:
         p.error("give the GRID s1 folder (or --imported CORPUS, or --from-model MODEL_DIR)")
     try:
@@ -152,9 +154,9 @@ def main(argv=None) -> int:
                         "motion scale)")
             from common.corpus import load_corpus
 
-            strip(args.from_model, args.out, load_corpus(args.imported))
+            strip(args.from_model, args.out, load_corpus(args.imported), cache=Cache.from_env())
         else:
-            build(args.grid, args.out, args.imported, args.work)
+            build(args.grid, args.out, args.imported, args.work, cache=Cache.from_env())
     except VsynthError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

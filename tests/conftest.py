@@ -6,7 +6,10 @@ import pytest
 
 # tests cache what they build (AAMs, tracks, corpora) inside the checkout, not in the
 # user's ~/.cache; the folder is ignored by git
-os.environ.setdefault("VSYNTH_CACHE", str(Path(__file__).resolve().parents[1] / ".cache" / "test"))
+# user's ~/.cache: the library's default cache (common.files.Cache()) is $XDG_CACHE_HOME/vsynth, the command
+# line's $VSYNTH_CACHE, so both are pointed at one folder (tests running the CLI in a subprocess see the same)
+os.environ.setdefault("XDG_CACHE_HOME", str(Path(__file__).resolve().parents[1] / ".cache" / "test-home"))
+os.environ.setdefault("VSYNTH_CACHE", str(Path(os.environ["XDG_CACHE_HOME"]) / "vsynth"))
 
 GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
 
@@ -78,10 +81,15 @@ def small_aam(small_corpus):
 
 @pytest.fixture(scope="module")
 def isolated_cache(tmp_path_factory):
-    """A fresh VSYNTH_CACHE for one test module (models and results trained there stay there)."""
+    """A fresh cache for one test module (models and results trained there stay there): the library's default
+    (``Cache()``) and the command line's (``$VSYNTH_CACHE``) both; yields it as a :class:`common.files.Cache`."""
+    from common.files import Cache
+
+    home = tmp_path_factory.mktemp("cache")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("VSYNTH_CACHE", str(tmp_path_factory.mktemp("cache")))
-        yield
+        mp.setenv("XDG_CACHE_HOME", str(home))
+        mp.setenv("VSYNTH_CACHE", str(home / "vsynth"))
+        yield Cache()
 
 
 @pytest.fixture

@@ -238,11 +238,10 @@ def test_tracker_missing_names_the_fix(tmp_path, monkeypatch):
 
 def test_a_damaged_track_cache_is_projected_again(small_corpus, small_aam, isolated_cache):
     from common.corpus.cache import corpus_tracks
-    from common.files import cache_dir
 
     ids = small_corpus.split("val")
-    first = corpus_tracks(small_corpus, small_aam, ids, log=lambda *a: None)
-    (path,) = (cache_dir() / "tracks").glob("*.npz")
+    first = corpus_tracks(small_corpus, small_aam, ids, log=lambda *a: None, cache=isolated_cache)
+    (path,) = (isolated_cache / "tracks").glob("*.npz")
     path.write_bytes(path.read_bytes()[:100])                 # truncated
-    again = corpus_tracks(small_corpus, small_aam, ids, log=lambda *a: None)
+    again = corpus_tracks(small_corpus, small_aam, ids, log=lambda *a: None, cache=isolated_cache)
     assert all(np.array_equal(first[u], again[u]) for u in ids) and path.is_file()

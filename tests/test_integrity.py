@@ -83,9 +83,7 @@ def test_report_into_a_foreign_folder_is_refused_before_any_training(small_corpu
     with pytest.raises(VsynthError, match="thesis: the folder holds files vsynth did not write"):
         Report(small_corpus, "fast", d, log=lambda *a: None, progress=False).run(["table7"], figures=[])
     assert sorted(p.name for p in d.iterdir()) == ["thesis.tex"]
-    from common.files import cache_dir
-
-    assert not (cache_dir() / "models" / "report").exists()          # nothing was trained
+    assert not (isolated_cache / "models" / "report").exists()          # nothing was trained
 
 
 def test_lipsync_into_a_foreign_folder_or_over_a_foreign_file_is_refused(trained, tmp_path):

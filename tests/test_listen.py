@@ -387,7 +387,7 @@ def test_prepare_renders_a_study(small_corpus, tmp_path, monkeypatch):
     tiny = {"DNNRegressor": dict(hidden=16, n_layers=1, max_epochs=1, batch_size=128)}
     test = small_corpus.split("test")
     study = prepare(small_corpus, [("ORIG", "DNN_PH")], tmp_path / "st", n_sentences=5, per_pair=1,
-                    overrides=tiny, log=lambda *a: None)
+                    overrides=tiny, log=lambda *a: None, cache=tmp_path / "cache")
     assert sorted(study.sentences) == sorted(test[:5]) or set(study.sentences) <= set(test)
     assert len(study.stimuli) == 2 * len(study.sentences)
     for key, item in study.stimuli.items():

@@ -13,12 +13,13 @@ from pathlib import Path
 from .store import Corpus, CorpusError, CorpusInfo, CorpusWriter, assign_splits
 
 
-def load_corpus(name_or_path) -> Corpus:
-    """``"builtin"`` (the cached virtual speaker, generated on first use) or a corpus directory."""
+def load_corpus(name_or_path, cache=None) -> Corpus:
+    """``"builtin"`` (the virtual speaker in ``cache``, a :class:`common.files.Cache`, generated there on first
+    use) or a corpus directory."""
     if str(name_or_path) == "builtin":
         from .builtin import load_builtin
 
-        return load_builtin()
+        return load_builtin(cache=cache)
     path = Path(name_or_path)
     if not path.exists():
         raise CorpusError(f"corpus {str(name_or_path)!r} not found: give 'builtin' or a corpus directory "

@@ -10,7 +10,7 @@ Per utterance ``k`` (generator seeded by ``(seed, k)``):
    smooth head motion; the stored landmarks get N(0, 0.3 px) noise on top, as a tracker would add;
 5. written in the corpus format at 29.97 fps, without audio.
 
-The default corpus (600 utterances, seed 0) is cached under ``cache_dir()/corpora`` and is what
+The default corpus (600 utterances, seed 0) is cached under ``corpora/`` of the cache (:class:`common.files.Cache`) and is what
 ``load_corpus("builtin")`` returns; ``vsynth corpus make builtin OUT`` writes one anywhere.
 """
 
@@ -32,10 +32,12 @@ DEFAULT_N = 600
 LANDMARK_NOISE_PX = 0.3
 
 
-def default_path(n: int = DEFAULT_N, seed: int = 0) -> Path:
-    from ..files import cache_dir
+def default_path(n: int = DEFAULT_N, seed: int = 0, cache=None) -> Path:
+    """Where the default corpus of ``n`` utterances and ``seed`` lives in ``cache``
+    (:class:`common.files.Cache`)."""
+    from ..files import as_cache
 
-    return cache_dir() / "corpora" / f"builtin-v{GENERATOR_VERSION}-n{n}-s{seed}"
+    return as_cache(cache) / "corpora" / f"builtin-v{GENERATOR_VERSION}-n{n}-s{seed}"
 
 
 def synthesise(text: str, uid: str, seed: int, k: int, frontend=None, rate: float | None = None):
@@ -124,9 +126,9 @@ def generate(out, n: int = DEFAULT_N, seed: int = 0, jobs: int | None = None, pr
     return CorpusWriter(out, info).finish(corpus.splits)
 
 
-def load_builtin(n: int = DEFAULT_N, seed: int = 0) -> Corpus:
-    """The cached default corpus, generated on first use."""
-    path = default_path(n, seed)
+def load_builtin(n: int = DEFAULT_N, seed: int = 0, cache=None) -> Corpus:
+    """The default corpus in ``cache``, generated there on first use."""
+    path = default_path(n, seed, cache)
     if (path / "corpus.json").is_file():
         return Corpus(path)
     return generate(path, n, seed)

@@ -1,5 +1,5 @@
 """What is built from a corpus once and kept: its AAM (of the training split) and the AAM tracks of its
-utterances, under ``cache_dir()``; and :func:`corpus_data`, the utterances and tracks every estimator takes.
+utterances, in a :class:`common.files.Cache` (``cache=``); and :func:`corpus_data`, the utterances and tracks every estimator takes.
 
 >>> from common.corpus import load_corpus
 >>> from common.corpus.cache import corpus_data
@@ -21,7 +21,7 @@ import json
 import numpy as np
 
 from ..errors import ModelFileError
-from ..files import cache_dir
+from ..files import as_cache
 from ..npzfile import load_checked, save_checked
 
 
@@ -45,13 +45,13 @@ def aam_key(aam) -> str:
     return h.hexdigest()[:12]
 
 
-def corpus_aam(corpus, log=print):
-    """The AAM of a corpus's training split (default parameters), built once and cached under
-    ``cache_dir()/aam``; returns ``(aam, path)``."""
+def corpus_aam(corpus, log=print, cache=None):
+    """The AAM of a corpus's training split (default parameters), built once and kept under ``aam/`` of
+    ``cache`` (:class:`common.files.Cache`); returns ``(aam, path)``."""
     from ..aam import AAM, corpus_clips
     from ..aam.model import FORMAT_VERSION
 
-    path = cache_dir() / "aam" / f"{corpus.info.name}-{corpus_key(corpus)}-v{FORMAT_VERSION}.npz"
+    path = as_cache(cache) / "aam" / f"{corpus.info.name}-{corpus_key(corpus)}-v{FORMAT_VERSION}.npz"
     if path.is_file():
         try:
             return AAM.load(path), path
@@ -64,9 +64,9 @@ def corpus_aam(corpus, log=print):
     return aam, path
 
 
-def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
+def corpus_tracks(corpus, aam, ids, log=print, cache=None) -> dict[str, np.ndarray]:
     """AAM tracks of utterances ``{id: (n_frames, n_dims)}``, projected once per (AAM, corpus) and cached."""
-    path = cache_dir() / "tracks" / f"{corpus.info.name}-{corpus_key(corpus)}-{aam_key(aam)}.npz"
+    path = as_cache(cache) / "tracks" / f"{corpus.info.name}-{corpus_key(corpus)}-{aam_key(aam)}.npz"
     cached = {}
     if path.is_file():
         try:
@@ -84,7 +84,7 @@ def corpus_tracks(corpus, aam, ids, log=print) -> dict[str, np.ndarray]:
     return {u: cached[u] for u in ids}
 
 
-def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool = False):
+def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool = False, cache=None):
     """``(utterances, tracks)`` of a split: each utterance carries its real video's AAM track as its
     ``reference`` (from which the systems on reference dynamic visemes read their DV labels), and the tracks
     are the targets (the same arrays). ``aam`` defaults to the corpus's cached AAM. With ``audio`` each
@@ -92,9 +92,9 @@ def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool =
     from ..errors import VsynthError
 
     if aam is None:
-        aam, _ = corpus_aam(corpus, log)
+        aam, _ = corpus_aam(corpus, log, cache)
     ids = corpus.split(split)
-    tracks = corpus_tracks(corpus, aam, ids, log)
+    tracks = corpus_tracks(corpus, aam, ids, log, cache)
     y = [tracks[u] for u in ids]
     X = [corpus.utterance(u).with_reference(t) for u, t in zip(ids, y)]
     if audio:

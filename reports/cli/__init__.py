@@ -26,6 +26,7 @@ import sys
 import warnings
 
 from common.errors import VsynthError
+from common.files import Cache
 
 from . import corpus, experiments, face, lipsync, listen, system, text
 
@@ -82,6 +83,7 @@ def main(argv=None) -> int:
         return rhubarb.main(argv[1:], prog="vsynth rhubarb")
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.cache = Cache.from_env()        # the command line's cache: $VSYNTH_CACHE, else the user cache folder
     try:
         previous_term = signal.signal(signal.SIGTERM, _terminate)
     except ValueError:                  # not the main thread (an embedding application): leave signals alone

@@ -83,7 +83,7 @@ def cmd_corpus_import(args) -> int:
 def cmd_corpus_info(args) -> int:
     from common.corpus import load_corpus
 
-    _print_corpus_info(load_corpus(args.path), max_utterances=args.max_utterances)
+    _print_corpus_info(load_corpus(args.path, args.cache), max_utterances=args.max_utterances)
     return 0
 
 

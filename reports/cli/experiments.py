@@ -35,9 +35,9 @@ def cmd_report(args) -> int:
     figures = [] if args.no_figures else [f.strip() for f in args.figures.split(",") if f.strip()]
     device = _device(args.device)
     seeds = parse_seeds(args.seeds)
-    out = Report(load_corpus(args.corpus), args.preset, args.out, progress=not args.no_progress,
+    out = Report(load_corpus(args.corpus, args.cache), args.preset, args.out, progress=not args.no_progress,
                  device=device, seeds=seeds, n_jobs=args.jobs, backend=args.backend,
-                 scheduler=args.scheduler).run(tables, figures=figures)
+                 scheduler=args.scheduler, cache=args.cache).run(tables, figures=figures)
     print(f"report: {out / 'README.md'}")
     return 0
 
@@ -74,8 +74,8 @@ def cmd_gridsearch(args) -> int:
             raise VsynthError(f"--grid takes PARAM=V1,V2,... (e.g. features__context=1,5,11), got {item!r}")
         k, v = item.split("=", 1)
         grid[k.strip()] = [_number(x) for x in v.split(",") if x.strip()]
-    res, seconds = context_search(load_corpus(args.corpus), args.system, grid, args.preset, args.cv, args.jobs,
-                                  args.backend, args.scheduler)
+    res, seconds = context_search(load_corpus(args.corpus, args.cache), args.system, grid, args.preset, args.cv, args.jobs,
+                                  args.backend, args.scheduler, cache=args.cache)
     print(res.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
     print(f"{len(res)} settings x {args.cv} folds in {seconds:.0f} s")
     if args.output:

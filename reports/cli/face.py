@@ -18,7 +18,7 @@ def cmd_aam_build(args) -> int:
     if args.template_width < 16:
         raise VsynthError(f"--template-width must be at least 16 pixels, got {args.template_width}")
     writable(args.output)
-    corpus = load_corpus(args.corpus)
+    corpus = load_corpus(args.corpus, args.cache)
     ids = corpus.split("train")
     print(f"building the AAM from {len(ids)} training utterances of {corpus.info.name} ...", flush=True)
     t0 = time.perf_counter()
@@ -42,7 +42,7 @@ def cmd_aam_eval(args) -> int:
     from common.corpus import load_corpus
 
     aam = AAM.load(args.model)
-    r = evaluate(aam, load_corpus(args.corpus), args.split, args.max_utterances, args.fit)
+    r = evaluate(aam, load_corpus(args.corpus, args.cache), args.split, args.max_utterances, args.fit)
     print("dimensions: " + ", ".join(f"{k} {r['dims'][k]}" for k in ("shape", "mouth", "jaw", "combined")))
     print(f"{args.split}: {r['utterances']} utterances, {r['frames']} frames")
     print(f"shape reconstruction RMS error {r['shape_rms_px']:.3f} px; appearance PSNR "
@@ -68,7 +68,7 @@ def cmd_aam_render(args) -> int:
     from common.corpus import load_corpus
     from common.video import write_video
 
-    corpus = load_corpus(args.corpus)
+    corpus = load_corpus(args.corpus, args.cache)
     aam = AAM.load(args.model)
     frames = side_by_side(aam, corpus, args.utt)
     audio = corpus.audio(args.utt)
@@ -77,11 +77,11 @@ def cmd_aam_render(args) -> int:
     return 0
 
 
-def _aam_tracks(aam, corpus, ids):
+def _aam_tracks(aam, corpus, ids, cache):
     """AAM tracks of ``ids`` in order, through the main job's cache."""
     from common.corpus.cache import corpus_tracks
 
-    tracks = corpus_tracks(corpus, aam, ids)
+    tracks = corpus_tracks(corpus, aam, ids, cache=cache)
     return [tracks[u] for u in ids]
 
 
@@ -95,12 +95,12 @@ def cmd_dv_fit(args) -> int:
     if args.classes < 2:
         raise VsynthError(f"--classes must be at least 2, got {args.classes}")
     writable(args.output)
-    corpus = load_corpus(args.corpus)
+    corpus = load_corpus(args.corpus, args.cache)
     aam = AAM.load(args.aam)
     aam.check_corpus(corpus)
     ids = corpus.split("train")
     t0 = time.perf_counter()
-    tracks = _aam_tracks(aam, corpus, ids)
+    tracks = _aam_tracks(aam, corpus, ids, args.cache)
     inv = DynamicVisemes(n_classes=args.classes).fit(tracks)
     inv.save(args.output)
     print(f"clustered {len(inv.train_vectors_)} gestures of {len(ids)} training utterances into {args.classes} "
@@ -113,12 +113,12 @@ def cmd_dv_stats(args) -> int:
     from common.corpus import load_corpus
     from common.visemes import DynamicVisemes, noise_stability, resynthesis_corr, stats
 
-    corpus = load_corpus(args.corpus)
+    corpus = load_corpus(args.corpus, args.cache)
     inv = DynamicVisemes.load(args.model)
     aam = AAM.load(args.aam)
     aam.check_corpus(corpus)
     ids = corpus.split(args.split)
-    tracks = _aam_tracks(aam, corpus, ids)
+    tracks = _aam_tracks(aam, corpus, ids, args.cache)
     s = stats(inv, corpus.utterances(args.split), tracks)
     print(f"{args.split}: {s['gestures']} gestures; mean DV {s['mean_dv_ms']:.0f} ms against mean phone "
           f"{s['mean_phone_ms']:.0f} ms (paper: 183 / 84); {s['phones_per_dv']:.2f} phones per DV; "
@@ -127,7 +127,7 @@ def cmd_dv_stats(args) -> int:
           f"{inv.leave_one_out_agreement():.3f} agree with their own class")
     print(f"resynthesis from class means: Corr {resynthesis_corr(inv, tracks):.3f} (first 5 AAM dimensions)")
     if args.sweep:
-        train_tracks = _aam_tracks(aam, corpus, corpus.split("train"))
+        train_tracks = _aam_tracks(aam, corpus, corpus.split("train"), args.cache)
         for V in (int(v) for v in args.sweep.split(",")):
             other = DynamicVisemes(**{**inv.get_params(), "n_classes": V}).fit(train_tracks)
             print(f"  V={V:4d}: leave-one-out agreement {other.leave_one_out_agreement():.3f}, resynthesis Corr "

@@ -21,7 +21,7 @@ def cmd_lipsync(args) -> int:
                           "to stdout)")
     model = args.model
     if model is None:
-        default_lipsync_model(lambda m: print(m, flush=True))     # made here (and said) if it has to be
+        default_lipsync_model(lambda m: print(m, flush=True), args.cache)    # made here (and said) if it has to be
     elif not (Path(model) / "system.json").is_file():
         raise VsynthError(f"{model}: no trained system there; train one (vsynth train DNN_PH --corpus CORPUS -o DIR)")
     if args.format == "livelinkface" and args.fps is not None and not float(args.fps).is_integer():
@@ -31,7 +31,7 @@ def cmd_lipsync(args) -> int:
         raise VsynthError(f"--dat-fps must be between 24 and 100 (Moho's range), got {args.dat_fps}")
     opts = Options(fmt=args.format, fps=args.fps, dat_fps=args.dat_fps, preston_blair=args.preston_blair)
     results = run(args.audio, model, Path(args.output), opts, text_dir=args.text_dir, jobs=args.jobs,
-                  progress=not args.no_progress)
+                  progress=not args.no_progress, cache=args.cache)
     failed = 0
     for r in results:
         if "error" in r:

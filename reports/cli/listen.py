@@ -29,8 +29,8 @@ def cmd_listen_prepare(args) -> int:
     claim(args.output)                    # before any rendering
     if args.codes_out is not None:
         writable(args.codes_out)
-    study = prepare(load_corpus(args.corpus), pairs, args.output, args.preset, args.sentences, args.per_pair,
-                    args.seed, codes=codes)
+    study = prepare(load_corpus(args.corpus, args.cache), pairs, args.output, args.preset, args.sentences, args.per_pair,
+                    args.seed, codes=codes, cache=args.cache)
     print(f"study in {args.output}: {len(study.pairs)} pairs, {len(study.sentences)} sentences, "
           f"{len(study.stimuli)} stimuli; {len(study.pairs) * study.per_pair} trials per participant. "
           f"Serve it with 'vsynth listen serve {args.output}'")

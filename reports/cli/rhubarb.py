@@ -42,6 +42,7 @@ import time
 from pathlib import Path
 
 from common.errors import VsynthError
+from common.files import Cache
 
 RHUBARB_VERSION = "1.13.0"
 FORMATS = ("tsv", "json", "xml", "dat")
@@ -208,7 +209,7 @@ def lip_sync(args, events: Events) -> str:
     level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
     if len(samples) < 1600 or level < SILENT_PEAK:
         return resting(f"no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level})")
-    sound_system, text_system = lipsync_systems(args.model, events.info)   # notes never on stdout
+    sound_system, text_system = lipsync_systems(args.model, events.info, Cache.from_env())   # notes never on stdout
     system, utt, how = sound_system, None, None
     if text and text.strip():
         try:

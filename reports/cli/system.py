@@ -18,8 +18,8 @@ def cmd_train(args) -> int:
     device = _device(args.device)         # refused before anything is written
     overrides = _overrides(args.system, args.preset, args.set or [])
     claim(args.output)
-    train(args.system, load_corpus(args.corpus), preset=args.preset, out=args.output, device=device, seed=args.seed,
-          resume=args.resume, **overrides)
+    train(args.system, load_corpus(args.corpus, args.cache), preset=args.preset, out=args.output, device=device,
+          seed=args.seed, resume=args.resume, cache=args.cache, **overrides)
     return 0
 
 
@@ -61,7 +61,7 @@ def cmd_evaluate(args) -> int:
     from reports.model_folder import TrainedSystem
 
     system = TrainedSystem.load(args.model)
-    res = system.evaluate(load_corpus(args.corpus), args.split)
+    res = system.evaluate(load_corpus(args.corpus, args.cache), args.split, cache=args.cache)
     print(f"{system.info['system']} ({system.info['preset']}) on {args.corpus} {args.split} "
           f"({len(res['ids'])} utterances): {format_row(res)}")
     return 0
@@ -92,7 +92,7 @@ def cmd_say(args) -> int:
     if text and len(text.split()) > MAX_SAY_WORDS:
         raise VsynthError(f"the text has {len(text.split())} words; vsynth say takes at most {MAX_SAY_WORDS} at once "
                           f"(about 17 minutes of speech): split it into parts")
-    model_dir = args.model if args.model is not None else default_model(lambda m: print(m, flush=True))
+    model_dir = args.model if args.model is not None else default_model(lambda m: print(m, flush=True), args.cache)
     system = TrainedSystem.load(model_dir)
     utt, audio, timing = None, None, "the duration model (silent video)"
     if args.audio:

@@ -268,8 +268,8 @@ def claim(out) -> Path:
 
 
 def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per_pair: int = 4, seed: int = 0,
-            overrides: dict | None = None, scale: float | None = None, log=print, codes: list[str] | None = None
-            ) -> Study:
+            overrides: dict | None = None, scale: float | None = None, log=print, codes: list[str] | None = None,
+            cache=None) -> Study:
     """Render every system of ``pairs`` on ``n_sentences`` test sentences of ``corpus`` (with the corpus's
     audio where it has some) into a study folder. Systems come from the report's model cache (trained there
     if missing). ``codes``: participant codes (the study then admits only their holders)."""
@@ -289,10 +289,10 @@ def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per
     out = claim(out)
     old = _old_stimuli(out)
     (out / "stimuli").mkdir(parents=True, exist_ok=True)
-    report = Report(corpus, preset, overrides=overrides, log=log, progress=False)
+    report = Report(corpus, preset, overrides=overrides, log=log, progress=False, cache=cache)
     trained = {s: report.system(s) for s in systems if s != "ORIG"}
     aam = next(iter(trained.values())).aam if trained else report.system("DNN_PH").aam
-    refs = corpus_tracks(corpus, aam, chosen, log)
+    refs = corpus_tracks(corpus, aam, chosen, log, cache)
     salt = secrets.token_hex(8)
     stimuli = {}
     for u in chosen:
