@@ -67,6 +67,10 @@ def short(est):
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv:
+        print("identity: skipped; give CORPUS (a refactor's before/after check, see the docstring)")
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("corpus")
     ap.add_argument("--train", type=int, default=60)

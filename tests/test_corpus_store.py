@@ -45,10 +45,11 @@ def test_write_and_load(corpus_dir, samples):
         dec = c.frames(utt.id)
         assert dec.shape == frames.shape and np.abs(dec.astype(int) - frames).mean() < 2.0
         c.check(utt.id)
-    from common.corpus.store import _decode
-    hits = _decode.cache_info().hits
-    c.frames("u0")
-    assert _decode.cache_info().hits == hits + 1  # decoded once, then served from the cache
+    first, again = c.frames("u0"), c.frames("u0")
+    # decoded frames are shared between callers, so they are read-only: no caller can change another's
+    assert np.array_equal(first, again) and not again.flags.writeable
+    with pytest.raises(ValueError):
+        again[0, 0, 0] = 0
 
 
 def test_splits_are_80_10_10_and_stable():

@@ -104,4 +104,45 @@ def test_lip_geometry_is_below_the_aam_the_corpora_and_the_exports():
     below = {name for _, name in _imports("common.lips", *mods["common.lips"]) if name.startswith("common.")}
     assert not below, f"common.lips imports {below}"
     users = {m for m, (p, i) in mods.items() for _, n in _imports(m, p, i) if n.startswith("common.lips")}
-    assert {"common.aam.model", "common.corpus.stats", "common.lipsync"} <= users
+    assert {"common.aam.building", "common.corpus.stats", "common.lipsync"} <= users
+
+
+MAX_MODULE_LINES, MAX_FUNCTION_LINES = 500, 60
+# functions longer than MAX_FUNCTION_LINES, each with why it stays one function
+LONG_FUNCTIONS = {
+    "reports/listen/server.py:create_app": "the study server's routes, closures over one study's state, each short",
+    "reports/findings.py:_findings": "the paper's findings as data, one entry per claim",
+    "common/labels/hts.py:context_fields": "HTS's context fields as data, one entry per field",
+    "common/normalise.py:normalise": "one pass over the tokens, one branch per token class, in the order the "
+                                     "rules must apply",
+    "common/corpus/generic.py:import_folder": "one loop over a folder's utterances, each refusal naming its file",
+    "common/labels/textgrid.py:parse_textgrid": "a line-by-line parser of both TextGrid layouts, errors naming "
+                                                "the line",
+    "common/labels/build.py:utterance_from_times": "one pass from timed words and phones to frames, each refusal "
+                                                   "naming the word or phone",
+    "common/align.py:force_align": "the forced-alignment Viterbi pass and its traceback",
+    "hsmm/tree.py:grow": "the MDL tree-growing loop over the frontier",
+    "reports/live_io.py:run_stream": "the live loop: source, engine, outputs and the two-stage Ctrl-C together",
+    "common/features.py:_raw": "each feature block of Table 1 in turn (feature_names follows the same order)",
+}
+
+
+def _lengths():
+    modules, functions = {}, {}
+    for pkg in PACKAGES:
+        for f in (ROOT / pkg).rglob("*.py"):
+            rel = f.relative_to(ROOT).as_posix()
+            text = f.read_text(encoding="utf-8")
+            modules[rel] = text.count("\n")
+            for node in ast.walk(ast.parse(text)):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    functions[f"{rel}:{node.name}"] = node.end_lineno - node.lineno + 1
+    return modules, functions
+
+
+def test_no_module_over_500_lines_and_no_function_over_60_without_a_reason():
+    modules, functions = _lengths()
+    assert {m: n for m, n in modules.items() if n > MAX_MODULE_LINES} == {}
+    long = {f: n for f, n in functions.items() if n > MAX_FUNCTION_LINES}
+    assert sorted(set(long) - set(LONG_FUNCTIONS)) == [], "split these, or state why not in LONG_FUNCTIONS"
+    assert sorted(set(LONG_FUNCTIONS) - set(long)) == [], "no longer long: take them out of LONG_FUNCTIONS"

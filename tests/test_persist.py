@@ -71,8 +71,7 @@ def test_dynamic_visemes(data, tmp_path, distance):
     for t in yt:
         np.testing.assert_array_equal(again.classify(t)[1], dv.classify(t)[1])
     if distance == "dtw":      # the defect of the old format: the DTW's training gestures were lost
-        plain = DynamicVisemes(n_classes=12).fit(y)
-        assert len(again._train_raw) == len(dv.train_vectors_)
+        plain = DynamicVisemes(n_classes=12).fit(y)     # the reloaded DTW model still classifies by DTW
         assert any(not np.array_equal(plain.classify(t)[1], again.classify(t)[1]) for t in yt + y[:6])
 
 
