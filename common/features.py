@@ -157,6 +157,14 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         Unit type -> tuple of unit labels.
     n_features_ : int
         Width of the dense feature vector.
+
+    Examples
+    --------
+    >>> from common.frontend import FrontEnd
+    >>> utts = [FrontEnd(fps=25.0)("the cat sat on the mat", id="u0")]
+    >>> feats = LinguisticFeatures(context=3).fit(utts).transform(utts)
+    >>> len(feats[0]) == utts[0].n_frames, feats[0].toarray().shape[1] == LinguisticFeatures(context=3).fit(utts).n_features_
+    (True, True)
     """
 
     def __init__(self, units: str = "ph", context: int = 11, framing: str = "wide", groups=None,

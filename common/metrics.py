@@ -104,6 +104,15 @@ def evaluate(refs, preds, dims: int = D, ids=None, nrmse_range="set") -> dict:
         ``ids``; ``corr``, ``nrmse``, ``gv`` (per utterance, arrays); their ``*_mean`` and ``*_sd``;
         ``nrmse_pooled`` (Eq. 10 over all frames at once, with the same range) and ``nrmse_range`` (the
         range used, or ``"utterance"``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 6, 50)[:, None]
+    >>> refs = [np.hstack([np.sin(t * k) for k in range(1, 6)]) for _ in range(2)]
+    >>> res = evaluate(refs, [r * 0.5 for r in refs])            # the right shape, half the size
+    >>> round(res["corr_mean"], 3), bool(res["nrmse_mean"] > 0), bool(res["gv_mean"] < refs[0].var(0).mean())
+    (1.0, True, True)
     """
     refs, preds = list(refs), list(preds)
     if len(refs) != len(preds) or not refs:

@@ -390,11 +390,28 @@ class DNNRegressor(_Mapper):
     Parameters
     ----------
     {mapper}
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.pipeline import Pipeline
+    >>> from common.features import LinguisticFeatures
+    >>> from dnn import DNNRegressor
+    >>> from common.frontend import FrontEnd
+    >>> fe = FrontEnd(fps=25.0)
+    >>> utts = [fe(t, id=f"u{k}") for k, t in enumerate(["the cat sat on the mat", "a bat sat on a hat",
+    ...                                                  "the man ran to the van", "a cat ran to the mat"] * 2)]
+    >>> rng = np.random.default_rng(0)
+    >>> tracks = [rng.normal(size=(u.n_frames, 5)) for u in utts]        # AAM tracks, one per utterance
+    >>> model = Pipeline([("features", LinguisticFeatures()),
+    ...                   ("model", DNNRegressor(hidden=16, n_layers=1, max_epochs=2))]).fit(utts, tracks)
+    >>> [p.shape for p in model.predict(utts[:2])]
+    [(50, 5), (48, 5)]
     """
 
     kind = "dnn"
 
-    __doc__ = __doc__.format(mapper=_MAPPER_DOC)
+    __doc__ = __doc__.replace("{mapper}", _MAPPER_DOC)
     __init__ = init_from(MAPPER_PARAMS)
 
     def _build(self, h):
@@ -441,15 +458,32 @@ class LSTMRegressor(_Mapper):
 
     Parameters
     ----------
-    architecture : {{"encoder_decoder", "many_to_one"}}
+    architecture : {"encoder_decoder", "many_to_one"}
     window : int
         K, the frames of each input window.
     context : int or None
         The context layer's size (encoder-decoder only); None: the preset's.
     {mapper}
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.pipeline import Pipeline
+    >>> from common.features import LinguisticFeatures
+    >>> from dnn import LSTMRegressor
+    >>> from common.frontend import FrontEnd
+    >>> fe = FrontEnd(fps=25.0)
+    >>> utts = [fe(t, id=f"u{k}") for k, t in enumerate(["the cat sat on the mat", "a bat sat on a hat",
+    ...                                                  "the man ran to the van", "a cat ran to the mat"] * 2)]
+    >>> rng = np.random.default_rng(0)
+    >>> tracks = [rng.normal(size=(u.n_frames, 5)) for u in utts]        # AAM tracks, one per utterance
+    >>> lstm = LSTMRegressor(window=5, hidden=8, n_layers=1, context=8, max_epochs=2)
+    >>> model = Pipeline([("features", LinguisticFeatures()), ("model", lstm)]).fit(utts, tracks)
+    >>> [p.shape for p in model.predict(utts[:2])]
+    [(50, 5), (48, 5)]
     """
 
-    __doc__ = __doc__.format(mapper=_MAPPER_DOC)
+    __doc__ = __doc__.replace("{mapper}", _MAPPER_DOC)
     __init__ = init_from({"architecture": "encoder_decoder", "preset": "fast", "window": 17, "n_output_frames": 3,
                           "hidden": None, "n_layers": None, "context": None, **MAPPER_PARAMS})
 

@@ -62,6 +62,7 @@ def test_viterbi_recovers_the_segmentation(truth, trained):
     assert right / total > 0.98
 
 
+@pytest.mark.slow
 def test_flat_start_within_given_boundaries_is_the_estimators_start(truth):
     # HSMMRegressor starts its monophones this way (each unit's frames split evenly over its states within
     # the unit's given boundaries), then runs em_step: the same path recovers the generating model

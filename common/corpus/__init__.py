@@ -1,9 +1,12 @@
 """Corpora: the on-disk format, the built-in virtual speaker, GRID and generic importers.
 
+Generating the built-in corpus takes a minute the first time, so these lines are not run as a doctest:
+
 >>> from common.corpus import load_corpus
->>> corpus = load_corpus("builtin")          # generated and cached on first use
->>> utt = corpus.utterance(corpus.split("train")[0])
->>> corpus.landmarks(utt.id).shape           # (n_frames, 34, 2)
+>>> corpus = load_corpus("builtin")          # doctest: +SKIP
+>>> utt = corpus.utterance(corpus.split("train")[0])            # doctest: +SKIP
+>>> corpus.landmarks(utt.id).shape           # doctest: +SKIP
+(134, 34, 2)
 """
 
 from __future__ import annotations

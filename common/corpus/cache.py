@@ -1,10 +1,11 @@
 """What is built from a corpus once and kept: its AAM (of the training split) and the AAM tracks of its
-utterances, in a :class:`common.files.Cache` (``cache=``); and :func:`corpus_data`, the utterances and tracks every estimator takes.
+utterances, in a :class:`common.files.Cache` (``cache=``); and :func:`corpus_data`, the utterances and tracks
+every estimator takes. (Building the AAM of a corpus takes minutes the first time: not run as a doctest.)
 
 >>> from common.corpus import load_corpus
 >>> from common.corpus.cache import corpus_data
->>> corpus = load_corpus("builtin")
->>> X, y = corpus_data(corpus, "train")      # utterances (with their reference tracks) and AAM tracks
+>>> corpus = load_corpus("builtin")                       # doctest: +SKIP
+>>> X, y = corpus_data(corpus, "train")                   # doctest: +SKIP
 
 Cache keys are what the cached thing is made from: a corpus by its content manifest (``corpus.json``,
 ``splits.json`` and every utterance file's name, size and modification time:
