@@ -347,9 +347,19 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     t0 = time.perf_counter()
     if isinstance(text, Path):
         text = _transcript(text)
-    system = system or _worker["systems"][1 if text else 0]
+    given = system
+    system = system or _worker["systems"].for_transcript(bool(text))
     samples, notes = read_speech(path, where)
-    utt, how = time_sound(samples, system, text, where)
+    try:
+        utt, how = time_sound(samples, system, text, where)
+    except VsynthError as exc:
+        if not text or "no speech" in str(exc):
+            raise
+        # as Rhubarb treats its dialog: a hint; a transcript that does not fit is said, and the sound times it
+        system = given or _worker["systems"].sound
+        instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
+        notes = [*notes, f"the transcript does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}"]
+        utt, how = time_sound(samples, system, None, where)
     track = system.animate(utt)
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))

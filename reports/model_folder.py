@@ -342,18 +342,40 @@ def default_lipsync_model(log=print, cache=None) -> Path:
     return shipped_model() or default_model(log, cache)
 
 
-def lipsync_systems(model=None, log=print, cache=None) -> tuple:
-    """``(system for recordings without a transcript, system for those with one)``: ``model`` for both when
-    given, else the shipped pair (:mod:`reports.shipped`; the first for both where the second is not
-    installed)."""
+class LipSyncSystems:
+    """The systems lip-sync chooses between, per recording: ``sound`` for one without a transcript, ``text``
+    for one with (read from its folder when first asked for, so a run without transcripts never loads it).
+    Unpacks as ``sound, text``."""
+
+    def __init__(self, sound, text_dir=None):
+        self.sound, self._text_dir = sound, text_dir
+        self._text = sound if text_dir is None else None
+
+    @property
+    def text(self):
+        if self._text is None:
+            self._text = TrainedSystem.load(self._text_dir)
+        return self._text
+
+    def for_transcript(self, has_transcript: bool):
+        """The system for a recording with (True) or without a transcript."""
+        return self.text if has_transcript else self.sound
+
+    def __iter__(self):
+        return iter((self.sound, self.text))
+
+
+def lipsync_systems(model=None, log=print, cache=None) -> LipSyncSystems:
+    """The systems for recordings without and with a transcript (:class:`LipSyncSystems`): ``model`` for both
+    when given, else the shipped pair (:mod:`reports.shipped`; the first for both where the second is not
+    installed, or where the first is not the shipped one)."""
     from .shipped import TEXT_DIR, shipped_model
 
     if model is not None:
-        one = TrainedSystem.load(model)
-        return one, one
+        return LipSyncSystems(TrainedSystem.load(model))
     sound = TrainedSystem.load(default_lipsync_model(log, cache))
     text = shipped_model(TEXT_DIR)
-    return sound, (TrainedSystem.load(text) if text is not None and sound.path == shipped_model() else sound)
+    return LipSyncSystems(sound, text if text is not None and sound.path == shipped_model() else None)
 
 
 def default_live_model(log=print) -> Path:

@@ -387,3 +387,11 @@ def test_by_default_a_transcript_picks_the_shipped_model_that_reads_it(has_espea
     lines = {ln.split(" -> ")[0].rsplit("/", 1)[-1]: ln for ln in capsys.readouterr().out.splitlines() if " -> " in ln}
     assert f"{SHIPPED[TEXT_DIR.name]}, timing from forced alignment" in lines["s0.wav"]
     assert f"{SHIPPED[SHIPPED_DIR.name]}, timing from the sound itself" in lines["s1.wav"]
+    # a transcript that does not fit is a hint, as Rhubarb's dialog is: said, and the sound times the file
+    (tmp_path / "texts" / "s1.txt").write_text("Please call Stella at noon on the first of March, she said.")
+    assert main(["lipsync", str(tmp_path / "s1.wav"), "--format", "tsv", "-o", str(tmp_path / "one.tsv"),
+                 "--text-dir", str(tmp_path / "texts"), "--no-progress"]) == 0
+    line = capsys.readouterr().out
+    assert "the transcript does not fit the recording" in line and "the sound alone times it" in line
+    assert f"{SHIPPED[SHIPPED_DIR.name]}, timing from the sound itself" in line
+    assert (tmp_path / "one.tsv").read_text().startswith("0.00\t")

@@ -68,7 +68,20 @@ def test_the_shipped_pair_one_on_the_sound_one_with_the_transcript():
     assert "--live" in (SHIPPED_DIR / "README.md").read_text()
     assert LiveLipSync(sound).lookahead_s <= 0.1
     one = lipsync_systems(SHIPPED_DIR)                  # a model given: that one for every recording
-    assert one[0].path == one[1].path == SHIPPED_DIR
+    assert one.sound.path == one.text.path == SHIPPED_DIR and one.for_transcript(True) is one.sound
+
+
+def test_a_run_without_transcripts_never_reads_the_text_model(monkeypatch):
+    from reports.model_folder import TrainedSystem, lipsync_systems
+
+    loaded = []
+    real = TrainedSystem.load.__func__
+    monkeypatch.setattr(TrainedSystem, "load", classmethod(lambda cls, path: loaded.append(path) or real(cls, path)))
+    systems = lipsync_systems()
+    assert systems.for_transcript(False).path == SHIPPED_DIR and loaded == [SHIPPED_DIR]
+    assert systems.for_transcript(True).path == TEXT_DIR and loaded == [SHIPPED_DIR, TEXT_DIR]
+    systems.text
+    assert loaded == [SHIPPED_DIR, TEXT_DIR]                  # read once
 
 
 def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():

@@ -209,12 +209,12 @@ def lip_sync(args, events: Events) -> str:
     level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
     if len(samples) < 1600 or level < SILENT_PEAK:
         return resting(f"no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level})")
-    sound_system, text_system = lipsync_systems(args.model, events.info, Cache.from_env())   # notes never on stdout
-    system, utt, how = sound_system, None, None
+    systems = lipsync_systems(args.model, events.info, Cache.from_env())   # notes never on stdout
+    system, utt, how = systems.sound, None, None
     if text and text.strip():
         try:
-            utt, how = time_sound(samples, text_system, text, where)
-            system = text_system
+            utt, how = time_sound(samples, systems.text, text, where)
+            system = systems.text
         except VsynthError as exc:
             instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
             events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
