@@ -161,15 +161,10 @@ class HSMMRegressor(SequenceRegressor):
 
     Examples
     --------
-    >>> import numpy as np
     >>> from sklearn.pipeline import Pipeline
     >>> from hsmm import ContextLabels, HSMMRegressor
-    >>> from common.frontend import FrontEnd
-    >>> fe = FrontEnd(fps=25.0)
-    >>> utts = [fe(t, id=f"u{k}") for k, t in enumerate(["the cat sat on the mat", "a bat sat on a hat",
-    ...                                                  "the man ran to the van", "a cat ran to the mat"] * 2)]
-    >>> rng = np.random.default_rng(0)
-    >>> tracks = [rng.normal(size=(u.n_frames, 5)) for u in utts]        # AAM tracks, one per utterance
+    >>> from common.examples import toy_data
+    >>> utts, tracks = toy_data()                 # eight short utterances, a random track for each
     >>> model = Pipeline([("features", ContextLabels()),
     ...                   ("model", HSMMRegressor(n_mono_iter=1, n_tied_iter=1, min_occupancy=5))])
     >>> [p.shape for p in model.fit(utts, tracks).predict(utts[:2])]
