@@ -249,13 +249,15 @@ class _Mapper(Checkpoints, SequenceRegressor):
         return float(total) / (data.n * data.tensors[2][0].numel())
 
     # --- predict ------------------------------------------------------------------------------------------
-    def __getattr__(self, name):
-        # a loaded mapper builds its torch module (and resolves its device) when something first needs it
+    def torch_module(self):
+        """The fitted torch module. A loaded mapper has only its saved weights (it may predict through NumPy,
+        without importing torch) until this is first called: then the module is built on the resolved device
+        and ``module_``, ``device_`` and ``precision_`` are set."""
+        self._check_fitted()
         saved = self.__dict__.get("_saved")
-        if saved is None or name not in ("module_", "device_", "precision_"):
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        self._build_saved(saved)
-        return self.__dict__[name]
+        if saved is not None:
+            self._build_saved(saved)
+        return self.module_
 
     def _numpy_path(self) -> bool:
         import sys
@@ -285,7 +287,7 @@ class _Mapper(Checkpoints, SequenceRegressor):
                               f"feature settings?)")
 
     def _torch_forward(self, idx, num):
-        self.module_.eval()
+        self.torch_module().eval()
         parts = []
         with torch.no_grad():
             for b0 in range(0, len(idx), 2048):

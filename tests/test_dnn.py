@@ -281,5 +281,5 @@ assert "torch" not in sys.modules, "torch was imported"
     for k, e in enumerate(expect):
         assert np.allclose(got[f"arr_{k}"], e, atol=1e-4)
     loaded = load(tmp_path / "m.npz")
-    assert isinstance(loaded.module_, torch.nn.Module)          # built on demand
+    assert isinstance(loaded.torch_module(), torch.nn.Module)        # built from the weights (torch is imported)
     assert all(np.allclose(a, b, atol=1e-4) for a, b in zip(loaded.predict(F), expect))
