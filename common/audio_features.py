@@ -170,10 +170,9 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X) -> list[FeatureSequence]:
-        if not hasattr(self, "mean_"):
-            from sklearn.exceptions import NotFittedError
+        from sklearn.utils.validation import check_is_fitted
 
-            raise NotFittedError("AudioFeatures is not fitted: call fit(utterances) first")
+        check_is_fitted(self, "mean_", msg="AudioFeatures is not fitted: call fit(utterances) first")
         X = list(X)
         out = []
         ling = self.phones_.transform(X) if self.phones_ is not None else [None] * len(X)

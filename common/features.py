@@ -213,10 +213,9 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         return self.context if self.framing == "concatenated" else 1
 
     def transform(self, X) -> list[FeatureSequence]:
-        if not hasattr(self, "inventories_"):
-            from sklearn.exceptions import NotFittedError
+        from sklearn.utils.validation import check_is_fitted
 
-            raise NotFittedError("LinguisticFeatures is not fitted: call fit() first")
+        check_is_fitted(self, "inventories_", msg="LinguisticFeatures is not fitted: call fit() first")
         out = []
         for u in X:
             idx, num, n_onehot = self._raw(u)

@@ -213,10 +213,9 @@ class DynamicVisemes(Persistent, BaseEstimator):
         return self
 
     def _require(self):
-        if not hasattr(self, "centroids_"):
-            from sklearn.exceptions import NotFittedError
+        from sklearn.utils.validation import check_is_fitted
 
-            raise NotFittedError("the dynamic-viseme inventory is not fitted: call fit() or load()")
+        check_is_fitted(self, "centroids_", msg="the dynamic-viseme inventory is not fitted: call fit() or load()")
 
     def _neighbours(self):
         if getattr(self, "_nn", None) is None:

@@ -94,10 +94,9 @@ class ContextLabels(Persistent, TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X) -> list[UnitSequence]:
-        if not hasattr(self, "questions_"):
-            from sklearn.exceptions import NotFittedError
+        from sklearn.utils.validation import check_is_fitted
 
-            raise NotFittedError("ContextLabels is not fitted: call fit() first")
+        check_is_fitted(self, "questions_", msg="ContextLabels is not fitted: call fit() first")
         qs = tuple(self.questions_)
         out = []
         for u in X:

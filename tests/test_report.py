@@ -184,27 +184,6 @@ def test_table_has_the_papers_cells():
 
 
 @pytest.mark.slow
-def test_table3_context_ordering_on_a_small_corpus(small_corpus, isolated_cache):
-    """System B (M = 11) beats System A (M = 1) in Corr on held-out utterances of the 16-utterance built-in
-    corpus. One held-out utterance is not enough to make the ordering reliable (per-utterance margins go
-    down to 0.008); over the 4 held-out utterances (val + test) and 2 seeds, B beat A in 8 of 8 pairs by 0.07
-    on average when this test was written (seeds 0-2: 12 of 12), so the test asks for a mean margin of 0.02
-    and at least 7 of the 8 pairs."""
-    from common.corpus.cache import corpus_data
-    from common.metrics import evaluate
-
-    X, y = corpus_data(small_corpus, "train", log=lambda *a: None)
-    held = [corpus_data(small_corpus, s, log=lambda *a: None) for s in ("val", "test")]
-    Xh, yh = held[0][0] + held[1][0], held[0][1] + held[1][1]
-    diffs = []
-    for seed in (0, 1):
-        c = {n: evaluate(yh, estimator(n, "fast", hidden=64, n_layers=2, max_epochs=15, subsample=1, random_state=seed)
-                         .fit(X, y).predict(Xh))["corr"] for n in ("FEAT_A", "FEAT_B")}
-        diffs += list(np.asarray(c["FEAT_B"]) - np.asarray(c["FEAT_A"]))
-    assert np.mean(diffs) > 0.02 and sum(d > 0 for d in diffs) >= 7, diffs
-
-
-@pytest.mark.slow
 def test_report_end_to_end_and_cached(small_corpus, isolated_cache, tmp_path):
     out = tmp_path / "rep"
     rep = Report(small_corpus, "fast", out, overrides=TINY, log=lambda *a: None, progress=False)

@@ -236,10 +236,9 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
 
     # --- projection (frames with landmarks) -------------------------------------------------------------
     def _require_fitted(self):
-        if not hasattr(self, "n_components_"):
-            from sklearn.exceptions import NotFittedError
+        from sklearn.utils.validation import check_is_fitted
 
-            raise NotFittedError("this AAM is not built yet: call fit() or AAM.load()")
+        check_is_fitted(self, "n_components_", msg="this AAM is not built yet: call fit() or AAM.load()")
 
     def _sample(self, frames, lm, smooth: bool = True) -> np.ndarray:
         """Warped luminance ``(n, n_pix)`` of frames, smoothed by ``appearance_sigma`` unless ``smooth`` is off."""
