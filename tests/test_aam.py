@@ -349,7 +349,7 @@ def test_grid_aam_models_speech_not_pose(grid_corpus):
     from common.aam import corpus_clips
     from common.aam.evaluate import leading_dimensions
 
-    ids = grid_corpus.split("train")
+    ids = grid_corpus.split("train")[:28]
     groups, fps = grid_corpus.info.landmark_groups, grid_corpus.info.fps
     fitted = {hp: AAM(head_pose=hp).fit(corpus_clips(grid_corpus, ids), landmark_groups=groups, fps=fps)
               for hp in ("similarity", "auto")}

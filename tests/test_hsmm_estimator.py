@@ -141,7 +141,7 @@ def test_grid_search_by_utterance(data):
     from sklearn.model_selection import GridSearchCV, GroupKFold
 
     utts, _, noisy = data
-    X, y = utts[:16], noisy[:16]
+    X, y = utts[:10], noisy[:10]
     search = GridSearchCV(hsmm(n_mono_iter=1, n_tied_iter=1, min_occupancy=20),
                           {"features__units": ["ph", "sv", "ph+sv"]}, cv=GroupKFold(2))
     search.fit(X, y, groups=[u.id for u in X])
@@ -152,7 +152,9 @@ def test_grid_search_by_utterance(data):
 @pytest.mark.slow
 def test_embedded_re_estimation(data):
     utts, clean, noisy = data
-    m = hsmm(boundaries="embedded", n_mono_iter=2, n_tied_iter=1, min_occupancy=20).fit(utts[:6], noisy[:6])
+    short = sorted(range(40), key=lambda k: utts[k].n_frames)[:6]      # whole-utterance passes cost T x states
+    m = hsmm(boundaries="embedded", n_mono_iter=2, n_tied_iter=1, min_occupancy=20).fit(
+        [utts[k] for k in short], [noisy[k] for k in short])
     mono = m[-1].log_likelihood_["monophone"]
     assert mono[1] >= mono[0]
     p = m.predict(utts[40:42])

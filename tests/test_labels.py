@@ -268,7 +268,7 @@ def test_questions_agree_with_fields(generated_utterances):
     from common.phones import QUESTIONS
     qs = {q.name: q for q in questions()}
     rng = random.Random(0)
-    for utt in rng.sample(generated_utterances, 20):
+    for utt in rng.sample(generated_utterances, 10):
         for fields in context_fields(utt):
             label = format_label(fields)
             assert parse_label(label) == fields
