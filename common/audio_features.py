@@ -117,6 +117,19 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
         The sound's numeric columns.
     phones_ : LinguisticFeatures or None
         ``phones``, fitted.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.examples import toy_data
+    >>> utts, _ = toy_data()
+    >>> rng = np.random.default_rng(0)                          # noise for speech: the shapes are the point
+    >>> heard = [u.with_audio(rng.normal(0, 1000, int(u.n_frames / u.fps * 16000)).astype(np.int16))
+    ...          for u in utts]
+    >>> feats = AudioFeatures(left=2, right=2).fit(heard)
+    >>> x = feats.transform(heard[:1])[0]
+    >>> len(x) == utts[0].n_frames, x.numeric.shape[1], feats.n_features_out_
+    (True, 200, 200)
     """
 
     def __init__(self, n_mels: int = 40, left: int = 7, right: int = 7, fmin: float = 60.0, fmax: float = 7600.0,

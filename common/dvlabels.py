@@ -42,6 +42,14 @@ class DVLabeller(Persistent, TransformerMixin, BaseEstimator):
     Attributes
     ----------
     inventory_ : DynamicVisemes
+
+    Examples
+    --------
+    >>> from common.examples import toy_data
+    >>> utts, tracks = toy_data(n_dims=8)
+    >>> labelled = DVLabeller(n_classes=4).fit_transform(utts, tracks)   # training utterances: from y
+    >>> sorted({iv.label for iv in labelled[0].dvs}) <= ['dv000', 'dv001', 'dv002', 'dv003']
+    True
     """
 
     __init__ = init_from(params_of(DynamicVisemes, _LABELLER_PARAMS))
@@ -99,6 +107,21 @@ class PredictedDVs(SequenceRegressor):
     Attributes
     ----------
     first_, second_ : the fitted stages
+
+    Examples
+    --------
+    >>> from sklearn.pipeline import Pipeline
+    >>> from common.examples import toy_data
+    >>> from common.features import LinguisticFeatures
+    >>> from common.framewise import FramewiseRidge
+    >>> utts, tracks = toy_data(n_dims=8)
+    >>> first = Pipeline([("features", LinguisticFeatures()), ("model", FramewiseRidge())])
+    >>> second = Pipeline([("dvs", DVLabeller(n_classes=4)), ("features", LinguisticFeatures(units="ph+dv")),
+    ...                    ("model", FramewiseRidge())])
+    >>> model = PredictedDVs(first=first, second=second).fit([u.with_reference(t) for u, t in zip(utts, tracks)],
+    ...                                                      tracks)
+    >>> [p.shape for p in model.predict(utts[:2])]             # no video needed to speak
+    [(50, 8), (48, 8)]
     """
 
     _fitted_attr = "second_"

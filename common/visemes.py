@@ -146,6 +146,17 @@ class DynamicVisemes(Persistent, BaseEstimator):
     classes_ : list of str
     centroids_ : (V, resample * n_dims + 1)
     train_vectors_, train_labels_ : the training gestures and their classes (for nearest-neighbour labels)
+
+    Examples
+    --------
+    >>> from common.examples import toy_data
+    >>> utts, tracks = toy_data(n_dims=8)
+    >>> dv = DynamicVisemes(n_classes=4).fit(tracks)
+    >>> dv.classes_
+    ['dv000', 'dv001', 'dv002', 'dv003']
+    >>> tier = dv.label(utts[0], tracks[0]).dvs                # the utterance with a tier of dynamic visemes
+    >>> tier[0].start, tier[-1].end == utts[0].n_frames
+    (0, True)
     """
 
     def __init__(self, n_classes: int = 160, n_coef: int = 3, sigma: float = 2.0, min_votes: int = 2,

@@ -76,6 +76,14 @@ class ContextLabels(Persistent, TransformerMixin, BaseEstimator):
         Unit type -> tuple of unit labels.
     questions_ : list of Question
     layout_ : tuple
+
+    Examples
+    --------
+    >>> from common.examples import toy_data
+    >>> utts, _ = toy_data()
+    >>> seq = ContextLabels().fit(utts).transform(utts[:1])[0]
+    >>> seq.labels[:3], len(seq.contexts) == len(seq.labels), seq.n_frames == utts[0].n_frames
+    (['sil', 'dh', 'ah'], True, True)
     """
 
     def __init__(self, units: str = "ph", viseme_map=None, question_file: str | None = None):
