@@ -227,66 +227,76 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     # --- the features of one utterance ------------------------------------------------------------------
     def _raw(self, utt):
-        vmap = self.viseme_map or DEFAULT_VISEME_MAP
-        g = self.groups_
+        """``(one-hot indices (n, blocks), numeric columns (n, k), one-hot width)`` of one utterance."""
+        cols = _Columns(values=True)
+        self._columns(cols, utt)
         n = utt.n_frames
-        t = np.arange(n)
-        M = self.context if self.framing == "wide" else 1
-        half = M // 2
-        blocks, sizes, nums = [], [], []
-        phone_idx = utt.phone_at_frame
+        offsets = np.concatenate([[0], np.cumsum(cols.sizes)])[:-1]
+        idx = (np.stack(cols.blocks, 1) + offsets) if cols.blocks else np.zeros((n, 0), np.int64)
+        num = np.concatenate(cols.nums, 1) if cols.nums else np.zeros((n, 0), np.float32)
+        return idx, num, int(np.sum(cols.sizes)) if cols.sizes else 0
+
+    def _columns(self, cols, utt=None) -> None:
+        """Every feature block of Table 1 in its order, into ``cols``: with ``utt`` their values and names,
+        without only their names (:meth:`feature_names`), so the two cannot disagree."""
         anchor = None      # the frame whose syllable, word and phrase the shared levels describe
         for kind in self._kinds:
-            inv = self.inventories_[kind]
+            a = self._unit_columns(cols, kind, utt)
+            anchor = a if anchor is None else anchor
+        names = {"word": [("syllable_in_word", "syllables_in_word")],
+                 "phrase": [("syllable_in_phrase", "syllables_in_phrase"), ("word_in_phrase", "words_in_phrase")],
+                 "utterance": [("syllable_in_utterance", None), ("word_in_utterance", None),
+                               ("phrase_in_utterance", None)]}
+        for level in (k for k in SHARED if k in self.groups_):
+            values = _levels(utt, level) if utt is not None else [(None, None)] * len(names[level])
+            for (pos_name, count_name), (pos, count) in zip(names[level], values):
+                cols.onehot([f"{pos_name}={p}" for p in POSITIONS], lambda pos=pos: pos[anchor])
+                if count_name is not None:
+                    cols.numeric([count_name], lambda count=count: count[anchor][:, None])
+
+    def _unit_columns(self, cols, kind, utt):
+        """The blocks of one unit type (``ph``, ``sv``, ``dv``); returns the anchor frames of each frame (the
+        frame itself for phonemes, its unit's middle frame otherwise; None without ``utt``)."""
+        g, inv = self.groups_, self.inventories_[kind]
+        M = self.context if self.framing == "wide" else 1
+        anchor = None
+        if utt is not None:
+            n = utt.n_frames
+            t = np.arange(n)
             lookup = {lab: i for i, lab in enumerate(inv)}
-            labels, starts, ends = _tier(utt, kind, vmap)
+            labels, starts, ends = _tier(utt, kind, self.viseme_map or DEFAULT_VISEME_MAP)
             try:
                 ids = np.array([lookup[lab] for lab in labels], dtype=np.int64)
             except KeyError as exc:
                 raise VsynthError(f"utterance {utt.id}: {kind} unit {exc.args[0]!r} is not in the inventory "
                                   f"the features were fitted on") from None
             fi = np.searchsorted(starts, t, side="right") - 1
-            if anchor is None:        # the first unit type's: the frame itself, or its viseme's middle frame
-                anchor = t if kind == "ph" else ((starts + ends - 1) // 2)[fi]
-            if "context" in g:
-                for d in range(-half, half + 1):
-                    blocks.append(ids[fi[np.clip(t + d, 0, n - 1)]])
-                    sizes.append(len(inv))
-            if "position" in g:
-                first, last = t == starts[fi], t == ends[fi] - 1
-                blocks.append(np.where(first, 0, np.where(last, 2, 1)))
-                sizes.append(3)
-            if "duration" in g:
-                nums.append((ends - starts)[fi][:, None].astype(np.float32))
-            if "span" in g:
-                nums.append((ends[fi] - 1 - t)[:, None].astype(np.float32))
-            if "acoustic" in g and kind == "ph":
-                nums.append(_ACOUSTIC[np.array([PHONE_INDEX[p.label] for p in utt.phones])[phone_idx]])
-            if "segment" in g:
-                padded = np.concatenate([[len(inv)] * 2, ids, [len(inv)] * 2])
-                for d in range(5):
-                    blocks.append(padded[fi + d])
-                    sizes.append(len(inv) + 1)
-                if kind != "ph":
-                    count = phones_spanned(utt, starts, ends)
-                    nums.append(count[fi][:, None].astype(np.float32))
-            if "syllable" in g:
-                pos, count = _units_in_syllables(utt, starts, ends, kind)
-                blocks.append(pos[fi])
-                sizes.append(len(POSITIONS))
-                nums.append(count[fi][:, None])
-        shared = [k for k in SHARED if k in g]
-        if shared:
-            for name in shared:
-                for pos, count in _levels(utt, name):
-                    blocks.append(pos[anchor])
-                    sizes.append(len(POSITIONS))
-                    if count is not None:
-                        nums.append(count[anchor][:, None])
-        offsets = np.concatenate([[0], np.cumsum(sizes)])[:-1]
-        idx = (np.stack(blocks, 1) + offsets) if blocks else np.zeros((n, 0), np.int64)
-        num = np.concatenate(nums, 1) if nums else np.zeros((n, 0), np.float32)
-        return idx, num, int(np.sum(sizes)) if sizes else 0
+            anchor = t if kind == "ph" else ((starts + ends - 1) // 2)[fi]
+        if "context" in g:
+            for d in range(-(M // 2), M // 2 + 1):
+                cols.onehot([f"{kind}[{d:+d}]={lab}" for lab in inv], lambda d=d: ids[fi[np.clip(t + d, 0, n - 1)]])
+        if "position" in g:
+            cols.onehot([f"{kind}_position={p}" for p in ("start", "middle", "end")],
+                        lambda: np.where(t == starts[fi], 0, np.where(t == ends[fi] - 1, 2, 1)))
+        if "duration" in g:
+            cols.numeric([f"{kind}_frames"], lambda: (ends - starts)[fi][:, None].astype(np.float32))
+        if "span" in g:
+            cols.numeric([f"{kind}_forward_span"], lambda: (ends[fi] - 1 - t)[:, None].astype(np.float32))
+        if "acoustic" in g and kind == "ph":
+            cols.numeric([f"C-{q}" for q in QUESTIONS],
+                         lambda: _ACOUSTIC[np.array([PHONE_INDEX[p.label] for p in utt.phones])[utt.phone_at_frame]])
+        if "segment" in g:
+            padded = np.concatenate([[len(inv)] * 2, ids, [len(inv)] * 2]) if utt is not None else None
+            for d in range(5):
+                cols.onehot([f"{kind}_quin[{d - 2:+d}]={lab}" for lab in inv + ("none",)], lambda d=d: padded[fi + d])
+            if kind != "ph":
+                cols.numeric([f"{kind}_phones_in_unit"],
+                             lambda: phones_spanned(utt, starts, ends)[fi][:, None].astype(np.float32))
+        if "syllable" in g:
+            pos, count = _units_in_syllables(utt, starts, ends, kind) if utt is not None else (None, None)
+            cols.onehot([f"{kind}_in_syllable={p}" for p in POSITIONS], lambda: pos[fi])
+            cols.numeric([f"{kind}_units_in_syllable"], lambda: count[fi][:, None])
+        return anchor
 
     # --- persistence (common.persist) ---------------------------------------------------------------------
     def _get_state(self) -> dict:
@@ -302,39 +312,30 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     def feature_names(self) -> list[str]:
         """Names of the dense columns of the *narrow/wide* vector (before concatenated framing)."""
-        names, nums = [], []
-        g = self.groups_
-        M = self.context if self.framing == "wide" else 1
-        pos = lambda what: [f"{what}={p}" for p in POSITIONS]  # noqa: E731
-        for kind in self._kinds:
-            inv = self.inventories_[kind]
-            if "context" in g:
-                names += [f"{kind}[{d:+d}]={lab}" for d in range(-(M // 2), M // 2 + 1) for lab in inv]
-            if "position" in g:
-                names += [f"{kind}_position={p}" for p in ("start", "middle", "end")]
-            if "duration" in g:
-                nums.append(f"{kind}_frames")
-            if "span" in g:
-                nums.append(f"{kind}_forward_span")
-            if "acoustic" in g and kind == "ph":
-                nums += [f"C-{q}" for q in QUESTIONS]
-            if "segment" in g:
-                names += [f"{kind}_quin[{d - 2:+d}]={lab}" for d in range(5) for lab in inv + ("none",)]
-                if kind != "ph":
-                    nums.append(f"{kind}_phones_in_unit")
-            if "syllable" in g:
-                names += pos(f"{kind}_in_syllable")
-                nums.append(f"{kind}_units_in_syllable")
-        if "word" in g:
-            names += pos("syllable_in_word")
-            nums.append("syllables_in_word")
-        if "phrase" in g:
-            names += pos("syllable_in_phrase") + pos("word_in_phrase")
-            nums += ["syllables_in_phrase", "words_in_phrase"]
-        if "utterance" in g:
-            names += pos("syllable_in_utterance") + pos("word_in_utterance") + pos("phrase_in_utterance")
-        return names + nums
+        cols = _Columns(values=False)
+        self._columns(cols)
+        return cols.names + cols.num_names
 
+
+class _Columns:
+    """What one pass over the feature blocks collects: each one-hot block's size, names and (with
+    ``values``) per-frame indices, each numeric block's names and (with ``values``) columns. A block's values
+    are given as a function, called only when values are wanted."""
+
+    def __init__(self, values: bool):
+        self.values = values
+        self.blocks, self.sizes, self.nums, self.names, self.num_names = [], [], [], [], []
+
+    def onehot(self, names, value) -> None:
+        self.names += names
+        self.sizes.append(len(names))
+        if self.values:
+            self.blocks.append(value())
+
+    def numeric(self, names, value) -> None:
+        self.num_names += names
+        if self.values:
+            self.nums.append(value())
 
 def _position(i: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Index into :data:`POSITIONS` of member ``i`` of ``n`` (``n`` 0: none)."""

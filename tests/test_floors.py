@@ -123,7 +123,6 @@ LONG_FUNCTIONS = {
     "common/align.py:force_align": "the forced-alignment Viterbi pass and its traceback",
     "hsmm/tree.py:grow": "the MDL tree-growing loop over the frontier",
     "reports/live_io.py:run_stream": "the live loop: source, engine, outputs and the two-stage Ctrl-C together",
-    "common/features.py:_raw": "each feature block of Table 1 in turn (feature_names follows the same order)",
 }
 
 
