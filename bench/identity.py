@@ -88,6 +88,7 @@ def main(argv=None) -> int:
 
     from common import persist
     from common.errors import VsynthError
+    from common.files import Cache
     from common.corpus import load_corpus
     from common.corpus.cache import corpus_data
     from common.features import LinguisticFeatures
@@ -98,8 +99,9 @@ def main(argv=None) -> int:
     corpus = load_corpus(a.corpus)
     quiet = lambda *_: None   # noqa: E731
     audio = corpus.info.audio != "none"
-    X, y = corpus_data(corpus, "train", log=quiet, audio=audio)
-    Xt, yt = corpus_data(corpus, "test", log=quiet, audio=audio)
+    cache = Cache.from_env()        # as the command line's: $VSYNTH_CACHE where set
+    X, y = corpus_data(corpus, "train", log=quiet, audio=audio, cache=cache)
+    Xt, yt = corpus_data(corpus, "test", log=quiet, audio=audio, cache=cache)
     X, y, Xt, yt = X[: a.train], y[: a.train], Xt[: a.test], yt[: a.test]
     systems = {name: short(estimator(name, device="cpu")) for name in SYSTEMS}
     systems["RIDGE_PH"] = Pipeline([("features", LinguisticFeatures()), ("model", FramewiseRidge())])

@@ -29,14 +29,15 @@ def main(corpus_dir=None, aam_without=None, aam_with=None, seeds="3"):
     from common.stats import directional
     from common.validation import fit_validated
     from reports.systems import estimator
+    from common.files import Cache
 
     corpus = load_corpus(corpus_dir)
     log = lambda *a: None  # noqa: E731
     for label, path in (("without light normalisation", aam_without), ("with light normalisation", aam_with)):
         aam = AAM.load(path)
-        X, y = corpus_data(corpus, "train", aam, log)
-        val = corpus_data(corpus, "val", aam, log)
-        Xt, yt = corpus_data(corpus, "test", aam, log)
+        X, y = corpus_data(corpus, "train", aam, log, cache=Cache.from_env())
+        val = corpus_data(corpus, "val", aam, log, cache=Cache.from_env())
+        Xt, yt = corpus_data(corpus, "test", aam, log, cache=Cache.from_env())
         per = {"DNN_PH": [], "DNN_PH_DV": []}
         t0 = time.perf_counter()
         for seed in range(int(seeds)):

@@ -46,6 +46,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     from common.corpus.cache import corpus_tracks
     from reports.lipsync import modelled_groups, pause_frames, rest_shape, time_sound
     from reports.model_folder import TrainedSystem
+    from common.files import Cache
 
     system = TrainedSystem.load(model_dir)
     corpus = load_corpus(corpus_dir)
@@ -55,7 +56,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     real_groups = corpus.info.landmark_groups
     rest_real = np.mean([corpus.landmarks(uid).mean(0) for uid in ids], 0)   # tracked points: image coordinates
     lip_groups = {k: v for k, v in real_groups.items() if k in groups}
-    real_tracks = corpus_tracks(corpus, system.aam, ids, log=lambda *a: None)
+    real_tracks = corpus_tracks(corpus, system.aam, ids, log=lambda *a: None, cache=Cache.from_env())
     tracked_jaw = []
     res = {how: {"r": [], "r_by_clip": {}, "agree": [], "rest": [], "false_rest": [], "jaw": [], "pause_w": [], "time": 0.0,
                  "predict": 0.0, "failed": []} for how in ("transcript", "none")}

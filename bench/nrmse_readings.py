@@ -22,13 +22,14 @@ def main(corpus_dir=None, *model_dirs):
     from common.corpus.cache import corpus_data
     from common.metrics import evaluate
     from reports.model_folder import TrainedSystem
+    from common.files import Cache
 
     corpus = load_corpus(corpus_dir)
     print(f"{corpus.info.name}, test split: NRMSE (x 100, first 5 AAM coefficients)")
     print(f"{'system':<18} {'own range':>10} {'set range':>10} {'pooled':>8}")
     for d in model_dirs:
         system = TrainedSystem.load(d)
-        X, y = corpus_data(corpus, "test", system.aam, log=lambda *a: None)
+        X, y = corpus_data(corpus, "test", system.aam, log=lambda *a: None, cache=Cache.from_env())
         pred = system.predict(X)
         own = evaluate(y, pred, nrmse_range="utterance")
         st = evaluate(y, pred)

@@ -24,11 +24,12 @@ def _vsynth():
 
 
 def main(n=5, text="hello world"):
+    from common.files import Cache
     from reports.model_folder import default_model_dir
 
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "x.mp4")
-        if not (default_model_dir() / "system.json").is_file():
+        if not (default_model_dir(Cache.from_env()) / "system.json").is_file():
             subprocess.run(_vsynth() + ["say", "warm up", "-o", out], check=True, capture_output=True)
         walls = []
         for _ in range(int(n)):

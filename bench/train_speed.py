@@ -28,6 +28,7 @@ from common.corpus import load_corpus
 from common.corpus.cache import corpus_data
 from common.dvlabels import DVLabeller
 from common.features import LinguisticFeatures, make_windows
+from common.files import Cache
 from dnn import DNNRegressor, LSTMRegressor
 from dnn.modules import keras_init
 
@@ -35,8 +36,8 @@ torch.set_num_threads(2)
 
 
 def data(n_train=200, n_val=40):
-    corpus = load_corpus("builtin")
-    X, y = corpus_data(corpus, "train", log=lambda *a: None)
+    corpus = load_corpus("builtin", Cache.from_env())
+    X, y = corpus_data(corpus, "train", log=lambda *a: None, cache=Cache.from_env())
     X, y = X[: n_train + n_val], y[: n_train + n_val]
     X = DVLabeller().fit_transform(X, y)
     mean, sd = np.concatenate(y[:n_train]).mean(0), np.concatenate(y[:n_train]).std(0) + 1e-6

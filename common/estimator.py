@@ -57,7 +57,10 @@ def init_from(params: dict):
                             + [P(k, P.POSITIONAL_OR_KEYWORD, default=v) for k, v in params.items()])
 
     def __init__(self, *args, **kwargs):
-        bound = sig.bind(self, *args, **kwargs)
+        try:
+            bound = sig.bind(self, *args, **kwargs)
+        except TypeError as exc:
+            raise TypeError(f"{type(self).__name__}(): {exc}") from None
         bound.apply_defaults()
         for name, value in bound.arguments.items():
             if name != "self":
@@ -68,7 +71,8 @@ def init_from(params: dict):
 
 
 def params_of(cls, names=None) -> dict:
-    """``cls``'s constructor parameters and defaults (those of ``names`` where given), in signature order."""
+    """``cls``'s constructor parameters and defaults: all of them in signature order, or those of ``names`` in
+    that order."""
     ps = {p.name: p.default for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"}
     return ps if names is None else {k: ps[k] for k in names}
 
@@ -149,15 +153,17 @@ class SequenceRegressor(Persistent, RegressorMixin, BaseEstimator):
         from .metrics import evaluate
 
         self._check_fitted()
-        y = list(y)
+        y = [np.asarray(t) for t in y]
+        if any(t.ndim != 2 for t in y):
+            raise VsynthError("score needs tracks (n_frames, n_dims), one per utterance")
         pred = self.predict(X)
-        dims = min(SCORE_DIMS, np.asarray(y[0]).shape[1]) if y else SCORE_DIMS
+        dims = min(SCORE_DIMS, y[0].shape[1]) if y else SCORE_DIMS
         corr = evaluate(y, pred, dims=dims)["corr"]
         if sample_weight is not None:
             sample_weight = np.asarray(sample_weight, dtype=np.float64)
-            if sample_weight.shape != (len(corr),):
-                raise VsynthError(f"sample_weight needs one weight per utterance ({len(corr)}), got shape "
-                                  f"{sample_weight.shape}")
+            if sample_weight.shape != (len(corr),) or not sample_weight.sum() > 0 or (sample_weight < 0).any():
+                raise VsynthError(f"sample_weight needs one non-negative weight per utterance ({len(corr)}), "
+                                  f"not all zero; got shape {sample_weight.shape}, sum {sample_weight.sum():g}")
         return float(np.average(corr, weights=sample_weight))
 
     # --- persistence (common.persist) -----------------------------------------------------------------------

@@ -43,9 +43,14 @@ def own_packages() -> tuple[str, ...]:
         top = metadata.distribution("vsynth").read_text("top_level.txt") or ""
     except metadata.PackageNotFoundError:
         top = ""
-    names = top.split() or [p.name for p in Path(__file__).resolve().parents[1].iterdir()
-                            if (p / "__init__.py").is_file()]
-    return tuple(sorted(f"{n}." for n in names))
+    names = top.split()
+    root = Path(__file__).resolve().parents[1]
+    if not names and 'name = "vsynth"' in ((root / "pyproject.toml").read_text(encoding="utf-8")
+                                         if (root / "pyproject.toml").is_file() else ""):
+        # a source tree that is not installed: the packages beside this one (never a site-packages folder,
+        # which holds no vsynth pyproject.toml)
+        names = [p.name for p in root.iterdir() if (p / "__init__.py").is_file()]
+    return tuple(sorted(f"{n}." for n in names)) or (__name__.split(".")[0] + ".",)
 
 
 class Persistent:

@@ -26,6 +26,10 @@ class RecognitionError(VsynthError):
     """Speech in which no phone could be recognised."""
 
 
+class NoSpeechRecognised(RecognitionError):
+    """A recording in which nothing was recognised as speech (silence, noise)."""
+
+
 def _model_dir() -> str:
     import pocketsphinx
 
@@ -45,7 +49,7 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
     if len(x) < RATE // 10:
         raise RecognitionError(f"{where}: {len(x) / RATE:.2f} s of audio is too short to recognise speech in")
     if int(np.abs(x.astype(np.int32)).max()) < 300:
-        raise RecognitionError(f"{where}: no speech was recognised: the audio is silent")
+        raise NoSpeechRecognised(f"{where}: no speech was recognised: the audio is silent")
     model = _model_dir()
     dec = Decoder(hmm=os.path.join(model, "en-us"), allphone=os.path.join(model, "en-us-phone.lm.bin"),
                   samprate=RATE, lw=2.0, beam=1e-20, pbeam=1e-20, loglevel="FATAL",
@@ -64,7 +68,7 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
         else:
             out.append((name, a, b))
     if not any(p != "sil" for p, _, _ in out):
-        raise RecognitionError(f"{where}: no speech was recognised (silence, noise, or not speech)")
+        raise NoSpeechRecognised(f"{where}: no speech was recognised (silence, noise, or not speech)")
     duration = len(x) / RATE
     out[0] = (out[0][0], 0.0, out[0][2])
     if out[-1][2] < duration:

@@ -26,8 +26,8 @@ device, and the global RNG is left as it was.
 Prediction runs in fp32 on the CPU (bf16 speeds training up but saves nothing at prediction sizes, and costs
 accuracy) and under the training precision on a GPU. A saved DNN loaded into a process that has not imported
 torch predicts with NumPy (:func:`dnn.numpy_forward.numpy_forward`: the same function as the torch module, to float32
-rounding, tested) unless a device other than ``auto``/``cpu`` is asked for; the torch module is built when
-anything else needs it.
+rounding, tested) unless a device other than ``auto``/``cpu`` is asked for; the torch module is built from the
+weights when it predicts through torch or :meth:`DNNRegressor.torch_module` is called.
 
 Presets (:data:`PRESETS`): ``paper`` is the paper's settings (with Keras's default initialisation, which its
 Keras models had: :func:`dnn.modules.keras_init`), ``fast`` is sized for the built-in corpus on 2 cores
@@ -357,7 +357,7 @@ class DNNRegressor(_Mapper):
 
     kind = "dnn"
 
-    __doc__ = __doc__.replace("{mapper}", _MAPPER_DOC)
+    __doc__ = (__doc__ or "").replace("{mapper}", _MAPPER_DOC)      # (no docstrings under python -OO)
     __init__ = init_from(MAPPER_PARAMS)
 
     def _build(self, h):
@@ -424,7 +424,7 @@ class LSTMRegressor(_Mapper):
     [(50, 5), (48, 5)]
     """
 
-    __doc__ = __doc__.replace("{mapper}", _MAPPER_DOC)
+    __doc__ = (__doc__ or "").replace("{mapper}", _MAPPER_DOC)      # (no docstrings under python -OO)
     __init__ = init_from({"architecture": "encoder_decoder", "preset": "fast", "window": 17, "n_output_frames": 3,
                           "hidden": None, "n_layers": None, "context": None, **MAPPER_PARAMS})
 

@@ -203,7 +203,8 @@ class HSMMRegressor(SequenceRegressor):
 
     def _check_input(self, seq, name):
         if not hasattr(seq, "contexts"):
-            raise VsynthError(f"the HSMM takes unit sequences from hsmm.ContextLabels, got {type(seq).__name__}: "
+            where = f"utterance {name}: " if name else ""
+            raise VsynthError(f"{where}the HSMM takes unit sequences from hsmm.ContextLabels, got {type(seq).__name__}: "
                               f"use Pipeline([('features', ContextLabels(units=...)), ('model', HSMMRegressor())])")
 
     def _n_frames(self, seq):
@@ -211,7 +212,7 @@ class HSMMRegressor(SequenceRegressor):
 
     def _units(self, seq):
         """``(labels, model-rate starts, ends)`` of the units of a :class:`~hsmm.labels.UnitSequence`."""
-        self._check_input(seq, "")
+        self._check_input(seq, getattr(seq, "id", ""))
         k = self.frame_rate / seq.fps
         n = model_frames(seq.n_frames, seq.fps, self.frame_rate)
         edges = np.minimum(np.round(np.append(seq.starts, seq.ends[-1]) * k).astype(np.int64), n)

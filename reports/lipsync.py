@@ -2,7 +2,8 @@
 
 Per file: the audio is read (any format ffmpeg reads, resampled to 16 kHz mono, which is said), checked
 (a file that is not audio, silence, clipping), timed (forced alignment to its transcript when ``--text-dir``
-has ``STEM.txt``, else phone recognition: :mod:`common.recognise`), mapped to an AAM track by a trained
+has ``STEM.txt``, else phone recognition: :mod:`common.recognise`; a transcript that does not fit is a hint, as
+Rhubarb's dialog: said in the file's notes, and the sound times the file), mapped to an AAM track by a trained
 system, and turned into the chosen format (:mod:`common.lipsync`):
 
 - ``tsv``, ``json``, ``xml``, ``dat``: Rhubarb Lip Sync's mouth cues (A-F, G, H, X) in its own layouts;
@@ -151,8 +152,16 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
         k = j
     segs[-1] = (segs[-1][0], segs[-1][1], len(x) / 16000)
     if all(lab == "sil" for lab, _, _ in segs):
-        raise VsynthError(f"{where}: no speech found in the recording")
+        raise NoSpeech(f"{where}: no speech found in the recording")
     return utterance_from_phones(segs, fps, id=id)
+
+
+class NoSpeech(VsynthError):
+    """A recording with no speech in it (silence, or nothing recognised as speech)."""
+
+
+class TranscriptMismatch(VsynthError):
+    """A transcript that does not fit its recording (it does not align, or holds nothing to speak)."""
 
 
 def time_sound(samples, system, text: str | None, where: str):
@@ -176,13 +185,15 @@ def time_speech(samples, fps: float, text: str | None, where: str):
         try:
             return utterance_from_audio(samples, text, fps, id=Path(where).stem)
         except AlignmentError as exc:
-            raise VsynthError(f"{where}: the transcript does not match the recording ({exc})") from None
+            raise TranscriptMismatch(f"{where}: the transcript does not match the recording ({exc})") from None
         except VsynthError as exc:                       # e.g. a transcript with nothing speakable
-            raise _naming(exc, where) from None
-    from common.recognise import recognise_phones, utterance_from_phones
+            raise TranscriptMismatch(_naming(exc, where)) from None
+    from common.recognise import NoSpeechRecognised, recognise_phones, utterance_from_phones
 
     try:
         utt = utterance_from_phones(recognise_phones(samples, where), fps, id=Path(where).stem)
+    except NoSpeechRecognised as exc:
+        raise NoSpeech(_naming(exc, where)) from None
     except VsynthError as exc:
         raise _naming(exc, where) from None
     return utt, "phone recognition (no transcript)"
@@ -352,9 +363,7 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     samples, notes = read_speech(path, where)
     try:
         utt, how = time_sound(samples, system, text, where)
-    except VsynthError as exc:
-        if not text or "no speech" in str(exc):
-            raise
+    except TranscriptMismatch as exc:
         # as Rhubarb treats its dialog: a hint; a transcript that does not fit is said, and the sound times it
         system = given or _worker["systems"].sound
         instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"

@@ -48,7 +48,7 @@ from .render import FIGURES, METRICS, TABLES_RUN, _finding_json, _paper, finding
 from .systems import SWEEP_X, SWEEPS, TABLES, spec
 
 FORMAT = 4
-"""The tables a report makes by default, in order."""
+"""Version of a report model's key and folder (see docs/contributing.md, the version constants)."""
 EVAL_VERSION = 3
 """Version of the cached test results: 2 since the deep mappers predict in fp32 on the CPU (bf16 before); 3
 since NRMSE is normalised by each coefficient's range over the test set (Eq. 10's set under test)."""

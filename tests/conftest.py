@@ -8,8 +8,8 @@ import pytest
 # user's ~/.cache; the folder is ignored by git
 # user's ~/.cache: the library's default cache (common.files.Cache()) is $XDG_CACHE_HOME/vsynth, the command
 # line's $VSYNTH_CACHE, so both are pointed at one folder (tests running the CLI in a subprocess see the same)
-os.environ.setdefault("XDG_CACHE_HOME", str(Path(__file__).resolve().parents[1] / ".cache" / "test-home"))
-os.environ.setdefault("VSYNTH_CACHE", str(Path(os.environ["XDG_CACHE_HOME"]) / "vsynth"))
+os.environ["XDG_CACHE_HOME"] = str(Path(__file__).resolve().parents[1] / ".cache" / "test-home")
+os.environ["VSYNTH_CACHE"] = str(Path(os.environ["XDG_CACHE_HOME"]) / "vsynth")
 
 GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
 

@@ -24,3 +24,4 @@ def test_examples_run(name):
     module = importlib.import_module(name)
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE, verbose=False)
     assert result.failed == 0, f"{result.failed} of {result.attempted} examples of {name} failed (run python -m doctest)"
+    assert result.attempted > 0, f"{name}: every example is skipped"

@@ -103,12 +103,41 @@ def test_score_is_the_papers_corr_averaged_over_utterances():
     w = np.array([1.0, 0.0, 3.0])
     assert m.score(X, y, sample_weight=w) == pytest.approx(float((corr * w).sum() / w.sum()))
     assert m.score(X, y, sample_weight=w) != pytest.approx(m.score(X, y))
-    with pytest.raises(VsynthError, match="one weight per utterance"):
+    with pytest.raises(VsynthError, match="one non-negative weight per utterance"):
         m.score(X, y, sample_weight=[1.0, 2.0])
+    with pytest.raises(VsynthError, match="not all zero"):
+        m.score(X, y, sample_weight=[0.0, 0.0, 0.0])
+    with pytest.raises(VsynthError, match="score needs tracks"):
+        m.score(X, [t[:, 0] for t in y])
     # fewer than SCORE_DIMS coefficients: all of them
     few = FramewiseRidge().fit(X, [t[:, :2] for t in y])
     assert few.score(X, [t[:, :2] for t in y]) == pytest.approx(
         float(evaluate([t[:, :2] for t in y], few.predict(X), dims=2)["corr"].mean()))
+
+
+class _Echo(SequenceRegressor):
+    """Predicts a fixed function of the truth it was given: known answers for score."""
+
+    _fitted_attr = "how_"
+
+    def __init__(self, how="same"):
+        self.how = how
+
+    def fit(self, X, y):
+        X, y = self._check_sequences(X, y)
+        self.how_, self.n_dims_ = self.how, y[0].shape[1]
+        return self
+
+    def predict(self, X):
+        self._check_fitted()
+        return [{"same": t, "negated": -t, "scaled": 3 * t + 1}[self.how_] for t in X]
+
+
+def test_score_known_answers():
+    rng = np.random.default_rng(2)
+    y = [rng.normal(size=(40, 6)) for _ in range(3)]
+    for how, want in (("same", 1.0), ("negated", -1.0), ("scaled", 1.0)):
+        assert _Echo(how).fit(y, y).score(y, y) == pytest.approx(want), how       # X is the truth here
 
 
 def test_framewise_ridge_round_trips(tmp_path):

@@ -181,3 +181,19 @@ def test_train_set_overrides_the_model_step_and_refuses_unknown_parameters(small
     assert "PARAM=VALUE" in capsys.readouterr().err
     assert main(args[:-1] + [str(tmp_path / "bad"), "--set", "device=cpu"]) == 2
     assert "--set device: use --device" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+@pytest.mark.slow
+def test_the_cache_given_is_the_one_used(small_corpus, tmp_path, monkeypatch):
+    """What a training and an evaluation keep (the corpus's AAM, its tracks) goes to the cache they are given,
+    nothing to the default one (here pointed at a folder of its own)."""
+    from common.files import Cache
+
+    default = tmp_path / "default"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(default))
+    monkeypatch.setenv("VSYNTH_CACHE", str(default / "vsynth"))
+    mine = Cache(tmp_path / "mine")
+    out = train("DNN_PH", small_corpus, "fast", tmp_path / "m", log=lambda *a: None, cache=mine, hidden=16,
+                n_layers=1, max_epochs=1)
+    TrainedSystem.load(out).evaluate(small_corpus, "test", log=lambda *a: None, cache=mine)
+    assert {p.name for p in mine.root.iterdir()} == {"aam", "tracks"} and not default.exists()

@@ -178,7 +178,8 @@ def lip_sync(args, events: Events) -> str:
     import numpy as np
 
     from common.lipsync import export_cues
-    from reports.lipsync import SILENT_PEAK, Options, absolute, outputs, read_speech, sound_duration, time_sound
+    from reports.lipsync import (SILENT_PEAK, NoSpeech, Options, absolute, outputs, read_speech, sound_duration,
+                                 time_sound)
     from reports.model_folder import lipsync_systems
 
     shapes = _shapes(args.extendedShapes)
@@ -221,9 +222,7 @@ def lip_sync(args, events: Events) -> str:
     if utt is None:
         try:
             utt, how = time_sound(samples, system, None, where)
-        except VsynthError as exc:
-            if "no speech" not in str(exc):
-                raise
+        except NoSpeech:
             return resting("no speech found in the recording")
     events.info(f"{where}: timing from {how}")
     events.progress(0.6)
