@@ -162,8 +162,9 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
     --------
     >>> from common.frontend import FrontEnd
     >>> utts = [FrontEnd(fps=25.0)("the cat sat on the mat", id="u0")]
-    >>> feats = LinguisticFeatures(context=3).fit(utts).transform(utts)
-    >>> len(feats[0]) == utts[0].n_frames, feats[0].toarray().shape[1] == LinguisticFeatures(context=3).fit(utts).n_features_
+    >>> lf = LinguisticFeatures(context=3).fit(utts)
+    >>> feats = lf.transform(utts)
+    >>> len(feats[0]) == utts[0].n_frames, feats[0].toarray().shape[1] == lf.n_features_ == len(lf.feature_names())
     (True, True)
     """
 

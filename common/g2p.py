@@ -336,7 +336,8 @@ class LetterToSound:
         except ModelFileError:
             raise
         except (OSError, KeyError, ValueError, zlib.error, EOFError, zipfile.BadZipFile) as exc:
-            raise ModelFileError(f"{path}: cannot read letter-to-sound model ({exc}); rebuild it (python -m common.g2p -o PATH)")
+            raise ModelFileError(f"{path}: cannot read letter-to-sound model ({exc}); rebuild it "
+                                 f"(python -m common.g2p -o PATH)")
         return model
 
 

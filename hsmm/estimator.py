@@ -204,7 +204,8 @@ class HSMMRegressor(SequenceRegressor):
     def _check_input(self, seq, name):
         if not hasattr(seq, "contexts"):
             where = f"utterance {name}: " if name else ""
-            raise VsynthError(f"{where}the HSMM takes unit sequences from hsmm.ContextLabels, got {type(seq).__name__}: "
+            raise VsynthError(f"{where}the HSMM takes unit sequences from hsmm.ContextLabels, got "
+                              f"{type(seq).__name__}: "
                               f"use Pipeline([('features', ContextLabels(units=...)), ('model', HSMMRegressor())])")
 
     def _n_frames(self, seq):

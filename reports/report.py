@@ -147,12 +147,12 @@ class Report:
         self.corpus, self.preset, self.log = corpus, preset, log
         self.overrides = dict(overrides or {})
         self.out = Path(out) if out is not None else Path("reports") / f"{corpus.info.name}-{preset}"
-        self.cache_root = as_cache(cache)
-        self.cache = self.cache_root / "models" / "report"
+        self.cache = as_cache(cache)
+        self.models_dir = self.cache / "models" / "report"
         from joblib import Memory
 
         # the DV labelling and features of the training split, shared by the systems (and seeds) that use the same
-        self.memory = Memory(self.cache_root / "pipeline-steps", verbose=0)
+        self.memory = Memory(self.cache / "pipeline-steps", verbose=0)
         self.progress = progress
         self.device = device          # where the deep mappers train; not part of a model's cache key
         self.seeds = _seeds(seeds)
@@ -164,7 +164,8 @@ class Report:
 
     # --- models ---------------------------------------------------------------------------------------------
     def _folder(self, name: str, seed: int) -> Path:
-        return self.cache / f"{self.corpus.info.name}-{model_key(name, self.preset, self.corpus, self.overrides, seed)}"
+        key = model_key(name, self.preset, self.corpus, self.overrides, seed)
+        return self.models_dir / f"{self.corpus.info.name}-{key}"
 
     def system(self, name: str, seed: int = 0):
         """The trained system ``name`` of ``seed``: from the cache, or trained now."""
@@ -196,7 +197,7 @@ class Report:
                 with warnings.catch_warnings():
                     # joblib notes when hashing the shared steps' inputs takes over half a second: expected here
                     warnings.filterwarnings("ignore", message="Persisting input arguments took", category=UserWarning)
-                    train(name, self.corpus, self.preset, folder, log=self.log, device=self.device, cache=self.cache_root,
+                    train(name, self.corpus, self.preset, folder, log=self.log, device=self.device, cache=self.cache,
                           seed=seed if stochastic(name) else None, memory=self.memory, resume=True,
                           **self.overrides.get(s["model"][0], {}))
                 sysobj = TrainedSystem.load(folder)
@@ -210,7 +211,7 @@ class Report:
 
     def _result_path(self, name: str, seed: int, split: str) -> Path:
         key = model_key(name, self.preset, self.corpus, self.overrides, seed)
-        return self.cache / "results" / f"{self.corpus.info.name}-{name}-{key}-{split}-e{EVAL_VERSION}.json"
+        return self.models_dir / "results" / f"{self.corpus.info.name}-{name}-{key}-{split}-e{EVAL_VERSION}.json"
 
     def result(self, name: str, seed: int = 0, split: str = "test") -> dict:
         """Corr / NRMSE / GV of ``name`` (trained with ``seed``) on ``split``, cached beside the models."""
@@ -224,7 +225,7 @@ class Report:
             except (ValueError, KeyError):
                 path.unlink()
         t0 = time.perf_counter()
-        r = system.evaluate(self.corpus, split, log=self.log, cache=self.cache_root)
+        r = system.evaluate(self.corpus, split, log=self.log, cache=self.cache)
         res = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
         res["eval_seconds"] = time.perf_counter() - t0
         self.timing.setdefault((name, seed), {})["eval_seconds"] = res["eval_seconds"]
@@ -263,7 +264,7 @@ class Report:
 
         workers = os.cpu_count() if self.n_jobs == -1 else self.n_jobs
         threads = max(1, (os.cpu_count() or 1) // max(workers, 1)) if self.backend != "dask" else 1
-        args = (str(self.corpus.root), self.preset, self.overrides, self.device, str(self.cache_root))
+        args = (str(self.corpus.root), self.preset, self.overrides, self.device, str(self.cache))
         self.log(f"{len(single)} models to train and {len(staged)} staged systems to evaluate, {workers} jobs at a "
                  f"time ({self.backend})")
         with parallel.backend(self.backend, self.n_jobs, self.scheduler):
@@ -288,10 +289,10 @@ class Report:
         from common.files import claim_output_dir
 
         claim_output_dir(self.out, is_report_folder, "a report")      # before any training
-        aam, _ = corpus_aam(self.corpus, self.log, self.cache_root)
+        aam, _ = corpus_aam(self.corpus, self.log, self.cache)
         for split in ("train", "val", "test"):          # projected once here, not by every worker
             if self.corpus.split(split):
-                corpus_data(self.corpus, split, aam, self.log, cache=self.cache_root)
+                corpus_data(self.corpus, split, aam, self.log, cache=self.cache)
         names = list(dict.fromkeys([n for t in tables for n in TABLES[t]] + [n for f in figures
                                                                               for n in FIG_SYSTEMS[f]]))
         self._run_jobs(names)
@@ -308,7 +309,7 @@ class Report:
         written = [f"{t}.md" for t in tables]
         if figures:
             written += self._figures(figures, results)
-        facts = corpus_facts(self.corpus, aam, cache=self.cache_root)
+        facts = corpus_facts(self.corpus, aam, cache=self.cache)
         checked = fnd.check(results, facts)
         atomic_write_text(self.out / "findings.md", findings_table(checked))
         written.append("findings.md")
@@ -319,7 +320,8 @@ class Report:
         models = {tm["model"]: tm.get("train_seconds", 0.0) for tm in self.timing.values()
                   if "model" in tm and not tm["model"].startswith("stages ")}
         summary = {"format": REPORT_FORMAT, "model_train_seconds": sum(models.values()), "n_models": len(models),
-                   "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus, self.cache_root), "preset": self.preset,
+                   "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus, self.cache),
+                   "preset": self.preset,
                    "overrides": self.overrides, "seeds": self.seeds, "tables": list(tables), "figures": figures,
                    "seconds": seconds, "jobs": self.n_jobs, "backend": self.backend,
                    "test_utterances": len(self.corpus.split("test")), "timing": timing, "corpus_facts": facts,
@@ -384,7 +386,7 @@ class Report:
 
         seed = self.seeds[0]
         aam = self.system(names[0], seed).aam
-        ref = corpus_tracks(self.corpus, aam, [uid], self.log, self.cache_root)[uid]
+        ref = corpus_tracks(self.corpus, aam, [uid], self.log, self.cache)[uid]
         out = {"ORIG": ref}
         utt = self.corpus.utterance(uid)
         for n in names:
