@@ -262,7 +262,11 @@ def check_shapes(shapes: str) -> str:
 
 
 def rig_shape(shape: str, shapes: str = "GHX") -> str:
-    """The shape a rig with the extended ``shapes`` shows for ``shape``: itself, or its fallback (:data:`BASIC`)."""
+    """The shape a rig with the extended ``shapes`` shows for ``shape``: itself, or its fallback (:data:`BASIC`).
+
+    >>> [rig_shape(s, "") for s in "GHXA"], rig_shape("H", "GHX")       # a six-drawing rig, and a full one
+    (['A', 'C', 'A', 'A'], 'H')
+    """
     return shape if shape in "ABCDEF" or shape in shapes else BASIC.get(shape, shape)
 
 

@@ -50,6 +50,15 @@ def _pair(ref, pred, dims: int, where: str):
 
 
 def corr(ref, pred, dims: int = D, where: str = "utterance") -> float:
+    """Eq. 9 for one utterance: Pearson's r between reference and prediction per coefficient, averaged over the
+    first ``dims``.
+
+    >>> import numpy as np
+    >>> t = np.linspace(0, 6, 60)[:, None]
+    >>> ref = np.hstack([np.sin(t * k) for k in range(1, 6)])
+    >>> round(corr(ref, 2 * ref + 1), 3), round(corr(ref, -ref), 3)       # blind to scale and offset
+    (1.0, -1.0)
+    """
     a, b = _pair(ref, pred, dims, where)
     ac, bc = a - a.mean(0), b - b.mean(0)
     den = np.sqrt((ac ** 2).sum(0) * (bc ** 2).sum(0))
@@ -68,7 +77,13 @@ def reference_range(refs, dims: int = D) -> np.ndarray:
 
 def nrmse(ref, pred, dims: int = D, where: str = "utterance", value_range=None) -> float:
     """NRMSE in percent of one utterance, normalised by ``value_range`` ``(dims,)`` (the set's range:
-    :func:`reference_range`), or by this utterance's own range when it is None (the per-utterance reading)."""
+    :func:`reference_range`), or by this utterance's own range when it is None (the per-utterance reading).
+
+    >>> import numpy as np
+    >>> ref = np.zeros((10, 5))
+    >>> round(nrmse(ref, ref + 0.1, value_range=np.full(5, 2.0)), 6)       # 0.1 off a range of 2: 5%
+    5.0
+    """
     a, b = _pair(ref, pred, dims, where)
     rng = a.max(0) - a.min(0) if value_range is None else np.asarray(value_range, dtype=np.float64)[:dims]
     if rng.shape != (dims,):

@@ -33,7 +33,11 @@ CI = 0.95
 def holm(pvalues, alpha: float = 0.01) -> list[bool]:
     """Holm-Bonferroni decisions (True: reject the null) in the order of ``pvalues``: sort them ascending,
     reject ``H_(k)`` while ``p_(k) < alpha / (m - k + 1)``, and keep every hypothesis from the first that
-    fails."""
+    fails.
+
+    >>> holm([0.001, 0.04, 0.03], alpha=0.05)          # 0.03 is over 0.05 / 2: it and all after it stay
+    [True, False, False]
+    """
     p = np.asarray(list(pvalues), dtype=float)
     m = len(p)
     reject = [False] * m
@@ -98,6 +102,15 @@ def directional(a, b, higher_is_better: bool = True, min_effect: float = 0.0, wh
         ``effect`` (mean of ``a - b``), ``ci`` (its 95% bootstrap interval), ``p`` (two-sided, for a Holm
         family), ``direction`` (+1: ``a`` better, -1: worse), ``p_better``, ``p_worse`` (the one-sided
         p-values; ``p_better`` against ``min_effect``) and ``min_effect``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> b = rng.normal(size=40)
+    >>> r = directional(b + 0.5 + rng.normal(0, 0.1, 40), b)        # a clear, paired shift
+    >>> r["direction"], round(r["effect"], 2), bool(r["p"] < 1e-6)
+    (1, 0.53, True)
     """
     a, b = _paired(a, b, what)
     if min_effect < 0:

@@ -81,7 +81,14 @@ def _check(mu, var):
 
 
 def mlpg(mu: np.ndarray, var: np.ndarray) -> np.ndarray:
-    """Static trajectory ``(T, D)`` from means and variances ``(T, 3D)`` of static, delta and delta-delta."""
+    """Static trajectory ``(T, D)`` from means and variances ``(T, 3D)`` of static, delta and delta-delta.
+
+    >>> import numpy as np
+    >>> x = np.cumsum(np.random.default_rng(0).normal(size=(20, 2)), 0)
+    >>> mu = deltas(x)                                  # means that are a trajectory's own windows ...
+    >>> bool(np.allclose(mlpg(mu, np.ones_like(mu)), x))   # ... give that trajectory back
+    True
+    """
     mu, var = _check(mu, var)
     T, D3 = mu.shape
     D = D3 // 3
