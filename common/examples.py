@@ -1,5 +1,6 @@
 """Small data for the docstring examples and quick checks: a few short sentences timed by the front end, each
-with a random AAM-like track (no corpus, no video, no training beyond a second)."""
+with a random AAM-like track (:func:`toy_data`), or spoken by the virtual speaker as video frames with their
+landmarks (:func:`toy_clips`); no corpus on disk."""
 
 from __future__ import annotations
 
@@ -22,3 +23,23 @@ def toy_data(n_dims: int = 5, fps: float = 25.0, seed: int = 0):
     utts = [fe(t, id=f"u{k}") for k, t in enumerate(SENTENCES * 2)]
     rng = np.random.default_rng(seed)
     return utts, [rng.normal(size=(u.n_frames, n_dims)) for u in utts]
+
+
+def toy_clips(n: int = 3, seed: int = 0):
+    """``(clips, landmark_groups)``: the first ``n`` of :data:`SENTENCES` spoken by the built-in virtual speaker
+    (:func:`common.corpus.builtin.synthesise`), each clip ``(frames, landmarks, id)`` as
+    :meth:`common.aam.AAM.fit` takes them, and the point groups of its 34 landmarks.
+
+    >>> clips, groups = toy_clips(1)
+    >>> frames, landmarks, uid = clips[0]
+    >>> frames.shape[1:], landmarks.shape[1:], sorted(groups)[:2]
+    ((112, 128), (34, 2), ['inner_lip', 'jaw'])
+    """
+    from .corpus import face
+    from .corpus.builtin import synthesise
+
+    clips = []
+    for k, text in enumerate(SENTENCES[:n]):
+        _, landmarks, frames, _ = synthesise(text, f"u{k}", seed, k)
+        clips.append((frames, landmarks, f"u{k}"))
+    return clips, dict(face.GROUPS)

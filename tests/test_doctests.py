@@ -12,7 +12,7 @@ MODULES = sorted(".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffi
                  if ">>> " in p.read_text(encoding="utf-8"))
 
 
-SLOW = {"dnn.estimators", "common.audio_features"}      # over 1.5 s each (torch; sound synthesis)
+SLOW = {"dnn.estimators", "common.audio_features", "common.aam.model"}   # over 1.5 s each (torch; sound; video)
 
 
 def test_there_are_examples():

@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from ..errors import AAMError, ModelFileError, VsynthError
+from ..errors import AAMError, VsynthError
 from ..npzfile import load_checked
 from ..persist import Persistent, loaded
 from . import pose as posemod
@@ -103,6 +103,15 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
     photometric_ : str
         The light normalisation used (``cootes`` or ``none``).
     template_ : Template
+
+    Examples
+    --------
+    >>> from common.examples import toy_clips
+    >>> clips, groups = toy_clips(3)                   # three sentences of the virtual speaker
+    >>> aam = AAM().fit(clips, landmark_groups=groups)
+    >>> track = aam.transform(clips[:1])[0]           # one AAM vector per frame
+    >>> track.shape == (len(clips[0][1]), aam.n_components_), aam.inverse_transform([track])[0].shape[1:]
+    (True, (34, 2))
     """
 
     def __init__(self, variance: float = 0.98, template_width: int = 80, head_pose: str = "auto",
@@ -463,28 +472,10 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
         regression, colour and the plate) still load and work as the gray, similarity-aligned models they are."""
         cfg, arrays = load_checked(path, "AAM", "build one with 'vsynth aam build'")
         if cfg.get("format") == "vsynth-aam":
-            return cls._load_format1(path, cfg, arrays)
-        return cls._as_own(loaded(cfg, arrays, Path(path)), path)       # read and checked once
+            from .legacy import load_format1
 
-    @classmethod
-    def _load_format1(cls, path, cfg, arrays) -> "AAM":
-        if cfg.get("format_version") != 1:
-            raise ModelFileError(f"{path}: AAM format vsynth-aam v{cfg.get('format_version')}; this vsynth reads "
-                                 f"v1 and its own; rebuild it with 'vsynth aam build'")
-        m = cls(variance=cfg["variance"], template_width=cfg["template_width"], head_pose="similarity",
-                face_region="hull", appearance_sigma=0.0)
-        w, h = cfg["image_size"]
-        tsize = np.array(cfg["template_size"], float)
-        m._set_state({**arrays, **{k: cfg[k] for k in ("n_points", "landmark_groups", "image_size", "channels",
-                                                         "t_scale", "shape_weight", "dims", "corpus")},
-                      "head_pose": "similarity", "template_size": cfg["template_size"], "template_top": 0.0,
-                      "source_scale": 1.0, "explained": {}, "decoder": None, "plate": None,
-                      "ref_mean": arrays.get("ref_mean"),
-                      # no plate: the neutral face sits in the middle of a flat frame at the template's scale
-                      "plate_pose": [np.ones(1), np.eye(2)[None], (tsize / 2 - [w / 2, h / 2])[None]],
-                      "app": {n: [arrays[f"{n}_mean"], arrays[f"{n}_components"], arrays[f"{n}_var"]]
-                              for n in ("mouth", "jaw")}})
-        return m
+            return load_format1(cls, path, cfg, arrays)
+        return cls._as_own(loaded(cfg, arrays, Path(path)), path)       # read and checked once
 
     def check_corpus(self, corpus) -> None:
         """Raise :class:`AAMError` if ``corpus`` does not match what the model was built on."""

@@ -1,0 +1,28 @@
+"""Reading AAM files of the first format (``vsynth-aam`` v1), which :meth:`common.aam.AAM.load` still accepts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ModelFileError
+
+
+def load_format1(cls, path, cfg, arrays):
+    """An AAM of the first file format (``vsynth-aam`` v1, before :mod:`common.persist`), as ``cls``."""
+    if cfg.get("format_version") != 1:
+        raise ModelFileError(f"{path}: AAM format vsynth-aam v{cfg.get('format_version')}; this vsynth reads "
+                             f"v1 and its own; rebuild it with 'vsynth aam build'")
+    m = cls(variance=cfg["variance"], template_width=cfg["template_width"], head_pose="similarity",
+            face_region="hull", appearance_sigma=0.0)
+    w, h = cfg["image_size"]
+    tsize = np.array(cfg["template_size"], float)
+    m._set_state({**arrays, **{k: cfg[k] for k in ("n_points", "landmark_groups", "image_size", "channels",
+                                                     "t_scale", "shape_weight", "dims", "corpus")},
+                  "head_pose": "similarity", "template_size": cfg["template_size"], "template_top": 0.0,
+                  "source_scale": 1.0, "explained": {}, "decoder": None, "plate": None,
+                  "ref_mean": arrays.get("ref_mean"),
+                  # no plate: the neutral face sits in the middle of a flat frame at the template's scale
+                  "plate_pose": [np.ones(1), np.eye(2)[None], (tsize / 2 - [w / 2, h / 2])[None]],
+                  "app": {n: [arrays[f"{n}_mean"], arrays[f"{n}_components"], arrays[f"{n}_var"]]
+                          for n in ("mouth", "jaw")}})
+    return m
