@@ -175,6 +175,23 @@ def time_sound(samples, system, text: str | None, where: str):
     return (utt.with_audio(samples) if system.needs_audio else utt), how
 
 
+def time_with_hint(samples, systems, text: str | None, where: str, note, given=None, what: str = "transcript"):
+    """``(system, utterance, how it was timed)`` of a recording, its transcript ``text`` (or None) a hint, as
+    Rhubarb treats its dialog: the system for it (``given``, else :meth:`LipSyncSystems.for_transcript
+    <reports.model_folder.LipSyncSystems.for_transcript>` of ``systems``) times it with the transcript; one
+    that does not fit is said to ``note`` (naming it ``what``) and the system without a transcript times the
+    recording from its sound (or recognition, for a system on phones). :class:`NoSpeech` is the caller's."""
+    system = given or systems.for_transcript(bool(text))
+    try:
+        utt, how = time_sound(samples, system, text, where)
+    except TranscriptMismatch as exc:
+        system = given or systems.sound
+        instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
+        note(f"the {what} does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
+        utt, how = time_sound(samples, system, None, where)
+    return system, utt, how
+
+
 def time_speech(samples, fps: float, text: str | None, where: str):
     """``(utterance, how it was timed)`` of a recording: forced alignment to ``text`` if given, else phone
     recognition."""
@@ -358,17 +375,8 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     t0 = time.perf_counter()
     if isinstance(text, Path):
         text = _transcript(text)
-    given = system
-    system = system or _worker["systems"].for_transcript(bool(text))
     samples, notes = read_speech(path, where)
-    try:
-        utt, how = time_sound(samples, system, text, where)
-    except TranscriptMismatch as exc:
-        # as Rhubarb treats its dialog: a hint; a transcript that does not fit is said, and the sound times it
-        system = given or _worker["systems"].sound
-        instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
-        notes = [*notes, f"the transcript does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}"]
-        utt, how = time_sound(samples, system, None, where)
+    system, utt, how = time_with_hint(samples, _worker.get("systems"), text, where, notes.append, given=system)
     track = system.animate(utt)
     atomic_write_text(out_path, outputs(system, track, utt, opts, sound_file=absolute(path),
                                         sound_seconds=sound_duration(len(samples))))

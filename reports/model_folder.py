@@ -378,7 +378,7 @@ def lipsync_systems(model=None, log=print, cache=None) -> LipSyncSystems:
     return LipSyncSystems(sound, text if text is not None and sound.path == shipped_model() else None)
 
 
-def default_live_model(log=print) -> Path:
+def default_live_model() -> Path:
     """The default model of ``vsynth lipsync --live``: the shipped model on the sound alone
     (:data:`reports.shipped.SHIPPED_DIR`, 80 ms of lookahead)."""
     from .shipped import SHIPPED_DIR, shipped_model

@@ -59,7 +59,7 @@ def cmd_live(args) -> int:
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)       # one row at a time: BLAS threads would only spin (a quarter more CPU, measured)
-    model = args.model or default_live_model(lambda m: print(m, file=sys.stderr, flush=True))
+    model = args.model or default_live_model()
     system = TrainedSystem.load(model)
     live = LiveLipSync(system, shapes=args.extended_shapes, lips=bool(args.serve) or args.lips)
     chunk = max(1, int(round(args.chunk_ms * 16)))

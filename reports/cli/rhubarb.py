@@ -179,7 +179,7 @@ def lip_sync(args, events: Events) -> str:
 
     from common.lipsync import export_cues
     from reports.lipsync import (SILENT_PEAK, NoSpeech, Options, absolute, outputs, read_speech, sound_duration,
-                                 time_sound)
+                                 time_with_hint)
     from reports.model_folder import lipsync_systems
 
     shapes = _shapes(args.extendedShapes)
@@ -211,19 +211,11 @@ def lip_sync(args, events: Events) -> str:
     if len(samples) < 1600 or level < SILENT_PEAK:
         return resting(f"no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level})")
     systems = lipsync_systems(args.model, events.info, Cache.from_env())   # notes never on stdout
-    system, utt, how = systems.sound, None, None
-    if text and text.strip():
-        try:
-            utt, how = time_sound(samples, systems.text, text, where)
-            system = systems.text
-        except VsynthError as exc:
-            instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
-            events.note(f"the dialog does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
-    if utt is None:
-        try:
-            utt, how = time_sound(samples, system, None, where)
-        except NoSpeech:
-            return resting("no speech found in the recording")
+    try:
+        system, utt, how = time_with_hint(samples, systems, text if text and text.strip() else None, where,
+                                          events.note, what="dialog")
+    except NoSpeech:
+        return resting("no speech found in the recording")
     events.info(f"{where}: timing from {how}")
     events.progress(0.6)
     track = system.animate(utt)
