@@ -5,9 +5,12 @@ System A (M = 1) in Corr on held-out utterances of a small built-in corpus, over
 
 Generates (once, in the cache) a virtual-speaker corpus of N utterances (default 16, the tests' small
 corpus), trains FEAT_A and FEAT_B (fast preset, 2 x 64, 15 epochs) on its training split with each seed
-(default 0,1), and prints each held-out utterance's Corr difference B - A (val + test splits), their mean
-and how many are positive, with the Wilcoxon signed-rank p over them. It was a test in the suite (a mean
-margin of 0.02, 7 of 8 pairs); an ordering that training noise can flip is a measurement, so it lives here.
+(default 0,1), and prints each held-out utterance's Corr difference B - A (val + test splits) per seed, and
+their mean over seeds per utterance with the Wilcoxon signed-rank p over the utterances (the pairs of one
+utterance under two seeds are not independent). It was a test in the suite (a mean margin of 0.02, 7 of 8
+pairs); an ordering that training noise can flip is a measurement, so it lives here. With the 4 held-out
+utterances of the 16-utterance corpus the smallest two-sided p an exact Wilcoxon can give is 0.125: at this
+size the comparison is inconclusive whatever the margins; give a larger N for a verdict.
 """
 
 import sys
@@ -36,11 +39,13 @@ def main(n=16, seeds="0,1"):
             c = {name: evaluate(yh, estimator(name, "fast", hidden=64, n_layers=2, max_epochs=15, subsample=1,
                                               random_state=seed).fit(X, y).predict(Xh))["corr"]
                  for name in ("FEAT_A", "FEAT_B")}
-            diffs += list(np.asarray(c["FEAT_B"]) - np.asarray(c["FEAT_A"]))
-    d = np.asarray(diffs)
-    p = wilcoxon(d).pvalue if len(d) > 1 and np.any(d) else float("nan")
-    print(f"FEAT_B - FEAT_A Corr over {len(d)} (held-out utterance, seed) pairs: mean {d.mean():+.3f}, "
-          f"{int((d > 0).sum())} positive; Wilcoxon p {p:.3g}; each: {np.round(d, 3).tolist()}")
+            diffs.append(np.asarray(c["FEAT_B"]) - np.asarray(c["FEAT_A"]))
+    d = np.stack(diffs)                       # (seeds, held-out utterances)
+    per_utt = d.mean(0)
+    p = wilcoxon(per_utt).pvalue if len(per_utt) > 1 and np.any(per_utt) else float("nan")
+    print(f"FEAT_B - FEAT_A Corr, {len(per_utt)} held-out utterances x {len(d)} seeds: per seed "
+          f"{np.round(d, 3).tolist()}; per utterance (mean over seeds) {np.round(per_utt, 3).tolist()}, mean "
+          f"{per_utt.mean():+.3f}, {int((per_utt > 0).sum())} of {len(per_utt)} positive, Wilcoxon p {p:.3g}")
     return d
 
 
