@@ -8,7 +8,8 @@ appearance model, no face image, no plate.
   AAM vector, 80 ms of lookahead), what ``vsynth lipsync`` and ``rhubarb`` use for a recording without a
   transcript, and ``vsynth lipsync --live`` (:mod:`reports.live`);
 - ``lipsync-grid-s1-text``: ``AUDIO_PH_DNN`` (the sound and the phones aligned to the transcript), what they
-  use for a recording with one (where it cannot be aligned, ``rhubarb`` falls back on the first).
+  use for a recording with one (where the transcript does not fit, both fall back on the first:
+  :func:`reports.lipsync.time_with_hint`).
 
 ``vsynth say`` keeps the built-in speaker, whose face it renders. Both are rebuilt by one command from the
 GRID folder::
