@@ -22,12 +22,15 @@ demo: $(STAMP)
 	$(VENV)/bin/vsynth say "Steve collects rare and novel coins." -o out/demo.mp4 --export out/demo.csv
 	@echo "demo: the talking lower face is in out/demo.mp4 (AAM track in out/demo.csv)"
 
+# one worker per core (pytest-xdist), a test file per worker at a time so that each file's fixtures are built once;
+# TEST_WORKERS=0 runs everything in this process
+TEST_WORKERS ?= auto
 test: $(STAMP)
-	$(PY) -m pytest -q --durations=15
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=15
 
 # everything but the tests marked slow (end-to-end runs of more than about 1.5 s each)
 test-fast: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"
 
 # the shipped lip-sync models (reports/models/lipsync-grid-s1 and its live variant -live), rebuilt from GRID speaker s1 (CC BY 4.0)
 GRID ?= ../shared/data/grid_s1

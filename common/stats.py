@@ -152,7 +152,7 @@ def trend(values, x, increasing: bool = True, what: str = "trend", n_boot: int =
     if not np.isfinite(v).all():
         raise VsynthError(f"{what}: the per-utterance values contain NaN or inf")
     rx = rankdata(x)
-    rv = np.apply_along_axis(rankdata, 1, v)
+    rv = rankdata(v, axis=1)
     rxc, rvc = rx - rx.mean(), rv - rv.mean(1, keepdims=True)
     den = np.sqrt((rvc ** 2).sum(1) * (rxc ** 2).sum())
     rho = np.where(den > 0, (rvc @ rxc) / np.where(den > 0, den, 1), 0.0)

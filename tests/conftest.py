@@ -10,6 +10,11 @@ import pytest
 # line's $VSYNTH_CACHE, so both are pointed at one folder (tests running the CLI in a subprocess see the same)
 os.environ["XDG_CACHE_HOME"] = str(Path(__file__).resolve().parents[1] / ".cache" / "test-home")
 os.environ["VSYNTH_CACHE"] = str(Path(os.environ["XDG_CACHE_HOME"]) / "vsynth")
+# with one pytest-xdist worker per core, one thread per worker (and per subprocess it starts): numpy's and
+# torch's thread pools would otherwise oversubscribe the cores
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
 
 GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
 
@@ -104,3 +109,14 @@ def chromium():
         pytest.skip("headless Chromium and chromedriver are not installed (apt-get install chromium "
                     "chromium-driver; .ci/run does this)")
     return browser, driver
+
+
+# the files that take longest on two cores (make test's durations), started first: pytest-xdist hands out whole files
+# (--dist loadfile), and a long file started last would leave the other worker idle at the end
+LONGEST_FIRST = ("test_report.py", "test_listen.py", "test_aam.py", "test_rhubarb.py", "test_hsmm_estimator.py",
+                 "test_model_folder.py", "test_live.py", "test_persist.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))        # stable: the rest keep their order

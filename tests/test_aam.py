@@ -346,16 +346,16 @@ def test_format_1_models_still_load(small_aam, small_corpus, tmp_path):
 @pytest.mark.slow
 def test_grid_aam_models_speech_not_pose(grid_corpus):
     """On real GRID clips the leading AAM dimension follows lip aperture, not head pose."""
-    from common.aam import corpus_clips
     from common.aam.evaluate import leading_dimensions
 
     ids = grid_corpus.split("train")[:28]
     groups, fps = grid_corpus.info.landmark_groups, grid_corpus.info.fps
-    fitted = {hp: AAM(head_pose=hp).fit(corpus_clips(grid_corpus, ids), landmark_groups=groups, fps=fps)
-              for hp in ("similarity", "auto")}
+    frames = {u: grid_corpus.frames(u) for u in ids}          # decoded once (about 0.7 GB) for two fits and two projections
+    clips = [((lambda f=frames[u]: f), grid_corpus.landmarks(u), u) for u in ids]
+    fitted = {hp: AAM(head_pose=hp).fit(clips, landmark_groups=groups, fps=fps) for hp in ("similarity", "auto")}
     out = {}
     for hp, aam in fitted.items():
-        tracks = [aam.project(grid_corpus.frames(u), grid_corpus.landmarks(u)) for u in ids]
+        tracks = [aam.project(frames[u], grid_corpus.landmarks(u)) for u in ids]
         out[hp] = leading_dimensions(aam, grid_corpus, ids, tracks)
     new, old = out["auto"], out["similarity"]
     assert fitted["auto"].head_pose_ == "regression" and fitted["auto"].colour

@@ -267,6 +267,10 @@ def test_questions_agree_with_fields(generated_utterances):
     from common.labels.hts import CATEGORICAL_QUESTIONS, NUMERIC_QUESTIONS, POSITIONS, format_label
     from common.phones import QUESTIONS
     qs = {q.name: q for q in questions()}
+    numeric = [(field, [(qs[n], n[len(name):len(name) + 2], int(n[len(name) + 2:])) for n in qs
+                        if n.startswith(name + "==") or n.startswith(name + "<=")])
+               for name, field, _ in NUMERIC_QUESTIONS]
+    assert all(bounds for _, bounds in numeric)
     rng = random.Random(0)
     for utt in rng.sample(generated_utterances, 10):
         for fields in context_fields(utt):
@@ -275,12 +279,11 @@ def test_questions_agree_with_fields(generated_utterances):
             for pos, field in POSITIONS:
                 for name, members in QUESTIONS.items():
                     assert qs[f"{pos}-{name}"].matches(label) == (fields[field] in members)
-            for name, field, top in NUMERIC_QUESTIONS:
+            for field, bounds in numeric:
                 v = fields[field]
-                for q in (n for n in qs if n.startswith(name + "==") or n.startswith(name + "<=")):
-                    bound = int(q[len(name) + 2:])
-                    expect = v != "x" and (int(v) == bound if q[len(name):].startswith("==") else int(v) <= bound)
-                    assert qs[q].matches(label) == expect, (q, label)
+                for q, op, bound in bounds:
+                    expect = v != "x" and (int(v) == bound if op == "==" else int(v) <= bound)
+                    assert q.matches(label) == expect, (q.name, label)
             for name, field, values in CATEGORICAL_QUESTIONS:
                 for v in values:
                     assert qs[f"{name}=={v}"].matches(label) == (fields[field] == v)

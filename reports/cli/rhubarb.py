@@ -175,6 +175,13 @@ def _log(path, level: str, message: str, fresh: bool = False) -> None:
 
 def lip_sync(args, events: Events) -> str:
     """The output text for the parsed arguments (raises VsynthError with Rhubarb-style reasons)."""
+    shapes = _shapes(args.extendedShapes)              # the arguments first: a bad one fails before the imports
+    if args.exportFormat == "dat" and not 24 <= args.datFrameRate <= 100:
+        raise VsynthError("Frame rate must be between 24 and 100 fps.")
+    if args.threads is not None and args.threads < 1:
+        raise VsynthError("Thread count must be 1 or higher.")
+    text = _dialog(args.dialogFile) if args.dialogFile else None
+
     import numpy as np
 
     from common.lipsync import export_cues
@@ -182,12 +189,6 @@ def lip_sync(args, events: Events) -> str:
                                  time_with_hint)
     from reports.model_folder import lipsync_systems
 
-    shapes = _shapes(args.extendedShapes)
-    if args.exportFormat == "dat" and not 24 <= args.datFrameRate <= 100:
-        raise VsynthError("Frame rate must be between 24 and 100 fps.")
-    if args.threads is not None and args.threads < 1:
-        raise VsynthError("Thread count must be 1 or higher.")
-    text = _dialog(args.dialogFile) if args.dialogFile else None
     events.start(args.input)
     events.progress(0.0)
     where = str(args.input)
