@@ -18,7 +18,8 @@ the median of each weight over those pause frames, and jawOpen's 95th percentile
 taken out). Systems on audio
 features (AUDIO_DNN) get the clip's sound as well; their timing only places the pauses (without a transcript
 from the sound's energy: :func:`reports.lipsync.time_sound`). Time: seconds of work per second of speech on one thread, split
-into reading the audio, timing it, and features + prediction; "x real time" is speech over work.
+into reading the audio (from a 16 kHz WAV file, as ``lipsync`` and ``rhubarb`` take it; the corpus's own mp4
+decoding is printed apart), timing it, and features + prediction; "x real time" is speech over work.
 The track is the one the lip-sync outputs show (with the model folder's motion scale, where it has one:
 :meth:`reports.model_folder.TrainedSystem.for_animation`).
 ``main`` returns the figures, per clip as well (``r_by_clip``), for paired comparisons of two systems.
@@ -26,8 +27,10 @@ Without arguments (``make bench``) it says what it needs and returns.
 """
 
 import sys
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -44,7 +47,8 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     from common.corpus import load_corpus
     from common.lips import lip_aperture
     from common.corpus.cache import corpus_tracks
-    from reports.lipsync import modelled_groups, pause_frames, rest_shape, time_sound
+    from common.video import write_wav
+    from reports.lipsync import modelled_groups, pause_frames, read_speech, rest_shape, time_sound
     from reports.model_folder import TrainedSystem
     from common.files import Cache
 
@@ -60,11 +64,17 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     tracked_jaw = []
     res = {how: {"r": [], "r_by_clip": {}, "agree": [], "rest": [], "false_rest": [], "jaw": [], "pause_w": [], "time": 0.0,
                  "predict": 0.0, "failed": []} for how in ("transcript", "none")}
-    speech, t_read = 0.0, 0.0
+    speech, t_read, t_decode = 0.0, 0.0, 0.0
+    wav_dir = Path(tempfile.mkdtemp(prefix="vsynth-bench-"))
     for uid in ids:
         t0 = time.perf_counter()
-        samples = corpus.audio(uid)
+        samples = corpus.audio(uid)                       # the clip's sound track, decoded from its mp4 by ffmpeg
+        t_decode += time.perf_counter() - t0
+        write_wav(wav_dir / f"{uid}.wav", samples, 16000)
+        t0 = time.perf_counter()
+        samples, _ = read_speech(wav_dir / f"{uid}.wav", uid)    # what lipsync and rhubarb are given: a WAV file
         t_read += time.perf_counter() - t0
+        (wav_dir / f"{uid}.wav").unlink()
         speech += len(samples) / 16000
         real = corpus.landmarks(uid)
         real_ap = lip_aperture(real, real_groups)
@@ -113,7 +123,9 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
                 r["pause_w"].append({k: v[pause[: len(v)]] for k, v in w.items()})
     tracked_p95 = np.percentile(np.concatenate(tracked_jaw), 95)
     print(f"lip-sync on {len(ids)} GRID {split} clips ({speech:.0f} s of speech), {system.info['system']} "
-          f"({system.info['preset']} preset), one thread; reading audio {t_read / speech:.3f} s per s of speech")
+          f"({system.info['preset']} preset), one thread; reading each clip's sound as a 16 kHz WAV file "
+          f"{t_read / speech:.4f} s per s of speech (decoding it from the corpus's mp4, not counted: "
+          f"{t_decode / speech:.3f})")
     for how, label in (("transcript", "with the transcript (forced alignment)"),
                        ("none", "without a transcript (phone recognition, or the sound's energy for a system on sound)")):
         r = res[how]

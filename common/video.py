@@ -147,6 +147,9 @@ def audio_info(path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
+    head = _pcm16_wav(path, read=False)
+    if head is not None:
+        return {"rate": head[0], "channels": head[1]}
     proc = subprocess.run([ffmpeg_exe(), "-hide_banner", "-nostdin", "-i", str(path)], capture_output=True)
     err = proc.stderr.decode(errors="replace")
     m = re.search(r"Stream #\d+:\d+.*?: Audio: [^,]+(?:\([^)]*\))?[^,]*, (\d+) Hz, ([^,]+)", err)
@@ -160,11 +163,33 @@ def audio_info(path) -> dict:
     return {"rate": int(m.group(1)), "channels": ch}
 
 
+def _pcm16_wav(path: Path, read: bool = True):
+    """``(rate, channels, samples or None)`` of an uncompressed 16-bit PCM WAV file, or None for any other file.
+
+    The samples of a mono one at the rate asked for are what ffmpeg's decoding returns (int16 to float and
+    back is exact), so those files skip starting ffmpeg twice (about 0.04 s each, most of the cost of
+    reading a short line of dialog); anything else (other sample formats, several channels, resampling,
+    WAVE_FORMAT_EXTENSIBLE headers) goes to ffmpeg."""
+    try:
+        with wave.open(str(path), "rb") as f:
+            if f.getsampwidth() != 2 or f.getcomptype() != "NONE":
+                return None
+            rate, channels = f.getframerate(), f.getnchannels()
+            data = f.readframes(f.getnframes()) if read else None
+    except (wave.Error, EOFError, OSError):
+        return None
+    samples = None if data is None else np.frombuffer(data[: len(data) // 2 * 2], dtype="<i2").astype(np.int16)
+    return rate, channels, samples
+
+
 def read_audio(path, rate: int = 16000) -> np.ndarray:
     """The first audio track of a file, mono int16 at ``rate`` Hz (empty if the file has no audio)."""
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
+    wav = _pcm16_wav(path)
+    if wav is not None and wav[:2] == (rate, 1):
+        return wav[2]
     proc = subprocess.run([ffmpeg_exe(), "-v", "error", "-i", str(path), "-vn", "-f", "f32le", "-ac", "1",
                            "-ar", str(rate), "-"], capture_output=True)
     if proc.returncode != 0:

@@ -273,6 +273,36 @@ def test_lipsync_command_on_generated_speech(has_espeak, model, tmp_path, capsys
     assert llf[2].startswith("00:00:00:01.000,61,")                     # at --fps 30
 
 
+def test_a_16k_mono_wav_reads_as_ffmpeg_decodes_it(tmp_path, monkeypatch):
+    """The 16 kHz mono 16-bit WAV that lip-sync is usually given is read without ffmpeg, to the same samples
+    ffmpeg's decoding gives (the same samples in an mp4's AAC are not bit-exact, so a FLAC copy is the check);
+    a stereo or 8 kHz WAV still goes through ffmpeg and is mixed down and resampled."""
+    import subprocess
+    import wave
+
+    from common.video import audio_info, ffmpeg_exe, read_audio, write_wav
+
+    rng = np.random.default_rng(3)
+    x = np.clip(rng.normal(0, 6000, 16000), -32768, 32767).astype(np.int16)
+    x[:3] = (-32768, 32767, 0)
+    write_wav(tmp_path / "a.wav", x, 16000)
+    subprocess.run([ffmpeg_exe(), "-v", "error", "-i", str(tmp_path / "a.wav"), str(tmp_path / "a.flac")], check=True)
+    assert audio_info(tmp_path / "a.wav") == audio_info(tmp_path / "a.flac") == {"rate": 16000, "channels": 1}
+    assert np.array_equal(read_audio(tmp_path / "a.wav"), x)
+    assert np.array_equal(read_audio(tmp_path / "a.flac"), x)
+    with monkeypatch.context() as m:                                      # and without starting ffmpeg
+        m.setattr("common.video.ffmpeg_exe", lambda: pytest.fail("ffmpeg started for a 16 kHz mono WAV"))
+        assert np.array_equal(read_audio(tmp_path / "a.wav"), x) and audio_info(tmp_path / "a.wav")["rate"] == 16000
+    with wave.open(str(tmp_path / "st.wav"), "wb") as f:                 # the same sound on both channels
+        f.setnchannels(2), f.setsampwidth(2), f.setframerate(16000)
+        f.writeframes(np.repeat(x, 2).astype("<i2").tobytes())
+    assert audio_info(tmp_path / "st.wav") == {"rate": 16000, "channels": 2}
+    mixed = read_audio(tmp_path / "st.wav")                          # ffmpeg's down-mix (its own gain)
+    assert len(mixed) == len(x) and np.corrcoef(mixed[3:], x[3:])[0, 1] > 0.99
+    write_wav(tmp_path / "lo.wav", x[::2], 8000)
+    assert audio_info(tmp_path / "lo.wav")["rate"] == 8000 and len(read_audio(tmp_path / "lo.wav")) == 16000
+
+
 def test_bad_recordings(model, tmp_path):
     from common.errors import VsynthError
     from common.video import write_wav
