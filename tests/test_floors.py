@@ -108,7 +108,7 @@ def test_lip_geometry_is_below_the_aam_the_corpora_and_the_exports():
 
 
 MAX_MODULE_LINES, MAX_FUNCTION_LINES = 500, 60
-# functions longer than MAX_FUNCTION_LINES, each with why it stays one function
+# functions longer than MAX_FUNCTION_LINES (docstrings not counted), each with why it stays one function
 LONG_FUNCTIONS = {
     "reports/listen/server.py:create_app": "the study server's routes, closures over one study's state, each short",
     "reports/findings.py:_findings": "the paper's findings as data, one entry per claim",
@@ -118,12 +118,17 @@ LONG_FUNCTIONS = {
     "common/corpus/generic.py:import_folder": "one loop over a folder's utterances, each refusal naming its file",
     "common/labels/textgrid.py:parse_textgrid": "a line-by-line parser of both TextGrid layouts, errors naming "
                                                 "the line",
-    "common/labels/build.py:utterance_from_times": "one pass from timed words and phones to frames, each refusal "
-                                                   "naming the word or phone",
-    "common/align.py:force_align": "the forced-alignment Viterbi pass and its traceback",
     "hsmm/tree.py:grow": "the MDL tree-growing loop over the frontier",
-    "reports/live_io.py:run_stream": "the live loop: source, engine, outputs and the two-stage Ctrl-C together",
 }
+
+
+def _docstring_lines(node) -> int:
+    """The lines of a function's docstring: its documentation (Parameters, Returns, Examples) is not the length
+    a reader has to hold in mind, so it does not count towards MAX_FUNCTION_LINES."""
+    first = node.body[0]
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+        return first.end_lineno - first.lineno + 1
+    return 0
 
 
 def _lengths():
@@ -135,7 +140,7 @@ def _lengths():
             modules[rel] = text.count("\n")
             for node in ast.walk(ast.parse(text)):
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                    functions[f"{rel}:{node.name}"] = node.end_lineno - node.lineno + 1
+                    functions[f"{rel}:{node.name}"] = node.end_lineno - node.lineno + 1 - _docstring_lines(node)
     return modules, functions
 
 
