@@ -28,7 +28,22 @@ def _below_thousand(n: int) -> list[str]:
 
 
 def cardinal(n: int) -> list[str]:
-    """``123`` -> ``["one", "hundred", "twenty", "three"]``; negatives start with ``"minus"``."""
+    """``123`` -> ``["one", "hundred", "twenty", "three"]``; negatives start with ``"minus"``.
+
+    Parameters
+    ----------
+    n : int
+        Above :data:`MAX_CARDINAL` it is read digit by digit.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> cardinal(123), cardinal(-7), cardinal(2_000_019)
+    (['one', 'hundred', 'twenty', 'three'], ['minus', 'seven'], ['two', 'million', 'nineteen'])
+    """
     if n < 0:
         return ["minus"] + cardinal(-n)
     if n > MAX_CARDINAL:
@@ -44,7 +59,21 @@ def cardinal(n: int) -> list[str]:
 
 
 def ordinal(n: int) -> list[str]:
-    """``21`` -> ``["twenty", "first"]``."""
+    """``21`` -> ``["twenty", "first"]``: :func:`cardinal` with its last word made ordinal.
+
+    Parameters
+    ----------
+    n : int
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> ordinal(21), ordinal(12), ordinal(40)
+    (['twenty', 'first'], ['twelfth'], ['fortieth'])
+    """
     words = cardinal(n)
     last = words[-1]
     if last in _ORDINAL_IRREGULAR:
@@ -57,13 +86,43 @@ def ordinal(n: int) -> list[str]:
 
 
 def digits(text: str) -> list[str]:
-    """Read a string of digits one by one: ``"407"`` -> ``["four", "zero", "seven"]``."""
+    """Read a string of digits one by one: ``"407"`` -> ``["four", "zero", "seven"]``.
+
+    Parameters
+    ----------
+    text : str
+        Characters that are not digits are skipped.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> digits("4-07")
+    ['four', 'zero', 'seven']
+    """
     return [_ONES[int(c)] for c in text if c.isdigit()]
 
 
 def year(n: int) -> list[str]:
     """Read a year as English speakers do: 1999 -> nineteen ninety nine, 1905 -> nineteen oh five,
-    1900 -> nineteen hundred, 2000 -> two thousand, 2007 -> two thousand seven, 2019 -> twenty nineteen."""
+    1900 -> nineteen hundred, 2000 -> two thousand, 2007 -> two thousand seven, 2019 -> twenty nineteen.
+
+    Parameters
+    ----------
+    n : int
+        Outside 1000-9999 it is read as :func:`cardinal`.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> year(1905), year(2007), year(850)
+    (['nineteen', 'oh', 'five'], ['two', 'thousand', 'seven'], ['eight', 'hundred', 'fifty'])
+    """
     if not 1000 <= n <= 9999:
         return cardinal(n)
     century, rest = divmod(n, 100)
@@ -77,7 +136,22 @@ def year(n: int) -> list[str]:
 
 
 def plural(words: list[str]) -> list[str]:
-    """The plural of a number word (for "1990s", "the 80s"): ninety -> nineties, six -> sixes."""
+    """The plural of a number word (for "1990s", "the 80s"): ninety -> nineties, six -> sixes.
+
+    Parameters
+    ----------
+    words : list of str
+        A number in words; only the last is made plural (the list is not changed).
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> plural(year(1990)), plural(["six"])
+    (['nineteen', 'nineties'], ['sixes'])
+    """
     words = list(words)
     last = words[-1]
     if last.endswith("y"):
@@ -90,7 +164,22 @@ def plural(words: list[str]) -> list[str]:
 
 
 def decimal(text: str) -> list[str]:
-    """``"3.14"`` -> three point one four; ``".5"`` -> zero point five."""
+    """``"3.14"`` -> three point one four; ``".5"`` -> zero point five.
+
+    Parameters
+    ----------
+    text : str
+        Digits with at most one ``.``; the part after it is read digit by digit.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> decimal("3.14"), decimal(".5")
+    (['three', 'point', 'one', 'four'], ['zero', 'point', 'five'])
+    """
     whole, _, frac = text.partition(".")
     words = cardinal(int(whole)) if whole else ["zero"]
     if frac:
@@ -104,7 +193,29 @@ CURRENCY_SYMBOLS = "".join(_CURRENCIES)
 
 
 def currency(symbol: str, amount: str) -> list[str]:
-    """``("$", "3.50")`` -> three dollars fifty cents; ``("£", "1")`` -> one pound."""
+    """``("$", "3.50")`` -> three dollars and fifty cents; ``("£", "1")`` -> one pound.
+
+    Two decimals are read as the currency's subunit (cents, pence, ...); any other number of decimals as a
+    decimal number of units (``"2.5"`` -> two point five dollars).
+
+    Parameters
+    ----------
+    symbol : str
+        One of :data:`CURRENCY_SYMBOLS` (``$ £ € ¥``).
+    amount : str
+        Digits, optionally with thousands commas and a decimal part.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> currency("$", "3.50"), currency("£", "1"), currency("€", "1,000"), currency("$", "0.01")
+    (['three', 'dollars', 'and', 'fifty', 'cents'], ['one', 'pound'], ['one', 'thousand', 'euros'], ['one', 'cent'])
+    >>> currency("$", "0.00")
+    ['zero', 'dollars']
+    """
     one, many, sub_one, sub_many = _CURRENCIES[symbol]
     whole, _, frac = amount.replace(",", "").partition(".")
     units = int(whole) if whole else 0
@@ -120,4 +231,4 @@ def currency(symbol: str, amount: str) -> list[str]:
                 words += cardinal(cents) + [sub_one if cents == 1 else sub_many]
         else:
             words = decimal(f"{units}.{frac}") + [many]
-    return words
+    return words or cardinal(0) + [many]              # "$0.00": nothing before and no cents after

@@ -28,6 +28,7 @@ def words(text):
     ("$3.50", "three dollars and fifty cents"),
     ("$1", "one dollar"),
     ("£0.99", "ninety nine pence"),
+    ("$0.00", "zero dollars"),
     ("€2,000", "two thousand euros"),
     ("50%", "fifty percent"),
     ("10:05", "ten oh five"),
