@@ -22,11 +22,41 @@ FRAME_S = 0.01  # pocketsphinx frames
 
 
 class AlignmentError(VsynthError):
-    """Speech that could not be aligned to its words."""
+    """Speech that could not be aligned to its words.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, naming the recording.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> try:
+    ...     force_align(np.zeros(800, np.int16), [("bin", ["b", "ih", "n"])], where="clip1")
+    ... except AlignmentError as exc:
+    ...     print(exc)
+    clip1: audio is 0.05 s long; too short to align
+    """
 
 
 @dataclass(frozen=True)
 class AlignedPhone:
+    """One aligned phone.
+
+    Attributes
+    ----------
+    phone : str
+        Lower-case ARPAbet, without stress.
+    start, end : float
+        Seconds from the start of the recording.
+
+    Examples
+    --------
+    >>> AlignedPhone("b", 0.1, 0.16)
+    AlignedPhone(phone='b', start=0.1, end=0.16)
+    """
+
     phone: str
     start: float
     end: float
@@ -34,6 +64,24 @@ class AlignedPhone:
 
 @dataclass(frozen=True)
 class AlignedWordPhones:
+    """One aligned word and its phones.
+
+    Attributes
+    ----------
+    word : str
+        The word as given to :func:`force_align`.
+    start, end : float
+        Seconds from the start of the recording.
+    phones : tuple of AlignedPhone
+        Its phones, in order.
+
+    Examples
+    --------
+    >>> w = AlignedWordPhones("bin", 0.1, 0.3, (AlignedPhone("b", 0.1, 0.16), AlignedPhone("ih", 0.16, 0.3)))
+    >>> [p.phone for p in w.phones], w.end
+    (['b', 'ih'], 0.3)
+    """
+
     word: str
     start: float
     end: float
@@ -45,13 +93,23 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: 
 
     Parameters
     ----------
+    samples : array ``(n_samples,)``, int16
+        At least 0.1 s of audio at :data:`RATE`, not silent.
     words : list of (word, phones)
-        Phones in vsynth's lower-case ARPAbet without stress.
+        Phones in vsynth's lower-case ARPAbet without stress; at least one word, each with phones.
+    where : str
+        What the error messages name.
 
     Returns
     -------
     list of AlignedWordPhones
-        One per given word, in order, times in seconds.
+        One per given word, in order, times in seconds (multiples of :data:`FRAME_S`).
+
+    Raises
+    ------
+    AlignmentError
+        For input that is not int16, too short or silent, a word without phones, or words that pocketsphinx
+        cannot align to the audio. (Needs pocketsphinx; see :class:`AlignmentError` for an example.)
     """
     from pocketsphinx import Decoder
 

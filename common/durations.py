@@ -57,7 +57,31 @@ _SONORANT = QUESTIONS["Sonorant"]
 
 @dataclass(frozen=True)
 class PhoneContext:
-    """What the rules need to know about one phone of a word."""
+    """What the rules need to know about one phone of a word.
+
+    Parameters
+    ----------
+    phone : str
+        Lower case, no stress digit.
+    stress : int or None
+        The vowel's stress; for a consonant, its syllable's (rule 7 reads it).
+    syllable_index, n_syllables : int
+        The phone's syllable within its word, and the word's syllable count.
+    phrase_final : bool
+        The syllable is the last of its phrase.
+    after_nucleus : bool
+        The phone follows its syllable's vowel.
+    word_initial : bool
+    prev, next : str or None
+        The neighbouring phones within the phrase (None at a pause).
+    next_in_word : str or None
+        The next phone of the same word.
+
+    Examples
+    --------
+    >>> PhoneContext("ay", 1, 0, 1, True, False, False, "hh", None, None).phrase_final
+    True
+    """
 
     phone: str
     stress: int | None
@@ -77,14 +101,35 @@ class DurationModel:
     Parameters
     ----------
     rate : float
-        Speaking rate; 1.2 is 20% faster than Klatt's model.
+        Speaking rate; 1.2 is 20% faster than Klatt's model (every duration divided by it).
+
+    Examples
+    --------
+    >>> ctx = PhoneContext("ay", 1, 0, 1, True, False, False, "hh", None, None)   # "hi" at a phrase end
+    >>> round(DurationModel()(ctx), 3), round(DurationModel(rate=2)(ctx), 3)
+    (0.318, 0.159)
     """
 
     def __init__(self, rate: float = 1.0):
         self.rate = rate
 
     def __call__(self, ctx: PhoneContext) -> float:
-        """Duration of one phone in seconds."""
+        """Duration of one phone in seconds.
+
+        Parameters
+        ----------
+        ctx : PhoneContext
+
+        Returns
+        -------
+        float
+            Seconds.
+
+        Raises
+        ------
+        VsynthError
+            If ``rate`` is not positive.
+        """
         if not (self.rate > 0):
             raise VsynthError(f"speaking rate must be positive, got {self.rate}")
         p = ctx.phone

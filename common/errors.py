@@ -8,11 +8,36 @@ from __future__ import annotations
 
 
 class VsynthError(ValueError):
-    """Root of every error vsynth raises about its input."""
+    """Root of every error vsynth raises about its input.
+
+    Parameters
+    ----------
+    message : str
+        What was expected, what came in, where, and how to fix it.
+
+    Examples
+    --------
+    >>> try:
+    ...     raise VsynthError("utterance u1: its track must be (n_frames, n_dims), got shape (3,)")
+    ... except ValueError as exc:                       # a VsynthError is a ValueError
+    ...     print(exc)
+    utterance u1: its track must be (n_frames, n_dims), got shape (3,)
+    """
 
 
 class FrontendError(VsynthError):
-    """Text that the front end cannot turn into speech (empty, nothing speakable, ...)."""
+    """Text that the front end cannot turn into speech (empty, nothing speakable, ...).
+
+    Parameters
+    ----------
+    message : str
+        What was expected, what came in, where, and how to fix it.
+
+    Examples
+    --------
+    >>> issubclass(FrontendError, VsynthError)
+    True
+    """
 
 
 class LabelFormatError(VsynthError):
@@ -26,6 +51,18 @@ class LabelFormatError(VsynthError):
         The file (or a description of the source, such as ``"<string>"``).
     line : int, optional
         1-based line number where the problem was seen.
+
+    Attributes
+    ----------
+    path, line
+        As given; the message starts with ``path:line:`` (or ``path:``) where they are.
+
+    Examples
+    --------
+    >>> str(LabelFormatError("expected 3 fields, got 2", "a.lab", 4))
+    'a.lab:4: expected 3 fields, got 2'
+    >>> LabelFormatError("empty file", "<string>").line is None
+    True
     """
 
     def __init__(self, message: str, path: str | None = None, line: int | None = None):
@@ -38,16 +75,64 @@ class LabelFormatError(VsynthError):
 
 
 class AAMError(VsynthError):
-    """Input the AAM cannot use (bad landmarks, frames of the wrong size, a model of another corpus)."""
+    """Input the AAM cannot use (bad landmarks, frames of the wrong size, a model of another corpus).
+
+    Parameters
+    ----------
+    message : str
+        What was expected, what came in, where, and how to fix it.
+
+    Examples
+    --------
+    >>> issubclass(AAMError, VsynthError)
+    True
+    """
 
 
 class ModelFileError(VsynthError):
-    """A saved model that is missing, truncated or from an incompatible version."""
+    """A saved model that is missing, truncated or from an incompatible version.
+
+    Parameters
+    ----------
+    message : str
+        What was expected, what came in, where, and how to fix it.
+
+    Examples
+    --------
+    >>> issubclass(ModelFileError, VsynthError)
+    True
+    """
 
 
 class VsynthWarning(UserWarning):
-    """Root of vsynth's warnings."""
+    """Root of vsynth's warnings (a ``UserWarning``), issued with ``warnings.warn``.
+
+    Parameters
+    ----------
+    message : str
+        What vsynth changed or dropped, and where.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warnings.warn("spelled out: 'XJ9'", FrontendWarning)
+    >>> [issubclass(w.category, VsynthWarning) for w in caught]
+    [True]
+    """
 
 
 class FrontendWarning(VsynthWarning):
-    """Text the front end changed or dropped to go on (unknown characters, spelled-out words, ...)."""
+    """Text the front end changed or dropped to go on (unknown characters, spelled-out words, ...).
+
+    Parameters
+    ----------
+    message : str
+        What was changed or dropped, and where.
+
+    Examples
+    --------
+    >>> issubclass(FrontendWarning, VsynthWarning)
+    True
+    """

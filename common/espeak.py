@@ -64,10 +64,22 @@ library_path = None
 
 
 class EspeakError(VsynthError):
-    """espeak-ng is missing or could not speak the text."""
+    """espeak-ng is missing or could not speak the text.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong (the voice, the text, where the library was looked for).
+    """
 
 
 def available() -> bool:
+    """Whether libespeak-ng can be loaded (it is then loaded, once per process).
+
+    Returns
+    -------
+    bool
+    """
     try:
         _load()
         return True
@@ -132,7 +144,32 @@ def _load():
 def synthesise(text: str, voice: str = "en-us"):
     """``(samples int16, rate, events)``: espeak-ng's speech for ``text`` and its word and phoneme events,
     each ``(kind, seconds, payload)`` with kind ``"word"`` (payload: the word's text) or ``"phoneme"``
-    (payload: espeak's mnemonic)."""
+    (payload: espeak's mnemonic).
+
+    Parameters
+    ----------
+    text : str
+    voice : str
+        An espeak-ng voice name.
+
+    Returns
+    -------
+    samples : array ``(n_samples,)``, int16
+        Mono, at ``rate``.
+    rate : int
+        espeak-ng's sample rate.
+    events : list of (str, float, str)
+        In the order espeak reports them, times in seconds.
+
+    Raises
+    ------
+    EspeakError
+        If espeak-ng is missing, has no such voice, or cannot synthesise the text.
+
+    Notes
+    -----
+    No example: it needs libespeak-ng.
+    """
     lib = _load()
     raw = text.encode("utf-8")
     chunks, events = [], []
@@ -167,13 +204,68 @@ def synthesise(text: str, voice: str = "en-us"):
 def utterance(text: str, fps: float, id: str = "say", voice: str = "en-us"):
     """``(utterance, 16 kHz int16 samples)``: espeak-ng's speech for ``text`` and the utterance timed by its
     own events (see the module docstring). The two come from one synthesis: espeak's timing of pauses can
-    differ from one run to the next, so a second run's events need not fit the first run's audio."""
+    differ from one run to the next, so a second run's events need not fit the first run's audio.
+
+    Parameters
+    ----------
+    text : str
+    fps : float
+        The utterance's frame rate.
+    id : str
+        The utterance's id.
+    voice : str
+        An espeak-ng voice name.
+
+    Returns
+    -------
+    utterance : Utterance
+    samples : array ``(n_samples,)``, int16
+        The speech, resampled to 16 kHz.
+
+    Notes
+    -----
+    No example: it needs libespeak-ng.
+    """
     samples, rate, events = synthesise(text, voice)
     return from_events(text, samples, rate, events, fps, id)
 
 
 def from_events(text: str, samples, rate: int, events, fps: float, id: str = "say"):
-    """The utterance and 16 kHz samples of one synthesis (:func:`synthesise`'s output)."""
+    """The utterance and 16 kHz samples of one synthesis (:func:`synthesise`'s output).
+
+    Parameters
+    ----------
+    text : str
+        The text spoken.
+    samples : array ``(n_samples,)``, int16
+        The speech at ``rate``.
+    rate : int
+        Its sample rate.
+    events : list of (kind, seconds, payload)
+        As from :func:`synthesise`. Each phoneme lasts until the next (the last until the end); pauses
+        become ``sp`` (``sil`` at either end, one added where speech starts after half a frame or ends
+        before the end); marks that are not sounds extend the phone before; each speech phone joins the
+        last word that started at or before it.
+    fps : float
+        The utterance's frame rate; it has ``ceil(duration * fps)`` frames.
+    id : str
+        The utterance's id.
+
+    Returns
+    -------
+    utterance : Utterance
+    samples : array ``(n_samples_16k,)``, int16
+        The speech resampled to 16 kHz.
+
+    Raises
+    ------
+    EspeakError
+        If there are no samples or no speech phonemes.
+
+    Notes
+    -----
+    No example: importing ``scipy.signal`` alone takes most of a second.
+    """
     from scipy.signal import resample_poly
 
     from .labels import utterance_from_times

@@ -47,6 +47,19 @@ def init_from(params: dict):
     """An ``__init__`` that stores each of ``params`` (name -> default, in signature order) as an attribute,
     with a real signature, so that scikit-learn's ``get_params`` and ``clone`` see the parameters.
 
+    Parameters
+    ----------
+    params : dict
+        ``{name: default}``, in the order of the signature.
+
+    Returns
+    -------
+    function
+        The ``__init__``; it takes the parameters by position or keyword and raises ``TypeError`` naming the
+        class for any other argument.
+
+    Examples
+    --------
     >>> class Model(BaseEstimator):
     ...     __init__ = init_from({"alpha": 1.0, "seed": 0})
     >>> Model(2.0).get_params()
@@ -72,7 +85,26 @@ def init_from(params: dict):
 
 def params_of(cls, names=None) -> dict:
     """``cls``'s constructor parameters and defaults: all of them in signature order, or those of ``names`` in
-    that order."""
+    that order.
+
+    Parameters
+    ----------
+    cls : type
+    names : list of str, optional
+        The parameters wanted (each must be one of ``cls``'s).
+
+    Returns
+    -------
+    dict
+        ``{name: default}``.
+
+    Examples
+    --------
+    >>> class Model(BaseEstimator):
+    ...     __init__ = init_from({"alpha": 1.0, "seed": 0})
+    >>> params_of(Model), params_of(Model, ["seed"])
+    ({'alpha': 1.0, 'seed': 0}, {'seed': 0})
+    """
     ps = {p.name: p.default for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"}
     return ps if names is None else {k: ps[k] for k in names}
 
@@ -82,7 +114,32 @@ class SequenceRegressor(Persistent, RegressorMixin, BaseEstimator):
 
     A subclass sets ``_fitted_attr`` (an attribute its ``fit`` sets) and ``_state_attrs``, and may override
     ``_check_input(x, name)`` (raise if ``x`` is not the input it takes) and ``_n_frames(x)`` (the frames an
-    input covers; ``len(x)`` by default; None: not checked against the track).
+    input covers; ``len(x)`` by default; None: not checked against the track). It has no parameters of its
+    own: each subclass declares its own (:func:`init_from`).
+
+    Attributes
+    ----------
+    _fitted_attr : str
+        Class attribute: the fitted attribute whose presence means "fitted" (``"n_dims_"`` by default).
+    _state_attrs : tuple of str
+        Class attribute: the fitted attributes (without their trailing ``_``) that the saved state holds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.framewise import FramewiseRidge
+    >>> X = [np.eye(6, 3, dtype=np.float32), np.eye(4, 3, k=1, dtype=np.float32)]
+    >>> model = FramewiseRidge()
+    >>> try:
+    ...     model.predict(X)
+    ... except ValueError as exc:                   # sklearn's NotFittedError
+    ...     print(exc)
+    this FramewiseRidge is not fitted: call fit() or load()
+    >>> try:
+    ...     model.fit(X, [np.zeros((6, 5)), np.zeros((3, 5))])
+    ... except ValueError as exc:
+    ...     print(exc)
+    utterance 1: its input covers 4 frames but its track has 3
     """
 
     _fitted_attr = "n_dims_"
@@ -149,7 +206,22 @@ class SequenceRegressor(Persistent, RegressorMixin, BaseEstimator):
     # --- score ----------------------------------------------------------------------------------------------
     def score(self, X, y, sample_weight=None) -> float:
         """Mean over utterances of the paper's Corr (Eq. 9) between ``y`` and the prediction of ``X`` on the
-        first ``min(SCORE_DIMS, n_dims)`` coefficients; ``sample_weight`` weighs the utterances."""
+        first ``min(SCORE_DIMS, n_dims)`` coefficients; ``sample_weight`` weighs the utterances.
+
+        Parameters
+        ----------
+        X : list
+            The utterances, as ``predict`` takes them.
+        y : list of arrays ``(n_frames_i, n_dims)``
+            Their reference tracks.
+        sample_weight : array ``(n_utterances,)``, optional
+            Non-negative weights, not all 0.
+
+        Returns
+        -------
+        float
+            The (weighted) mean Corr (see the module docstring for an example).
+        """
         from .metrics import evaluate
 
         self._check_fitted()

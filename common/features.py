@@ -79,6 +79,10 @@ class FeatureSequence:
         Column of the 1 in each one-hot block, offset into ``[0, n_onehot)``.
     numeric : float32 (n_frames, n_numeric)
     n_onehot : int
+
+    >>> fs = FeatureSequence(np.array([[0, 3], [1, 2]], np.int32), np.array([[0.5], [1.0]], np.float32), 4)
+    >>> len(fs), fs.n_features, fs.toarray().tolist()
+    (2, 5, [[1.0, 0.0, 0.0, 1.0, 0.5], [0.0, 1.0, 1.0, 0.0, 1.0]])
     """
 
     indices: np.ndarray
@@ -90,6 +94,7 @@ class FeatureSequence:
 
     @property
     def n_features(self) -> int:
+        """Width of the dense matrix: ``n_onehot + n_numeric`` (int)."""
         return self.n_onehot + self.numeric.shape[1]
 
     def toarray(self) -> np.ndarray:
@@ -102,7 +107,13 @@ class FeatureSequence:
 
 
 def unit_kinds(units: str) -> tuple[str, ...]:
-    """The unit types of ``units`` (``"ph+dv"`` -> ``("ph", "dv")``), refused if it is not one of :data:`UNITS`."""
+    """The unit types of ``units`` (``"ph+dv"`` -> ``("ph", "dv")``), refused if it is not one of :data:`UNITS`.
+
+    Returns a tuple of str; raises :class:`VsynthError` for any other ``units``.
+
+    >>> unit_kinds("ph+dv")
+    ('ph', 'dv')
+    """
     if units not in UNITS:
         raise VsynthError(f"units must be one of {UNITS}, got {units!r}")
     return tuple(units.split("+"))
@@ -110,7 +121,15 @@ def unit_kinds(units: str) -> tuple[str, ...]:
 
 def unit_tier(utt, kind: str, viseme_map=None):
     """The intervals of one unit type of ``utt``: its phones, its static visemes (the corpus's own tier, else
-    one per phone by ``viseme_map``) or its ``dvs`` tier."""
+    one per phone by ``viseme_map``) or its ``dvs`` tier.
+
+    ``kind``: ``"ph"``, ``"sv"`` or ``"dv"``; returns a tuple of Interval; raises :class:`VsynthError` for
+    ``"dv"`` on an utterance without a ``dvs`` tier.
+
+    >>> from common.frontend import FrontEnd
+    >>> [iv.label for iv in unit_tier(FrontEnd(fps=25.0)("the cat", id="u0"), "sv")]
+    ['V_sil', 'V_thdh', 'V_aa', 'V_kg', 'V_ae', 'V_td', 'V_sil']
+    """
     if kind == "ph":
         return utt.phones
     if kind == "sv":
@@ -123,7 +142,13 @@ def unit_tier(utt, kind: str, viseme_map=None):
 
 def unit_inventories(kinds, X, viseme_map=None) -> dict[str, tuple[str, ...]]:
     """The label inventory of each unit type: the phone set, the viseme map's classes, or the dynamic visemes
-    that occur in the utterances ``X``."""
+    that occur in the utterances ``X``.
+
+    Returns a dict of unit type -> tuple of labels (dynamic visemes sorted).
+
+    >>> {k: len(v) for k, v in unit_inventories(("ph", "sv"), []).items()}
+    {'ph': 41, 'sv': 24}
+    """
     vmap = viseme_map or DEFAULT_VISEME_MAP
     return {kind: tuple(PHONES) if kind == "ph" else tuple(vmap.visemes) if kind == "sv" else
             tuple(sorted({iv.label for u in X for iv in unit_tier(u, "dv")})) for kind in kinds}
@@ -196,6 +221,9 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     # --- fit / transform --------------------------------------------------------------------------------
     def fit(self, X, y=None):
+        """Learn the unit inventories from utterances ``X`` (and the normaliser of the numeric features); ``y`` is
+        ignored; returns ``self``. Parameters are checked first (:class:`VsynthError`).
+        """
         groups = self._check_params()
         self.inventories_ = unit_inventories(self._kinds, X, self.viseme_map)
         self.groups_ = groups
@@ -214,6 +242,7 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         return self.context if self.framing == "concatenated" else 1
 
     def transform(self, X) -> list[FeatureSequence]:
+        """One :class:`FeatureSequence` ``(n_frames_i, n_features_)`` per utterance of ``X`` (a list)."""
         from sklearn.utils.validation import check_is_fitted
 
         check_is_fitted(self, "inventories_", msg="LinguisticFeatures is not fitted: call fit() first")
@@ -420,7 +449,12 @@ def make_windows(X: np.ndarray, K: int, L: int):
 
     Window ``w`` covers input frames ``s_w .. s_w + K - 1`` (clipped at the edges) and predicts the L frames
     starting at ``s_w + (K - L) // 2``; windows advance one frame, so each frame is predicted by L windows
-    (fewer at the edges), and :func:`overlap_average` averages them.
+    (fewer at the edges), and :func:`overlap_average` averages them. Returns ``(windows, out_first)``,
+    ``out_first`` int ``(n + L - 1,)``.
+
+    >>> W, first = make_windows(np.arange(5.0)[:, None], K=3, L=1)
+    >>> W.shape, first.tolist(), W[0, :, 0].tolist()
+    ((5, 3, 1), [0, 1, 2, 3, 4], [0.0, 0.0, 1.0])
     """
     n = len(X)
     out_first = np.arange(-(L - 1), n)
@@ -430,7 +464,14 @@ def make_windows(X: np.ndarray, K: int, L: int):
 
 
 def overlap_average(outputs: np.ndarray, out_first: np.ndarray, n_frames: int) -> np.ndarray:
-    """Average overlapping window outputs ``(n_windows, L, D)`` into one track ``(n_frames, D)``."""
+    """Average overlapping window outputs ``(n_windows, L, D)`` into one track ``(n_frames, D)``.
+
+    ``out_first`` as :func:`make_windows` gives it; raises :class:`VsynthError` if a frame has no window.
+
+    >>> W, first = make_windows(np.arange(5.0)[:, None], K=3, L=1)
+    >>> overlap_average(W[:, 1:2], first, 5)[:, 0].tolist()        # each window's middle frame
+    [0.0, 1.0, 2.0, 3.0, 4.0]
+    """
     n_w, L, D = outputs.shape
     frames = out_first[:, None] + np.arange(L)[None, :]
     keep = (frames >= 0) & (frames < n_frames)

@@ -31,8 +31,22 @@ class Cache:
     (:meth:`from_env`); the library itself never reads that variable. What goes where, and the keys, are in
     docs/contributing.md ("Caches").
 
+    Parameters
+    ----------
+    root : path, optional
+        The folder; None for the user cache folder. Nothing is created until something is written there.
+
+    Attributes
+    ----------
+    root : Path
+        The folder. ``cache / "aam"`` is a path under it, and ``os.fspath(cache)`` the folder itself.
+
+    Examples
+    --------
     >>> Cache("/tmp/c") / "aam"
     PosixPath('/tmp/c/aam')
+    >>> Cache("/tmp/c") == Cache("/tmp/c"), str(Cache("/tmp/c"))
+    (True, '/tmp/c')
     """
 
     def __init__(self, root=None):
@@ -43,7 +57,12 @@ class Cache:
 
     @classmethod
     def from_env(cls) -> "Cache":
-        """The command line's cache: ``$VSYNTH_CACHE``, else :class:`Cache()`."""
+        """The command line's cache: ``$VSYNTH_CACHE``, else :class:`Cache()`.
+
+        Returns
+        -------
+        Cache
+        """
         return cls(os.environ.get("VSYNTH_CACHE") or None)
 
     def __truediv__(self, part) -> Path:
@@ -66,13 +85,52 @@ class Cache:
 
 
 def as_cache(cache) -> Cache:
-    """``cache`` as a :class:`Cache`: itself, a folder path, or None for ``Cache()``."""
+    """``cache`` as a :class:`Cache`: itself, a folder path, or None for ``Cache()``.
+
+    Parameters
+    ----------
+    cache : Cache, path or None
+
+    Returns
+    -------
+    Cache
+
+    Examples
+    --------
+    >>> as_cache("/tmp/c"), as_cache(Cache("/tmp/c")) == Cache("/tmp/c")
+    (Cache('/tmp/c'), True)
+    """
     return cache if isinstance(cache, Cache) else Cache(cache)
 
 
 def writable(path) -> Path:
     """``path``, after checking that it can be written (its folder made if missing): call it before minutes of
-    work whose result goes there. Raises :class:`~common.errors.VsynthError` naming the path otherwise."""
+    work whose result goes there.
+
+    Parameters
+    ----------
+    path : path
+        A file to be written.
+
+    Returns
+    -------
+    Path
+        ``path``, its folder now existing.
+
+    Raises
+    ------
+    VsynthError
+        Naming the path, if its folder cannot be made or it cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     out = writable(Path(d) / "new" / "model.npz")
+    ...     print(out.parent.is_dir(), out.exists())
+    True False
+    """
     from .errors import VsynthError
 
     path = Path(path)
@@ -94,7 +152,18 @@ def _umask() -> int:
 
 
 def file_mode() -> int:
-    """The mode a new file gets under this process's umask (0644 under 022)."""
+    """The mode a new file gets under this process's umask (0644 under 022).
+
+    Returns
+    -------
+    int
+        ``0o666`` less the umask's bits.
+
+    Examples
+    --------
+    >>> oct(file_mode() & 0o700)                        # the owner may read and write, under any usual umask
+    '0o600'
+    """
     return 0o666 & ~_umask()
 
 
@@ -102,7 +171,35 @@ def file_mode() -> int:
 def atomic_path(path, suffix: str | None = None, mode: int | None = None):
     """A temporary path beside ``path`` to write to; renamed onto ``path`` when the block ends without an
     exception (with ``mode``, by default what the umask gives a new file), removed otherwise. ``suffix``
-    (default: ``path``'s own) matters to writers that choose a format by extension."""
+    (default: ``path``'s own) matters to writers that choose a format by extension.
+
+    Parameters
+    ----------
+    path : path
+        The file to write; its folder is made if missing.
+    suffix : str, optional
+        The temporary's last suffix (after ``.tmp``).
+    mode : int, optional
+        The file's permissions once renamed.
+
+    Yields
+    ------
+    Path
+        The temporary file (it exists, empty) to write to.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     target = Path(d) / "a.txt"
+    ...     with atomic_path(target) as tmp:
+    ...         _ = tmp.write_text("whole")
+    ...         print(target.exists())                  # not there until the block ends
+    ...     print(target.read_text(), sorted(p.name for p in Path(d).iterdir()))
+    False
+    whole ['a.txt']
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
@@ -119,8 +216,43 @@ def atomic_path(path, suffix: str | None = None, mode: int | None = None):
 
 def claim_output_dir(path, is_ours, what: str) -> Path:
     """Check, before any work, that folder ``path`` may receive ``what``: it does not exist, is empty, or
-    ``is_ours(path)`` (vsynth's marker file is there). Raises :class:`~common.errors.VsynthError` naming the
-    user's path otherwise (a file, or a folder holding files vsynth did not write: nothing of it is touched)."""
+    ``is_ours(path)`` (vsynth's marker file is there). The folder is made if it does not exist.
+
+    Parameters
+    ----------
+    path : path
+        The output folder.
+    is_ours : callable
+        ``is_ours(path) -> bool``: whether vsynth wrote the folder.
+    what : str
+        What goes there, for the message (``"a folder of cues"``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    VsynthError
+        Naming the user's path, if it is a file, a folder holding files vsynth did not write (nothing of it is
+        touched) or not writable.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> ours = lambda p: (p / ".vsynth").exists()
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     out = claim_output_dir(Path(d) / "cues", ours, "a folder of cues")
+    ...     _ = (out / "notes.txt").write_text("the user's")
+    ...     try:
+    ...         claim_output_dir(out, ours, "a folder of cues")
+    ...     except ValueError as exc:
+    ...         print(exc)
+    /...cues: the folder holds files vsynth did not write (notes.txt); a folder of cues goes into a new or empty
+    folder, or one vsynth wrote before: choose another output path
+    """
     from .errors import VsynthError
 
     path = Path(path)
@@ -139,7 +271,32 @@ def claim_output_dir(path, is_ours, what: str) -> Path:
 def replace_files(staged, dest, names, last: str) -> None:
     """Move the files ``names`` (``last`` among them, moved last: the marker that makes the folder whole) from
     folder ``staged`` into ``dest``, each by one atomic rename, and remove ``staged``. Other files in ``dest``
-    are left as they are."""
+    are left as they are.
+
+    Parameters
+    ----------
+    staged, dest : paths
+        The folder written (as from :func:`staging_dir`) and the folder to fill (made if missing).
+    names : list of str
+        The files of ``staged`` to move.
+    last : str
+        The one to move last.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     out = Path(d) / "cues"
+    ...     out.mkdir()
+    ...     _ = (out / "notes.txt").write_text("the user's")
+    ...     with staging_dir(out) as st:
+    ...         _ = (st / "a.tsv").write_text("0.00 X")
+    ...         _ = (st / ".vsynth").write_text("")
+    ...         replace_files(st, out, ["a.tsv", ".vsynth"], last=".vsynth")
+    ...     print(sorted(p.name for p in Path(d).iterdir()), sorted(p.name for p in out.iterdir()))
+    ['cues'] ['.vsynth', 'a.tsv', 'notes.txt']
+    """
     staged, dest = Path(staged), Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     for name in [n for n in names if n != last] + [last]:
@@ -150,7 +307,18 @@ def replace_files(staged, dest, names, last: str) -> None:
 @contextmanager
 def staging_dir(dest):
     """A temporary folder beside ``dest`` to write a set of files into (for :func:`replace_files`); removed
-    when the block ends, whatever happened."""
+    when the block ends, whatever happened.
+
+    Parameters
+    ----------
+    dest : path
+        The folder the files are for; its parent is made if missing.
+
+    Yields
+    ------
+    Path
+        The empty temporary folder (see :func:`replace_files` for an example).
+    """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
@@ -161,7 +329,25 @@ def staging_dir(dest):
 
 
 def atomic_write_text(path, text: str, mode: int | None = None) -> None:
-    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` atomically (``mode``: as :func:`atomic_path`)."""
+    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` atomically (``mode``: as :func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : path
+        The file; its folder is made if missing.
+    text : str
+    mode : int, optional
+        The file's permissions (default: what the umask gives a new file).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     atomic_write_text(Path(d) / "a" / "b.txt", "one\\ntwo\\n")
+    ...     print(repr((Path(d) / "a" / "b.txt").read_bytes()))
+    b'one\\ntwo\\n'
+    """
     with atomic_path(path, mode=mode) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
         f.write(text)
 
@@ -170,7 +356,29 @@ def atomic_write_text(path, text: str, mode: int | None = None) -> None:
 def atomic_dir(path):
     """A temporary folder beside ``path`` to fill; it replaces ``path`` (modes as the umask gives new folders
     and files) when the block ends without an exception, and is removed otherwise. Only for folders wholly
-    vsynth's own (an utterance of a corpus it writes)."""
+    vsynth's own (an utterance of a corpus it writes).
+
+    Parameters
+    ----------
+    path : path
+        The folder to write or replace; its parent is made if missing.
+
+    Yields
+    ------
+    Path
+        The empty temporary folder.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     for name in ("old.npy", "new.npy"):
+    ...         with atomic_dir(Path(d) / "utt") as tmp:
+    ...             _ = (tmp / name).write_text("...")
+    ...     print(sorted(p.name for p in Path(d).iterdir()), [p.name for p in (Path(d) / "utt").iterdir()])
+    ['utt'] ['new.npy']
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))

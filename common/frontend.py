@@ -30,7 +30,29 @@ from .syllables import syllabify
 
 @dataclass(frozen=True)
 class AnalysedWord:
-    """A normalised word with its pronunciation and syllables (phone index ranges)."""
+    """A normalised word with its pronunciation and syllables (phone index ranges).
+
+    Parameters
+    ----------
+    word : Word
+    pronunciation : Pronunciation
+    syllables : tuple of (int, int)
+        Per syllable, the ``[start, end)`` range of its phones in ``pronunciation.phones``.
+
+    Attributes
+    ----------
+    phones : tuple of (str, int or None)
+        ``pronunciation.phones``: ``(phone, stress)`` pairs.
+
+    Examples
+    --------
+    >>> from common.normalise import Word
+    >>> from common.lexicon import Pronunciation
+    >>> w = AnalysedWord(Word("hello"), Pronunciation((("hh", None), ("ah", 0), ("l", None), ("ow", 1)), "user"),
+    ...                  ((0, 2), (2, 4)))
+    >>> [p for p, _ in w.phones[slice(*w.syllables[1])]]
+    ['l', 'ow']
+    """
 
     word: Word
     pronunciation: Pronunciation
@@ -49,11 +71,32 @@ class FrontEnd:
     fps : float
         Frame rate of the output grid.
     lexicon : Lexicon, optional
-        Defaults to CMUdict with letter-to-sound rules.
+        Defaults to CMUdict with letter-to-sound rules (one :class:`~common.lexicon.Lexicon` shared by the
+        front ends of a process).
     durations : callable, optional
         ``PhoneContext -> seconds``; defaults to :class:`~common.durations.DurationModel` (Klatt).
     lead_silence, trail_silence, minor_pause, major_pause : float
-        Pause lengths in seconds.
+        Pause lengths in seconds: the ``sil`` before the first phrase and after the last, the ``sp`` at a
+        minor break and the ``sil`` at a sentence end inside the text.
+
+    Attributes
+    ----------
+    fps, lexicon, durations, lead_silence, trail_silence, minor_pause, major_pause
+        The parameters, stored as given.
+
+    Examples
+    --------
+    >>> fe = FrontEnd(fps=100, durations=lambda ctx: 0.1)              # every phone 100 ms
+    >>> utt = fe("A cat.", id="u1")
+    >>> [(p.label, p.start, p.end) for p in utt.phones]
+    [('sil', 0, 25), ('ah', 25, 35), ('k', 35, 45), ('ae', 45, 55), ('t', 55, 65), ('sil', 65, 90)]
+    >>> [(w.label, w.start, w.end) for w in utt.words], utt.text
+    ([('a', 25, 35), ('cat', 35, 65)], 'A cat.')
+    >>> phrases = fe.analyse("Hello, world.")
+    >>> [([w.word.text for w in words], brk) for words, brk in phrases]
+    [(['hello'], 1), (['world'], 2)]
+    >>> phrases[0][0][0].syllables, [p.label for p in fe.time(phrases).phones]
+    (((0, 2), (2, 4)), ['sil', 'hh', 'ah', 'l', 'ow', 'sp', 'w', 'er', 'l', 'd', 'sil'])
     """
 
     def __init__(self, fps: float = 29.97, lexicon: Lexicon | None = None, durations=None,
@@ -69,7 +112,22 @@ class FrontEnd:
 
     def analyse(self, text: str) -> list[tuple[list[AnalysedWord], int]]:
         """Phrases of analysed words, each with its break (:data:`~common.normalise.MINOR_BREAK` or
-        :data:`~common.normalise.MAJOR_BREAK`); no timing."""
+        :data:`~common.normalise.MAJOR_BREAK`); no timing.
+
+        Parameters
+        ----------
+        text : str
+
+        Returns
+        -------
+        list of (list of AnalysedWord, int)
+
+        Raises
+        ------
+        FrontendError
+            From :func:`~common.normalise.normalise` (no speakable word) or the lexicon (an unknown word when its
+            letter-to-sound rules are off).
+        """
         lexicon = self.lexicon if self.lexicon is not None else _default_lexicon()
         out = []
         for phrase in normalise(text):
@@ -82,11 +140,38 @@ class FrontEnd:
         return out
 
     def __call__(self, text: str, id: str = "utt") -> Utterance:
-        """Analyse and time ``text`` (see the module docstring)."""
+        """Analyse and time ``text`` (see the module docstring).
+
+        Parameters
+        ----------
+        text : str
+        id : str
+            The utterance's id.
+
+        Returns
+        -------
+        Utterance
+            With ``text`` as its transcript.
+        """
         return self.time(self.analyse(text), id=id, text=text)
 
     def time(self, phrases, id: str = "utt", text: str = "") -> Utterance:
-        """Give analysed phrases durations and put them on the frame grid."""
+        """Give analysed phrases durations and put them on the frame grid.
+
+        Parameters
+        ----------
+        phrases : list of (list of AnalysedWord, int)
+            As :meth:`analyse` returns them.
+        id : str
+        text : str
+            The transcript to store.
+
+        Returns
+        -------
+        Utterance
+            Phones from ``durations`` (or Klatt's), with the pauses of the class docstring, snapped to frames at
+            ``fps``; its words span their phones.
+        """
         model = self.durations if self.durations is not None else DurationModel()
         labels: list[tuple[str, int | None]] = [(SILENCE, None)]
         secs: list[float] = [self.lead_silence]

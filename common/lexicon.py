@@ -4,9 +4,10 @@ Order for one normalised word:
 
 1. a word to be spelled (``U.S.A.``, GRID's letters): the letter names of :data:`LETTER_NAMES`;
 2. the user's own entries (``Lexicon(extra={...})``), then CMUdict's first pronunciation;
-3. a possessive or plural-'s of a known word (``smith's``): the word plus /s/, /z/ or /ih z/ as English
-   morphology asks (after a sibilant /ih z/, after another voiceless consonant /s/, else /z/);
-4. a word written in capitals of two to five letters that is unknown (``NATO`` is known, ``BBC`` is not):
+3. a possessive or plural-'s of a known word (``theobald's``): the word plus /s/, /z/ or /ih z/ as English
+   morphology asks (after a sibilant /ih z/, after another voiceless consonant /s/, else /z/); a plural
+   possessive (``cats'``) is the known word's pronunciation as it is;
+4. a word written in capitals of two to five letters that is unknown (``NATO`` is known, ``NHS`` is not):
    spelled;
 5. otherwise the letter-to-sound model (:mod:`common.g2p`); if that gives no vowel, the word is spelled.
 
@@ -37,7 +38,19 @@ _VOICELESS = {"p", "t", "k", "f", "th"}
 @dataclass(frozen=True)
 class Pronunciation:
     """Phones ``(phone, stress)`` of one word and where they came from: ``"user"``, ``"cmudict"``,
-    ``"morphology"``, ``"spelled"`` or ``"rules"``."""
+    ``"morphology"``, ``"spelled"`` or ``"rules"``.
+
+    Parameters
+    ----------
+    phones : tuple of (str, int or None)
+        Lower-case ARPAbet phones; stress 0, 1 or 2 on vowels, ``None`` on consonants.
+    source : str
+
+    Examples
+    --------
+    >>> Pronunciation((("hh", None), ("ay", 1)), "user").phones[1]
+    ('ay', 1)
+    """
 
     phones: tuple[tuple[str, int | None], ...]
     source: str
@@ -66,6 +79,25 @@ class Lexicon:
         CMUdict.
     use_rules : bool
         Whether unknown words go to the letter-to-sound model (else they raise :class:`FrontendError`).
+
+    Attributes
+    ----------
+    extra : dict of str -> tuple of (str, int or None)
+        The user's entries, keys lower-cased, parsed into ``(phone, stress)`` pairs.
+    use_rules : bool
+
+    Examples
+    --------
+    >>> from common.normalise import Word
+    >>> lx = Lexicon(extra={"vsynth": "V IY1 S IH2 N TH"})
+    >>> lx.lookup("vsynth").source, lx.lookup("Cat").phones
+    ('user', (('k', None), ('ae', 1), ('t', None)))
+    >>> lx.lookup("theobald's").source, lx.lookup("theobald's").phones[-1]
+    ('morphology', ('z', None))
+    >>> lx.lookup(Word("nhs", caps=True)).source, [p for p, _ in lx.spell("ab").phones]
+    ('spelled', ['ey', 'b', 'iy'])
+    >>> "vsynth" in lx, "CAT" in lx, "nhs" in lx
+    (True, True, False)
     """
 
     def __init__(self, extra: dict | None = None, use_rules: bool = True):
@@ -74,6 +106,16 @@ class Lexicon:
         self._lts = None
 
     def __contains__(self, word: str) -> bool:
+        """Whether ``word`` (any case) is a user entry or in CMUdict; the rules are not asked.
+
+        Parameters
+        ----------
+        word : str
+
+        Returns
+        -------
+        bool
+        """
         w = word.lower()
         return w in self.extra or w in _cmudict()
 
@@ -86,6 +128,22 @@ class Lexicon:
         return None
 
     def spell(self, letters: str) -> Pronunciation:
+        """The letter names (:data:`LETTER_NAMES`) of the letters a-z in ``letters``; other characters are skipped.
+
+        Parameters
+        ----------
+        letters : str
+
+        Returns
+        -------
+        Pronunciation
+            With source ``"spelled"``.
+
+        Raises
+        ------
+        FrontendError
+            If ``letters`` holds no letter a-z.
+        """
         phones = []
         for c in letters.lower():
             if c in LETTER_NAMES:
@@ -95,7 +153,22 @@ class Lexicon:
         return Pronunciation(tuple(phones), "spelled")
 
     def lookup(self, word: Word | str) -> Pronunciation:
-        """Pronounce one normalised word (see the module docstring for the order of the sources)."""
+        """Pronounce one normalised word (see the module docstring for the order of the sources).
+
+        Parameters
+        ----------
+        word : Word or str
+            A str is lower-cased and read as ``Word(word)``: neither spelled nor capitals.
+
+        Returns
+        -------
+        Pronunciation
+
+        Raises
+        ------
+        FrontendError
+            If the word is unknown and ``use_rules`` is False, or it must be spelled and holds no letter a-z.
+        """
         if isinstance(word, str):
             word = Word(word.lower())
         w = word.text

@@ -32,9 +32,9 @@ B      slightly open, clenched teeth (most consonants, EE)          otherwise
 
 H and X need the tongue and the pauses, which geometry does not show: they come from the utterance's phones.
 A pause of at least :data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's mouth drifts in
-silence; a character's should be at rest), a shorter one only with the lips not apart. Hold rule: a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer
-to it in openness, except closures (A, G), which are kept (a bilabial that the mouth never closes for
-looks wrong, however short).
+silence; a character's should be at rest), a shorter one only with the lips not apart (opening < 0.075). Hold rule:
+a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer to it in openness,
+except closures (A, G), which are kept (a bilabial that the mouth never closes for looks wrong, however short).
 
 Formats (:func:`export_cues`), byte for byte the layouts of Rhubarb Lip Sync 1.13: TSV (a start time and a
 shape per line; the last line is the end, at rest), JSON (``metadata`` with ``soundFile`` and ``duration``,
@@ -162,7 +162,11 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
              l_run: int = 0, thresholds: dict | None = None) -> str:
     """One frame's Rhubarb shape (the table of the module docstring): its geometry, whether it is in a pause
     of at least :data:`REST_PAUSE` (``long_pause``) or a shorter one (``pause``), and the length of the /l/
-    run it is in (``l_run``, 0 outside one)."""
+    run it is in (``l_run``, 0 outside one).
+
+    >>> [shape_of(o, 1.0, 1.0) for o in (0.0, 0.05, 0.1, 0.2)], shape_of(0.1, 0.8, 1.0), shape_of(0.0, 1.0, 0.5)
+    (['A', 'B', 'C', 'D'], 'F', 'G')
+    """
     t = thresholds if thresholds is not None else THRESHOLDS
     if long_pause or (pause and opening < t["open"]):
         return "X"
@@ -216,7 +220,11 @@ def _runs(labels):
 
 
 def cues(shapes: list[str], fps: float, min_cue: float = 0.06) -> list[tuple[float, float, str]]:
-    """Frame shapes -> ``(start s, end s, shape)`` cues with the hold rule (see the module docstring)."""
+    """Frame shapes -> ``(start s, end s, shape)`` cues with the hold rule (see the module docstring).
+
+    >>> cues(list("AAABCCCCX"), fps=50, min_cue=0.04)           # B and X last one frame: merged
+    [(0.0, 0.06, 'A'), (0.06, 0.18, 'C')]
+    """
     if not shapes:
         return []
     min_frames = max(1, int(np.ceil(min_cue * fps - 1e-9)))
@@ -295,7 +303,11 @@ def clip_cues(cue_list, duration: float):
 def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None = None, dat_fps: float = 24.0,
                 preston_blair: bool = False, shapes: str = "GHX") -> str:
     """Cues as Rhubarb's ``tsv``, ``json``, ``xml`` or Moho ``dat`` text (see the module docstring); ``shapes``
-    the extended shapes the rig has (Rhubarb's ``--extendedShapes``)."""
+    the extended shapes the rig has (Rhubarb's ``--extendedShapes``).
+
+    >>> export_cues([(0.0, 0.1, "X"), (0.1, 0.25, "A"), (0.25, 0.5, "C")], "tsv", shapes="").split()   # X -> A
+    ['0.00', 'A', '0.25', 'C', '0.50', 'A']
+    """
     rest = "X" if "X" in shapes else BASIC["X"]
     cue_list = limit_shapes(cue_list, shapes)
     duration = (cue_list[-1][1] if cue_list else 0.0) if duration is None else duration
@@ -341,7 +353,11 @@ def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None
 
 
 def read_cues(text: str, fmt: str, dat_fps: float = 24.0) -> list[tuple[float, float, str]]:
-    """The cues of an exported file (the inverse of :func:`export_cues`; .dat times to its frame grid)."""
+    """The cues of an exported file (the inverse of :func:`export_cues`; .dat times to its frame grid).
+
+    >>> read_cues(export_cues([(0.0, 0.1, "X"), (0.1, 0.25, "A")], "xml"), "xml")
+    [(0.0, 0.1, 'X'), (0.1, 0.25, 'A')]
+    """
     if fmt == "tsv":
         rows = [ln.split("\t") for ln in text.splitlines() if ln.strip()]
         return [(float(a), float(b), s) for (a, s), (b, _) in zip(rows, rows[1:])]
@@ -432,7 +448,11 @@ def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
 
 
 def timecode(frame: int, fps: int) -> str:
-    """Live Link Face's timecode of a frame: ``HH:MM:SS:FF.mmm`` (the last part the sub-frame, 0 here)."""
+    """Live Link Face's timecode of a frame: ``HH:MM:SS:FF.mmm`` (the last part the sub-frame, 0 here).
+
+    >>> timecode(61, 30), timecode(108001, 30)
+    ('00:00:02:01.000', '01:00:00:01.000')
+    """
     s, f = divmod(int(frame), int(fps))
     h, s = divmod(s, 3600)
     m, s = divmod(s, 60)
@@ -463,7 +483,11 @@ def export_livelinkface(weights: dict, fps: float) -> str:
 
 def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndarray:
     """Per-frame values ``(n, ...)`` at ``fps`` resampled to ``to_fps`` by linear interpolation between the
-    two nearest frames (frame k at time k / fps)."""
+    two nearest frames (frame k at time k / fps; past the last frame, the last frame), as float32.
+
+    >>> interpolate_frames([0.0, 1.0, 2.0], fps=10, to_fps=20).tolist()
+    [0.0, 0.5, 1.0, 1.5, 2.0, 2.0]
+    """
     values = np.asarray(values, dtype=np.float64)
     n = len(values)
     m = max(1, int(round(n * to_fps / fps)))            # the same duration at the new rate

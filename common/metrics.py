@@ -51,8 +51,29 @@ def _pair(ref, pred, dims: int, where: str):
 
 def corr(ref, pred, dims: int = D, where: str = "utterance") -> float:
     """Eq. 9 for one utterance: Pearson's r between reference and prediction per coefficient, averaged over the
-    first ``dims``.
+    first ``dims`` (a coefficient constant in either counts as 0).
 
+    Parameters
+    ----------
+    ref, pred : arrays ``(n_frames, n_dims)``
+        Reference and prediction, at least 2 frames and ``dims`` dimensions.
+    dims : int
+        How many leading coefficients to score.
+    where : str
+        What the error messages name (e.g. ``"utterance bbaf2n"``).
+
+    Returns
+    -------
+    float
+        The mean correlation, in [-1, 1].
+
+    Raises
+    ------
+    VsynthError
+        If the shapes differ, or there are fewer than 2 frames or ``dims`` dimensions.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> t = np.linspace(0, 6, 60)[:, None]
     >>> ref = np.hstack([np.sin(t * k) for k in range(1, 6)])
@@ -68,7 +89,27 @@ def corr(ref, pred, dims: int = D, where: str = "utterance") -> float:
 
 def reference_range(refs, dims: int = D) -> np.ndarray:
     """``a_max(j) - a_min(j)`` of each of the first ``dims`` coefficients over a set of reference tracks: the
-    normaliser of Eq. 10 over the set under test."""
+    normaliser of Eq. 10 over the set under test.
+
+    Parameters
+    ----------
+    refs : list of arrays ``(n_frames_i, n_dims)``
+        The reference tracks, at least one, each with at least ``dims`` dimensions.
+    dims : int
+        How many leading coefficients.
+
+    Returns
+    -------
+    array ``(dims,)``, float64
+        Each coefficient's range over all frames of all tracks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> refs = [np.array([[0., 1, 2, 3, 4], [1, 1, 1, 1, 1]]), np.array([[3., 0, 0, 0, 0]])]
+    >>> reference_range(refs).tolist()
+    [3.0, 1.0, 2.0, 3.0, 4.0]
+    """
     refs = [np.asarray(r, dtype=np.float64) for r in refs]
     if not refs or any(r.ndim != 2 or r.shape[1] < dims for r in refs):
         raise VsynthError(f"reference_range needs tracks of shape (n_frames, >= {dims})")
@@ -78,7 +119,26 @@ def reference_range(refs, dims: int = D) -> np.ndarray:
 def nrmse(ref, pred, dims: int = D, where: str = "utterance", value_range=None) -> float:
     """NRMSE in percent of one utterance, normalised by ``value_range`` ``(dims,)`` (the set's range:
     :func:`reference_range`), or by this utterance's own range when it is None (the per-utterance reading).
+    A coefficient whose range is 0 counts as 0.
 
+    Parameters
+    ----------
+    ref, pred : arrays ``(n_frames, n_dims)``
+        Reference and prediction, at least 2 frames and ``dims`` dimensions.
+    dims : int
+        How many leading coefficients to score.
+    where : str
+        What the error messages name.
+    value_range : array ``(dims,)``, optional
+        The normaliser of each coefficient.
+
+    Returns
+    -------
+    float
+        The mean over the coefficients of the normalised RMSE, in percent.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> ref = np.zeros((10, 5))
     >>> round(nrmse(ref, ref + 0.1, value_range=np.full(5, 2.0)), 6)       # 0.1 off a range of 2: 5%
@@ -93,6 +153,29 @@ def nrmse(ref, pred, dims: int = D, where: str = "utterance", value_range=None) 
 
 
 def gv(pred, dims: int = D, where: str = "utterance") -> float:
+    """Eq. 11 for one utterance: the variance over the frames of each of the first ``dims`` coefficients of the
+    prediction, averaged over the coefficients.
+
+    Parameters
+    ----------
+    pred : array ``(n_frames, n_dims)``
+        The prediction, with at least ``dims`` dimensions.
+    dims : int
+        How many leading coefficients.
+    where : str
+        What the error message names.
+
+    Returns
+    -------
+    float
+        The global variance.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> gv(np.array([[0.] * 5, [2.] * 5]))            # each coefficient 1 away from its mean
+    1.0
+    """
     b = np.asarray(pred, dtype=np.float64)
     if b.ndim != 2 or b.shape[1] < dims:
         raise VsynthError(f"{where}: prediction {b.shape} must be (n_frames, >= {dims})")
@@ -109,6 +192,10 @@ def evaluate(refs, preds, dims: int = D, ids=None, nrmse_range="set") -> dict:
     Parameters
     ----------
     refs, preds : lists of arrays ``(n_frames_i, n_dims)``
+    dims : int
+        How many leading coefficients to score.
+    ids : list of str, optional
+        The utterances' names, for the result and the error messages (default: their positions).
     nrmse_range : "set", "utterance" or array ``(dims,)``
         NRMSE's normaliser (see the module docstring): each coefficient's range over these references (the
         default), each utterance's own, or a given range (e.g. a larger set's).
@@ -163,7 +250,25 @@ def evaluate(refs, preds, dims: int = D, ids=None, nrmse_range="set") -> dict:
 
 
 def format_row(result: dict) -> str:
-    """``Corr 0.83 (0.05) | NRMSE 7.43 (1.20) | GV 992 (310)``, as the paper prints mean (sd)."""
+    """``Corr 0.831 (0.051) | NRMSE 7.43 (1.20) | GV 992.1 (310)``, as the paper prints mean (sd).
+
+    Parameters
+    ----------
+    result : dict
+        With ``corr_mean``, ``corr_sd``, ``nrmse_mean``, ``nrmse_sd``, ``gv_mean`` and ``gv_sd`` (as from
+        :func:`evaluate`).
+
+    Returns
+    -------
+    str
+        One line: Corr to 3 decimals, NRMSE to 2, GV to 4 significant digits (its sd to 3).
+
+    Examples
+    --------
+    >>> format_row({"corr_mean": 0.8312, "corr_sd": 0.051, "nrmse_mean": 7.432, "nrmse_sd": 1.2,
+    ...             "gv_mean": 992.1, "gv_sd": 310.4})
+    'Corr 0.831 (0.051) | NRMSE 7.43 (1.20) | GV 992.1 (310)'
+    """
     return (f"Corr {result['corr_mean']:.3f} ({result['corr_sd']:.3f}) | NRMSE {result['nrmse_mean']:.2f} "
             f"({result['nrmse_sd']:.2f}) | GV {result['gv_mean']:.4g} ({result['gv_sd']:.3g})")
 
@@ -177,10 +282,52 @@ def _scorer(name: str, sign: float, dims: int):
 
 
 def corr_scorer(dims: int = D):
-    """scikit-learn scorer (``estimator, X, y -> float``, higher is better): mean Corr."""
+    """scikit-learn scorer (``estimator, X, y -> float``, higher is better): mean Corr.
+
+    Parameters
+    ----------
+    dims : int
+        How many leading coefficients to score.
+
+    Returns
+    -------
+    callable
+        ``score(estimator, X, y)``: the mean Corr over utterances of ``y`` and ``estimator.predict(X)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> class Echo:                                        # any object with predict(X)
+    ...     def predict(self, X):
+    ...         return X
+    >>> y = [np.linspace(0, 1, 11)[:, None] * np.ones(5)]
+    >>> round(corr_scorer()(Echo(), [y[0] + 0.1], y), 3)
+    1.0
+    """
     return _scorer("corr", 1.0, dims)
 
 
 def nrmse_scorer(dims: int = D):
-    """Negated mean NRMSE, so that higher is better as scikit-learn expects."""
+    """Negated mean NRMSE, so that higher is better as scikit-learn expects.
+
+    Parameters
+    ----------
+    dims : int
+        How many leading coefficients to score.
+
+    Returns
+    -------
+    callable
+        ``score(estimator, X, y)``: minus the mean NRMSE (percent, the set's range) of ``estimator.predict(X)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> class Echo:
+    ...     def predict(self, X):
+    ...         return X
+    >>> y = [np.linspace(0, 1, 11)[:, None] * np.ones(5)]
+    >>> round(nrmse_scorer()(Echo(), [y[0] + 0.1], y), 3)     # 0.1 off a range of 1
+    -10.0
+    """
     return _scorer("nrmse", -1.0, dims)

@@ -40,7 +40,7 @@ MAJOR_BREAK = 2
 class Word:
     """One speakable word.
 
-    Attributes
+    Parameters
     ----------
     text : str
         Lower-case letters and inner apostrophes, e.g. ``"don't"``.
@@ -50,6 +50,16 @@ class Word:
         Written in capitals in the source (the front end spells unknown capitalised words).
     offset : int
         Offset of the source token in the (Unicode-normalised) text.
+
+    Attributes
+    ----------
+    text, spell, caps, offset
+        The parameters (the dataclass is frozen).
+
+    Examples
+    --------
+    >>> normalise("The BBC.")[0].words[1]
+    Word(text='bbc', spell=False, caps=True, offset=4)
     """
 
     text: str
@@ -60,7 +70,24 @@ class Word:
 
 @dataclass
 class Phrase:
-    """A run of words ended by a break (:data:`MINOR_BREAK` or :data:`MAJOR_BREAK`)."""
+    """A run of words ended by a break (:data:`MINOR_BREAK` or :data:`MAJOR_BREAK`).
+
+    Parameters
+    ----------
+    words : list of Word
+    break_after : int
+        :data:`MINOR_BREAK` or :data:`MAJOR_BREAK` (the default).
+
+    Attributes
+    ----------
+    words, break_after
+        The parameters.
+
+    Examples
+    --------
+    >>> [([w.text for w in p.words], p.break_after) for p in normalise("Yes, no.")]
+    [(['yes'], 1), (['no'], 2)]
+    """
 
     words: list[Word] = field(default_factory=list)
     break_after: int = MAJOR_BREAK
@@ -103,7 +130,22 @@ _TOKEN = re.compile(r"""
 
 def clean_unicode(text: str) -> str:
     """Step 1 of the module docstring: one string of ASCII letters, digits, punctuation and spaces, except
-    for characters that cannot be spoken, which are left for the tokeniser to report."""
+    for characters that cannot be spoken, which are left for the tokeniser to report.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+        NFKC, transliterated, accents stripped; control, format and separator characters each one space.
+
+    Examples
+    --------
+    >>> clean_unicode("Café\\tstraße – “naïve”")
+    'Cafe strasse  —  "naive"'
+    """
     text = unicodedata.normalize("NFKC", text).translate(_TRANSLIT)
     out = []
     for ch in unicodedata.normalize("NFKD", text):
@@ -146,10 +188,33 @@ def _number_words(body: str) -> list[str]:
 def normalise(text: str) -> list[Phrase]:
     """Turn ``text`` into phrases of speakable :class:`Word` objects (see the module docstring).
 
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    list of Phrase
+        At least one, none empty; the last ends with :data:`MAJOR_BREAK`.
+
     Raises
     ------
     FrontendError
         If ``text`` is not a string, is empty, or holds no speakable word.
+
+    Warns
+    -----
+    FrontendWarning
+        Once, listing (up to ten of) the characters dropped as unspeakable, with their offsets.
+
+    Examples
+    --------
+    >>> phrases = normalise("Dr. Smith paid $3.50 at 10:30, in 1999. U.S.A.!")
+    >>> [([w.text for w in p.words], p.break_after) for p in phrases]    # doctest: +NORMALIZE_WHITESPACE
+    [(['doctor', 'smith', 'paid', 'three', 'dollars', 'and', 'fifty', 'cents', 'at', 'ten', 'thirty'], 1),
+     (['in', 'nineteen', 'ninety', 'nine'], 2), (['u', 's', 'a'], 2)]
+    >>> phrases[-1].words[0].spell
+    True
     """
     if not isinstance(text, str):
         raise FrontendError(f"text must be a str, got {type(text).__name__}")

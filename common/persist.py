@@ -36,7 +36,18 @@ FORMAT_VERSION = 1
 
 @cache
 def own_packages() -> tuple[str, ...]:
-    """Module prefixes (``"pkg."``) of vsynth's distribution: the only modules a file may name."""
+    """Module prefixes (``"pkg."``) of vsynth's distribution: the only modules a file may name.
+
+    Returns
+    -------
+    tuple of str
+        Sorted, each ending in ``"."``; computed once per process.
+
+    Examples
+    --------
+    >>> "common." in own_packages(), all(p.endswith(".") for p in own_packages())
+    (True, True)
+    """
     from importlib import metadata
 
     try:
@@ -54,7 +65,25 @@ def own_packages() -> tuple[str, ...]:
 
 
 class Persistent:
-    """Mixin for estimators that :func:`save` writes (see the module docstring)."""
+    """Mixin for estimators that :func:`save` writes (see the module docstring).
+
+    A subclass implements ``_get_state() -> dict`` (what ``fit`` learnt, in the values the module docstring
+    lists) and ``_set_state(state)`` (its inverse); it has no parameters or attributes of its own.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from common.framewise import FramewiseRidge               # a Persistent estimator
+    >>> X = [np.eye(6, 3, dtype=np.float32)]
+    >>> model = FramewiseRidge(alpha=0.5).fit(X, [X[0] @ np.ones((3, 5))])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     model.save(Path(d) / "ridge.npz")
+    ...     back = FramewiseRidge.load(Path(d) / "ridge.npz")
+    >>> back.alpha, bool(np.allclose(back.predict(X)[0], model.predict(X)[0]))
+    (0.5, True)
+    """
 
     def _get_state(self) -> dict:
         raise NotImplementedError
@@ -63,12 +92,33 @@ class Persistent:
         raise NotImplementedError
 
     def save(self, path) -> None:
-        """Write the estimator (fitted or not) to one checked ``.npz``."""
+        """Write the estimator (fitted or not) to one checked ``.npz``.
+
+        Parameters
+        ----------
+        path : path
+            The file (its folder is made if missing).
+        """
         save(self, path)
 
     @classmethod
     def load(cls, path):
-        """An estimator written by :meth:`save`; it must be a ``cls``."""
+        """An estimator written by :meth:`save`; it must be a ``cls``.
+
+        Parameters
+        ----------
+        path : path
+
+        Returns
+        -------
+        cls
+            The estimator, fitted if it was when saved.
+
+        Raises
+        ------
+        ModelFileError
+            If the file is missing, damaged, or holds another class.
+        """
         return cls._as_own(load(path), path)
 
     @classmethod
@@ -196,21 +246,81 @@ class _Decoder:
 
 
 def save(est, path) -> None:
-    """Write an estimator (or a Pipeline of them), fitted or not, to one checked ``.npz`` at ``path``."""
+    """Write an estimator (or a Pipeline of them), fitted or not, to one checked ``.npz`` at ``path``.
+
+    Parameters
+    ----------
+    est : Persistent or sklearn Pipeline of them
+    path : path
+        The file (its folder is made if missing).
+
+    Raises
+    ------
+    VsynthError
+        If ``est`` holds an estimator that is not vsynth's, or a value that cannot be saved.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from common.framewise import FramewiseRidge
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save(FramewiseRidge(alpha=2.0), Path(d) / "m.npz")          # unfitted: parameters only
+    ...     back = load(Path(d) / "m.npz")
+    >>> back, hasattr(back, "n_dims_")
+    (FramewiseRidge(alpha=2.0), False)
+    """
     enc = _Encoder()
     tree = enc.value(est)
     save_checked(path, {"format": FORMAT, "format_version": FORMAT_VERSION, "estimator": tree}, enc.arrays)
 
 
 def load(path):
-    """The estimator saved at ``path`` by :func:`save`."""
+    """The estimator saved at ``path`` by :func:`save`.
+
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    estimator or sklearn Pipeline
+        As saved, fitted or not (see :func:`save` for an example).
+
+    Raises
+    ------
+    ModelFileError
+        If the file is missing, damaged, of another format, or names a class that is not vsynth's.
+    """
     path = Path(path)
     cfg, arrays = load_checked(path, "model", "train or build it again")
     return loaded(cfg, arrays, path)
 
 
 def loaded(cfg: dict, arrays: dict, path):
-    """The estimator of a checked file already read (``npzfile.load_checked``'s ``(config, arrays)``)."""
+    """The estimator of a checked file already read (``npzfile.load_checked``'s ``(config, arrays)``).
+
+    Parameters
+    ----------
+    cfg : dict
+        The file's JSON, with ``format``, ``format_version`` and ``estimator``.
+    arrays : dict
+        The file's arrays.
+    path : path or str
+        What the error messages name.
+
+    Returns
+    -------
+    estimator or sklearn Pipeline
+
+    Examples
+    --------
+    >>> try:
+    ...     loaded({"format": "other"}, {}, "m.npz")
+    ... except ValueError as exc:
+    ...     print(exc)
+    m.npz: not a vsynth model file of format vsynth-estimator v1 (found 'other' vNone); train or build it again
+    """
     if cfg.get("format") != FORMAT or cfg.get("format_version") != FORMAT_VERSION:
         raise ModelFileError(f"{path}: not a vsynth model file of format {FORMAT} v{FORMAT_VERSION} (found "
                              f"{cfg.get('format')!r} v{cfg.get('format_version')}); train or build it again")

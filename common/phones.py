@@ -160,15 +160,69 @@ QUESTION_NAMES = tuple(QUESTIONS)
 
 
 def is_vowel(phone: str) -> bool:
+    """Whether ``phone`` (lower case, no stress digit) is one of :data:`VOWELS`.
+
+    Parameters
+    ----------
+    phone : str
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_vowel("ay"), is_vowel("AY1"), is_vowel("k")
+    (True, False, False)
+    """
     return phone in _V
 
 
 def is_pause(phone: str) -> bool:
+    """Whether ``phone`` is one of :data:`PAUSES` (``sil``, ``sp``).
+
+    Parameters
+    ----------
+    phone : str
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_pause("sp"), is_pause("p")
+    (True, False)
+    """
     return phone in PAUSES
 
 
 def check_phone(phone: str) -> str:
-    """Return ``phone`` if it is one of :data:`PHONES`, else raise :class:`VsynthError`."""
+    """Return ``phone`` if it is one of :data:`PHONES`, else raise :class:`VsynthError`.
+
+    Parameters
+    ----------
+    phone : str
+
+    Returns
+    -------
+    str
+        ``phone``, unchanged.
+
+    Raises
+    ------
+    VsynthError
+        If ``phone`` is not a lower-case ARPAbet phoneme without stress, ``sil`` or ``sp``.
+
+    Examples
+    --------
+    >>> check_phone("sh")
+    'sh'
+    >>> check_phone("SH")
+    Traceback (most recent call last):
+    ...
+    common.errors.VsynthError: unknown phone 'SH': expected one of the 39 ARPAbet phonemes ...
+    """
     if phone not in PHONE_INDEX:
         raise VsynthError(f"unknown phone {phone!r}: expected one of the 39 ARPAbet phonemes "
                           f"(lower case, no stress digit) or {SILENCE!r} / {SHORT_PAUSE!r}")
@@ -176,7 +230,27 @@ def check_phone(phone: str) -> str:
 
 
 def split_stress(symbol: str) -> tuple[str, int | None]:
-    """Split a CMUdict symbol such as ``"AH0"`` into ``("ah", 0)``; consonants give ``(phone, None)``."""
+    """Split a CMUdict symbol such as ``"AH0"`` into ``("ah", 0)``; consonants give ``(phone, None)``.
+
+    Parameters
+    ----------
+    symbol : str
+        Any case; a vowel without a digit gets stress 0.
+
+    Returns
+    -------
+    (str, int or None)
+
+    Raises
+    ------
+    VsynthError
+        For an unknown phone or a stress digit on a consonant.
+
+    Examples
+    --------
+    >>> split_stress("AH0"), split_stress("k"), split_stress("iy")
+    (('ah', 0), ('k', None), ('iy', 0))
+    """
     s = symbol.strip()
     stress = None
     if s and s[-1] in "012":
@@ -192,7 +266,23 @@ def split_stress(symbol: str) -> tuple[str, int | None]:
 
 
 def question_vector(phone: str) -> tuple[bool, ...]:
-    """Answers to the 57 questions for ``phone``, in :data:`QUESTION_NAMES` order."""
+    """Answers to the 57 questions for ``phone``, in :data:`QUESTION_NAMES` order.
+
+    Parameters
+    ----------
+    phone : str
+        One of :data:`PHONES` (checked).
+
+    Returns
+    -------
+    tuple of bool, (57,)
+
+    Examples
+    --------
+    >>> v = question_vector("p")
+    >>> len(v), [name for name, yes in zip(QUESTION_NAMES, v) if yes][:3]
+    (57, ['Consonant', 'Stop', 'Obstruent'])
+    """
     check_phone(phone)
     return tuple(phone in members for members in QUESTIONS.values())
 
@@ -204,12 +294,28 @@ class VisemeMap:
     Parameters
     ----------
     mapping : Mapping[str, str]
-        Phone -> viseme name; must cover all of :data:`PHONES`.
+        Phone -> viseme name; must cover exactly the phones of :data:`PHONES`, pauses included.
 
     Attributes
     ----------
     visemes : tuple of str
         The viseme names, in first-seen order over :data:`PHONES`.
+
+    Raises
+    ------
+    VsynthError
+        If ``mapping`` misses a phone or has a key that is not one.
+
+    Examples
+    --------
+    >>> m = DEFAULT_VISEME_MAP
+    >>> m("b"), m.index("b"), len(m.visemes), m.visemes[0]
+    ('V_pbm', 5, 24, 'V_aa')
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     m.to_json(pathlib.Path(d, "map.json"))
+    ...     VisemeMap.from_json(pathlib.Path(d, "map.json")) == m
+    True
     """
 
     mapping: Mapping[str, str]
@@ -234,19 +340,65 @@ class VisemeMap:
         return cls(mapping)
 
     def __call__(self, phone: str) -> str:
+        """The viseme of ``phone``.
+
+        Parameters
+        ----------
+        phone : str
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        VsynthError
+            If ``phone`` is not in the map.
+        """
         try:
             return self.mapping[phone]
         except KeyError:
             raise VsynthError(f"phone {phone!r} is not in the viseme map") from None
 
     def index(self, phone: str) -> int:
+        """The position of ``phone``'s viseme in :attr:`visemes`.
+
+        Parameters
+        ----------
+        phone : str
+
+        Returns
+        -------
+        int
+        """
         return self.visemes.index(self(phone))
 
     def to_json(self, path: str | Path) -> None:
+        """Write the map to ``path`` as a JSON object phone -> viseme (keys sorted).
+
+        Parameters
+        ----------
+        path : str or Path
+        """
         Path(path).write_text(json.dumps(dict(self.mapping), indent=1, sort_keys=True) + "\n")
 
     @classmethod
     def from_json(cls, path: str | Path) -> "VisemeMap":
+        """Read a map written by :meth:`to_json`.
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        VisemeMap
+
+        Raises
+        ------
+        VsynthError
+            If the file cannot be read, is not a JSON object, or does not map exactly the phones.
+        """
         try:
             data = json.loads(Path(path).read_text())
         except (OSError, json.JSONDecodeError) as exc:

@@ -23,11 +23,41 @@ _NOISE = {"SIL", "+NSN+", "+SPN+", "+BREATH+", "+COUGH+", "+NOISE+", "+SMACK+", 
 
 
 class RecognitionError(VsynthError):
-    """Speech in which no phone could be recognised."""
+    """Speech in which no phone could be recognised.
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, naming the recording.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> try:
+    ...     recognise_phones(np.zeros(800, np.int16), where="clip1")
+    ... except RecognitionError as exc:
+    ...     print(exc)
+    clip1: 0.05 s of audio is too short to recognise speech in
+    """
 
 
 class NoSpeechRecognised(RecognitionError):
-    """A recording in which nothing was recognised as speech (silence, noise)."""
+    """A recording in which nothing was recognised as speech (silence, noise).
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, naming the recording.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> try:
+    ...     recognise_phones(np.zeros(16000, np.int16), where="clip1")
+    ... except NoSpeechRecognised as exc:
+    ...     print(exc)
+    clip1: no speech was recognised: the audio is silent
+    """
 
 
 def _model_dir() -> str:
@@ -38,7 +68,26 @@ def _model_dir() -> str:
 
 def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[str, float, float]]:
     """``(phone, start s, end s)`` of 16 kHz mono int16 ``samples``: vsynth's lower-case ARPAbet, ``sil`` for
-    silence and noise; the segments cover the recording."""
+    silence and noise; the segments cover the recording.
+
+    Parameters
+    ----------
+    samples : array ``(n_samples,)``, int16
+        At least 0.1 s of audio at 16 kHz.
+    where : str
+        What the error messages name.
+
+    Returns
+    -------
+    list of (str, float, float)
+        Contiguous segments from 0 to the recording's duration; neighbouring silences joined.
+
+    Raises
+    ------
+    RecognitionError
+        For input that is not int16 or is too short; :class:`NoSpeechRecognised` where it is silent or no
+        phone is recognised. (Needs pocketsphinx beyond these checks: no example of a recognition here.)
+    """
     from pocketsphinx import Decoder
 
     from .phones import PHONE_INDEX
@@ -77,7 +126,32 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
 
 
 def utterance_from_phones(segments, fps: float, id: str = "audio", text: str = ""):
-    """A timed utterance from recognised phones (see the module docstring)."""
+    """A timed utterance from recognised phones (see the module docstring).
+
+    Parameters
+    ----------
+    segments : list of (phone, start s, end s)
+        As from :func:`recognise_phones`: contiguous, ``sil`` for silence. Where there are more segments than
+        frames, the shortest are merged into a neighbour until each can get a frame.
+    fps : float
+        The utterance's frame rate; it has ``ceil(end of the last segment * fps)`` frames.
+    id : str
+        The utterance's id (also what the error messages name).
+    text : str
+        Its text, if known.
+
+    Returns
+    -------
+    Utterance
+        Each run of phones between silences one word (``w0``, ``w1``, ...), vowels with stress 1.
+
+    Examples
+    --------
+    >>> segments = [("sil", 0.0, 0.1), ("b", 0.1, 0.2), ("iy", 0.2, 0.4), ("sil", 0.4, 0.5)]
+    >>> utt = utterance_from_phones(segments, fps=10, id="u1")
+    >>> utt.n_frames, [(p.label, p.start, p.end, p.stress) for p in utt.phones], [w.label for w in utt.words]
+    (5, [('sil', 0, 1, None), ('b', 1, 2, None), ('iy', 2, 4, 1), ('sil', 4, 5, None)], ['w0'])
+    """
     from .labels import utterance_from_times
     from .phones import is_vowel
 

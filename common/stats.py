@@ -35,6 +35,20 @@ def holm(pvalues, alpha: float = 0.01) -> list[bool]:
     reject ``H_(k)`` while ``p_(k) < alpha / (m - k + 1)``, and keep every hypothesis from the first that
     fails.
 
+    Parameters
+    ----------
+    pvalues : sequence of float
+        The family's p-values.
+    alpha : float
+        The family-wise error rate.
+
+    Returns
+    -------
+    list of bool
+        One decision per p-value, in their order.
+
+    Examples
+    --------
     >>> holm([0.001, 0.04, 0.03], alpha=0.05)          # 0.03 is over 0.05 / 2: it and all after it stay
     [True, False, False]
     """
@@ -50,7 +64,23 @@ def holm(pvalues, alpha: float = 0.01) -> list[bool]:
 
 
 def holm_adjusted(pvalues) -> list[float]:
-    """Holm's adjusted p-values (``p_adj < alpha`` iff :func:`holm` rejects at ``alpha``), in input order."""
+    """Holm's adjusted p-values (``p_adj < alpha`` iff :func:`holm` rejects at ``alpha``), in input order.
+
+    Parameters
+    ----------
+    pvalues : sequence of float
+        The family's p-values.
+
+    Returns
+    -------
+    list of float
+        The running maximum, in ascending order of ``p``, of ``min(1, (m - k + 1) p_(k))``.
+
+    Examples
+    --------
+    >>> [round(p, 3) for p in holm_adjusted([0.001, 0.04, 0.03])]
+    [0.003, 0.06, 0.06]
+    """
     p = np.asarray(list(pvalues), dtype=float)
     m = len(p)
     out = np.empty(m)
@@ -84,7 +114,29 @@ def _wilcoxon_greater(d: np.ndarray) -> float:
 
 
 def bootstrap_ci(d, level: float = CI, n: int = BOOTSTRAP, seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap interval of the mean of ``d`` (resampling its elements)."""
+    """Percentile bootstrap interval of the mean of ``d`` (resampling its elements).
+
+    Parameters
+    ----------
+    d : array ``(n,)``
+        The values (paired differences, one per utterance).
+    level : float
+        The interval's coverage.
+    n : int
+        How many resamples.
+    seed : int
+        Seed of the resampling, so that the interval repeats.
+
+    Returns
+    -------
+    (float, float)
+        The interval's lower and upper ends.
+
+    Examples
+    --------
+    >>> tuple(round(x, 3) for x in bootstrap_ci([1.0, 2.0, 3.0, 4.0], n=1000))
+    (1.5, 3.5)
+    """
     d = np.asarray(d, dtype=np.float64)
     rng = np.random.default_rng(seed)
     means = d[rng.integers(0, len(d), size=(n, len(d)))].mean(1)
@@ -95,6 +147,19 @@ def bootstrap_ci(d, level: float = CI, n: int = BOOTSTRAP, seed: int = 0) -> tup
 def directional(a, b, higher_is_better: bool = True, min_effect: float = 0.0, what: str = "comparison",
                 n_boot: int = BOOTSTRAP) -> dict:
     """Is ``a`` better than ``b`` (paired per-utterance values)? See the module docstring.
+
+    Parameters
+    ----------
+    a, b : arrays ``(n_utterances,)``
+        The two systems' values on the same utterances, finite, at least 2.
+    higher_is_better : bool
+        False for measures such as NRMSE.
+    min_effect : float
+        The smallest improvement (>= 0) that counts as "better".
+    what : str
+        What the error messages name.
+    n_boot : int
+        Bootstrap resamples for ``ci``.
 
     Returns
     -------
@@ -127,7 +192,34 @@ def directional(a, b, higher_is_better: bool = True, min_effect: float = 0.0, wh
 
 def equivalence(a, b, margin: float, what: str = "comparison", n_boot: int = BOOTSTRAP) -> dict:
     """Are ``a`` and ``b`` equivalent within ``margin`` (TOST over paired per-utterance values)? ``direction``
-    +1: equivalent (``p`` from TOST), -1: significantly outside the margin."""
+    +1: equivalent (``p`` from TOST), -1: significantly outside the margin.
+
+    Parameters
+    ----------
+    a, b : arrays ``(n_utterances,)``
+        The two systems' values on the same utterances, finite, at least 2.
+    margin : float
+        The equivalence margin (> 0), in the values' units.
+    what : str
+        What the error messages name.
+    n_boot : int
+        Bootstrap resamples for ``ci``.
+
+    Returns
+    -------
+    dict
+        ``effect`` (mean of ``a - b``), ``ci``, ``p`` (``2 min(p_equivalent, p_outside)``, at most 1),
+        ``direction``, ``p_equivalent`` (TOST), ``p_outside`` (outside the margin on one side) and ``margin``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> b = rng.normal(size=30)
+    >>> r = equivalence(b + rng.normal(0, 0.01, 30), b, margin=0.1, n_boot=1000)    # all but the same
+    >>> r["direction"], bool(r["p"] < 0.01)
+    (1, True)
+    """
     a, b = _paired(a, b, what)
     if margin <= 0:
         raise VsynthError(f"{what}: an equivalence margin must be > 0, got {margin}")
@@ -142,7 +234,36 @@ def equivalence(a, b, margin: float, what: str = "comparison", n_boot: int = BOO
 def trend(values, x, increasing: bool = True, what: str = "trend", n_boot: int = BOOTSTRAP) -> dict:
     """Does each utterance's value rise with ``x`` (``increasing``) or fall? ``values`` is
     ``(n_utterances, len(x))``. ``effect`` is the mean over utterances of Spearman's rho (the sign the data
-    have), ``direction`` +1 when the trend is the one claimed."""
+    have), ``direction`` +1 when the trend is the one claimed.
+
+    Parameters
+    ----------
+    values : array ``(n_utterances, n_settings)``
+        Each utterance's value at each setting, finite; at least 3 settings.
+    x : array ``(n_settings,)``
+        The settings (e.g. K or L), in any order.
+    increasing : bool
+        The trend claimed: rising (True) or falling with ``x``.
+    what : str
+        What the error messages name.
+    n_boot : int
+        Bootstrap resamples for ``ci``.
+
+    Returns
+    -------
+    dict
+        ``effect`` (mean rho), ``ci``, ``p`` (two-sided), ``direction`` and ``rho`` (each utterance's, an
+        array ``(n_utterances,)``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> v = np.arange(3) + rng.normal(0, 0.1, (20, 3))             # rising with the setting
+    >>> r = trend(v, [1, 2, 3], n_boot=1000)
+    >>> r["direction"], round(r["effect"], 3), bool(r["p"] < 0.01), r["rho"].shape
+    (1, 1.0, True, (20,))
+    """
     from scipy.stats import rankdata
 
     v = np.asarray(values, dtype=np.float64)

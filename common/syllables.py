@@ -34,7 +34,14 @@ def syllabify(phones: list[str]) -> list[tuple[int, int]]:
     Returns
     -------
     list of (int, int)
-        ``(start, end)`` index ranges into ``phones``, covering it in order.
+        ``(start, end)`` index ranges into ``phones``, covering it in order; ``[]`` for no phones.
+
+    Examples
+    --------
+    >>> syllabify("eh k s t r ah".split())          # "extra": s t r is a legal onset, k s t r is not
+    [(0, 2), (2, 6)]
+    >>> syllabify("s ih ng g er".split()), syllabify(["hh", "m"])
+    ([(0, 3), (3, 5)], [(0, 2)])
     """
     nuclei = [i for i, p in enumerate(phones) if is_vowel(p)]
     if not phones:

@@ -13,7 +13,31 @@ import numpy as np
 
 def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "audio"):
     """``(utterance, how it was timed)`` for recorded speech and its transcript; a transcript the aligner
-    cannot follow raises :class:`~common.align.AlignmentError` (it does not match the recording)."""
+    cannot follow raises :class:`~common.align.AlignmentError` (it does not match the recording).
+
+    Parameters
+    ----------
+    samples : array ``(n_samples,)``, int16
+        The recording, mono at 16 kHz (:data:`common.align.RATE`).
+    text : str
+        Its transcript, read by the front end (:class:`~common.frontend.FrontEnd`).
+    fps : float
+        The utterance's frame rate; it has ``ceil(duration * fps)`` frames.
+    id : str
+        The utterance's id (also what the error messages name).
+
+    Returns
+    -------
+    utterance : Utterance
+        Words and phones (with the front end's stress) timed by :func:`common.align.force_align`; a ``sil``
+        closes any time after the last phone.
+    how : str
+        ``"forced alignment"``.
+
+    Notes
+    -----
+    No example: it needs pocketsphinx and a recording of speech.
+    """
     from .align import RATE, force_align
     from .frontend import FrontEnd
     from .labels import utterance_from_times

@@ -16,14 +16,58 @@ import inspect
 
 
 def takes_validation(est) -> bool:
-    """Whether ``est.fit`` accepts a ``validation`` argument."""
+    """Whether ``est.fit`` accepts a ``validation`` argument.
+
+    Parameters
+    ----------
+    est : object
+        An estimator (anything else answers False).
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> class Stopper:
+    ...     def fit(self, X, y, validation=None):
+    ...         return self
+    >>> takes_validation(Stopper()), takes_validation(object())
+    (True, False)
+    """
     fit = getattr(est, "fit", None)
     return fit is not None and "validation" in inspect.signature(fit).parameters
 
 
 def fit_validated(est, X, y, validation=None):
     """``est`` fitted on ``(X, y)``, early-stopping on ``validation = (X_val, y_val)`` where its model can (see
-    the module docstring); returns ``est``."""
+    the module docstring).
+
+    Parameters
+    ----------
+    est : estimator or sklearn Pipeline
+        Fitted in place. In a Pipeline whose last step takes ``validation``, the steps before it are fitted on
+        ``(X, y)`` and transform ``X_val`` for it.
+    X, y : lists
+        The training utterances and their tracks ``(n_frames_i, n_dims)``.
+    validation : (X_val, y_val), optional
+        The validation utterances and tracks; None fits as ``est.fit(X, y)``, as does a model that does not
+        take them.
+
+    Returns
+    -------
+    estimator
+        What ``est.fit`` returns (``est`` itself for a Pipeline whose model takes ``validation``).
+
+    Examples
+    --------
+    >>> class Stopper:
+    ...     def fit(self, X, y, validation=None):
+    ...         self.seen_ = None if validation is None else len(validation[0])
+    ...         return self
+    >>> fit_validated(Stopper(), [1, 2, 3], [1, 2, 3], validation=([4], [4])).seen_
+    1
+    """
     from sklearn.pipeline import Pipeline
 
     if validation is None:

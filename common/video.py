@@ -21,10 +21,30 @@ from .files import atomic_path
 
 
 class MediaError(VsynthError):
-    """A video or audio file that cannot be read or written."""
+    """A video or audio file that cannot be read or written.
+
+    Examples
+    --------
+    >>> read_video("/nonexistent/x.mp4")
+    Traceback (most recent call last):
+    ...
+    common.video.MediaError: /nonexistent/x.mp4: video file not found
+    """
 
 
 def ffmpeg_exe() -> str:
+    """The path of the ffmpeg executable that the ``imageio-ffmpeg`` wheel ships.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import os
+    >>> os.path.isfile(ffmpeg_exe())
+    True
+    """
     import imageio_ffmpeg
 
     return imageio_ffmpeg.get_ffmpeg_exe()
@@ -36,6 +56,7 @@ def write_video(path, frames, fps: float, audio=None, crf: int = 14) -> Path:
     Parameters
     ----------
     path : str or Path
+        Its folder is created if missing.
     frames : array-like of uint8, (n_frames, height, width) or (n_frames, height, width, 3), or an iterable
         of such frames
     fps : float
@@ -43,6 +64,29 @@ def write_video(path, frames, fps: float, audio=None, crf: int = 14) -> Path:
         A wav file, or mono samples (int16 or float in [-1, 1]) with their sample rate; muxed as AAC.
     crf : int
         x264 constant rate factor (lower is better quality; 14 is visually lossless for these faces).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    MediaError
+        If there are no frames, they are not uint8 ``(h, w)`` or ``(h, w, 3)`` all of one shape, a side is
+        odd, or ffmpeg fails.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> frames = np.zeros((5, 16, 16), np.uint8)
+    >>> frames[:, 4:12, 4:12] = 200
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = write_video(d + "/a.mp4", frames, 25, audio=(np.zeros(3200, np.int16), 16000))
+    ...     back = read_video(path)
+    ...     path.name, back.shape, int(np.abs(back.astype(int) - frames).max()), audio_info(path)
+    ('a.mp4', (5, 16, 16), 0, {'rate': 16000, 'channels': 1})
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -104,7 +148,32 @@ def _encode(cmd, first, frames, path) -> None:
 
 
 def video_info(path) -> dict:
-    """``{"n_frames", "fps", "width", "height", "duration"}`` of a video file (one ffmpeg pass, no decoding)."""
+    """``{"n_frames", "fps", "width", "height", "duration"}`` of a video file (one ffmpeg pass, no decoding).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    dict
+        ``duration`` in seconds (``n_frames / fps``).
+
+    Raises
+    ------
+    MediaError
+        If the file is missing or ffmpeg cannot read its video stream.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> frames = np.zeros((5, 16, 16), np.uint8)
+    >>> frames[:, 4:12, 4:12] = 200
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     video_info(write_video(d + "/a.mp4", frames, 25))
+    {'n_frames': 5, 'fps': 25.0, 'width': 16, 'height': 16, 'duration': 0.2}
+    """
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: video file not found")
@@ -122,7 +191,33 @@ def video_info(path) -> dict:
 
 
 def read_video(path, gray: bool = True) -> np.ndarray:
-    """All frames of a video, uint8 ``(n_frames, height, width)`` (or ``(..., 3)`` RGB if ``gray`` is False)."""
+    """All frames of a video, uint8 ``(n_frames, height, width)`` (or ``(..., 3)`` RGB if ``gray`` is False).
+
+    Parameters
+    ----------
+    path : str or Path
+    gray : bool
+
+    Returns
+    -------
+    uint8 array ``(n_frames, height, width)`` or ``(n_frames, height, width, 3)``
+
+    Raises
+    ------
+    MediaError
+        If the file is missing, cannot be decoded or holds no frames.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> frames = np.zeros((5, 16, 16), np.uint8)
+    >>> frames[:, 4:12, 4:12] = 200
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = write_video(d + "/a.mp4", frames, 25)
+    ...     read_video(path).shape, read_video(path, gray=False).shape
+    ((5, 16, 16), (5, 16, 16, 3))
+    """
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: video file not found")
@@ -143,7 +238,33 @@ def read_video(path, gray: bool = True) -> np.ndarray:
 
 
 def audio_info(path) -> dict:
-    """``{"rate", "channels"}`` of a file's first audio track (one ffmpeg probe, no decoding)."""
+    """``{"rate", "channels"}`` of a file's first audio track (one ffmpeg probe, no decoding).
+
+    A 16-bit PCM WAV file is read from its header, without ffmpeg.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    dict
+        ``rate`` in Hz, ``channels``.
+
+    Raises
+    ------
+    MediaError
+        If the file is missing or has no audio track.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_wav(d + "/a.wav", np.zeros(1600), 16000)
+    ...     audio_info(d + "/a.wav")
+    {'rate': 16000, 'channels': 1}
+    """
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
@@ -183,7 +304,35 @@ def _pcm16_wav(path: Path, read: bool = True):
 
 
 def read_audio(path, rate: int = 16000) -> np.ndarray:
-    """The first audio track of a file, mono int16 at ``rate`` Hz (empty if the file has no audio)."""
+    """The first audio track of a file, mono int16 at ``rate`` Hz (empty if the file has no audio).
+
+    A mono 16-bit PCM WAV file already at ``rate`` is read directly; anything else is decoded (mixed down,
+    resampled) by ffmpeg.
+
+    Parameters
+    ----------
+    path : str or Path
+    rate : int
+
+    Returns
+    -------
+    int16 array ``(n_samples,)``
+
+    Raises
+    ------
+    MediaError
+        If the file is missing, ffmpeg cannot read it, or the decoded samples hold NaN or inf.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_wav(d + "/a.wav", np.sin(np.arange(1600) / 10), 16000)
+    ...     x, half = read_audio(d + "/a.wav"), read_audio(d + "/a.wav", rate=8000)
+    >>> x.dtype, x.shape, half.shape
+    (dtype('int16'), (1600,), (800,))
+    """
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
@@ -204,7 +353,38 @@ def read_audio(path, rate: int = 16000) -> np.ndarray:
 
 
 def write_wav(path, samples, rate: int) -> None:
-    """Mono 16-bit wav; float samples are taken to lie in [-1, 1]."""
+    """Mono 16-bit wav; float samples are taken to lie in [-1, 1].
+
+    Float samples are clipped to [-1, 1] and scaled by 32767; other samples are cast to int16.
+
+    Parameters
+    ----------
+    path : str or Path
+    samples : array ``(n_samples,)``
+    rate : int
+        Hz.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    MediaError
+        If float samples hold NaN or inf.
+
+    Examples
+    --------
+    >>> import tempfile, wave
+    >>> import numpy as np
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_wav(d + "/a.wav", np.array([0.0, 0.5, -2.0]), 16000)
+    ...     with wave.open(d + "/a.wav") as f:
+    ...         f.getnframes(), f.getframerate(), f.getsampwidth()
+    ...     read_audio(d + "/a.wav").tolist()
+    (3, 16000, 2)
+    [0, 16383, -32767]
+    """
     x = np.asarray(samples)
     if x.dtype.kind == "f":
         if not np.isfinite(x).all():

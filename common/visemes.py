@@ -47,12 +47,40 @@ from .persist import Persistent
 def static_viseme_tier(utt, viseme_map) -> tuple[Interval, ...]:
     """Static visemes of an utterance's phones: one unit per phone, its viseme class, so neighbouring phones
     of one class stay two units (the paper, Section 4.1.2: for static visemes the number of phonemes in the
-    viseme "is always 1")."""
+    viseme "is always 1").
+
+    Parameters
+    ----------
+    utt : Utterance
+    viseme_map : callable
+        Phone label -> viseme name, e.g. :data:`common.phones.DEFAULT_VISEME_MAP`.
+
+    Returns
+    -------
+    tuple of Interval
+
+    Examples
+    --------
+    >>> from common.labels import Interval, Utterance
+    >>> from common.phones import DEFAULT_VISEME_MAP
+    >>> utt = Utterance.from_alignment("u", 25, [Interval("ebb", 1, 5)], [Interval("sil", 0, 1),
+    ...     Interval("eh", 1, 3, 1), Interval("b", 3, 4), Interval("b", 4, 5), Interval("sil", 5, 6)])
+    >>> [(v.label, v.start, v.end) for v in static_viseme_tier(utt, DEFAULT_VISEME_MAP)]
+    [('V_sil', 0, 1), ('V_eh', 1, 3), ('V_pbm', 3, 4), ('V_pbm', 4, 5), ('V_sil', 5, 6)]
+    """
     return tuple(Interval(viseme_map(p.label), p.start, p.end) for p in utt.phones)
 
 
 def phones_spanned(utt, starts, ends) -> np.ndarray:
-    """For intervals ``[starts, ends)`` (frames), how many of the utterance's phones each overlaps."""
+    """For intervals ``[starts, ends)`` (int arrays ``(n_intervals,)`` of frames), how many of the utterance's
+    phones each overlaps: int array ``(n_intervals,)``.
+
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u", 25, [Interval("hi", 2, 6)],
+    ...     [Interval("sil", 0, 2), Interval("hh", 2, 3), Interval("ay", 3, 6, 1), Interval("sil", 6, 8)])
+    >>> phones_spanned(utt, [0, 2], [3, 8]).tolist()
+    [2, 3]
+    """
     pstarts = np.array([p.start for p in utt.phones])
     pends = np.array([p.end for p in utt.phones])
     return (np.searchsorted(pstarts, np.asarray(ends), side="left")
@@ -61,7 +89,28 @@ def phones_spanned(utt, starts, ends) -> np.ndarray:
 
 def segment(track: np.ndarray, n_coef: int = 3, sigma: float = 2.0, min_votes: int = 2, tolerance: int = 1,
             min_length: int = 3) -> np.ndarray:
-    """Gesture boundaries of an AAM track ``(n_frames, n_dims)``: frame indices ``[0, b1, ..., n_frames]``."""
+    """Gesture boundaries of an AAM track ``(n_frames, n_dims)``: frame indices ``[0, b1, ..., n_frames]``.
+
+    Parameters
+    ----------
+    track : array ``(n_frames, n_dims)``
+        At least ``n_coef`` dimensions, finite (else :class:`VsynthError`).
+    n_coef, sigma, min_votes, tolerance, min_length : int, float, int, int, int
+        See the module docstring (``sigma`` 0: no smoothing); a track shorter than ``2 * min_length`` is one
+        gesture.
+
+    Returns
+    -------
+    int array ``(n_gestures + 1,)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(40.0)
+    >>> track = np.stack([np.sin(t / 3), np.cos(t / 4), np.sin(t / 5)], 1)
+    >>> segment(track).tolist(), segment(track[:5]).tolist()
+    ([0, 3, 18, 31, 40], [0, 5])
+    """
     x = np.asarray(track, dtype=np.float64)
     n = len(x)
     if x.ndim != 2 or x.shape[1] < n_coef:
@@ -144,8 +193,12 @@ class DynamicVisemes(Persistent, BaseEstimator):
     Attributes
     ----------
     classes_ : list of str
-    centroids_ : (V, resample * n_dims + 1)
-    train_vectors_, train_labels_ : the training gestures and their classes (for nearest-neighbour labels)
+        ``dv000``, ``dv001``, ... largest class first.
+    centroids_ : array ``(n_classes, resample * n_dims + 1)``
+        Class means of the gesture vectors (the last column the weighted duration).
+    train_vectors_, train_labels_, train_segments_ : arrays
+        ``(n_gestures, resample * n_dims + 1)``, ``(n_gestures,)``, ``(n_gestures, 3)``: the training gestures,
+        their classes (for nearest-neighbour labels) and their track index, start and end frame.
 
     Examples
     --------
@@ -157,6 +210,8 @@ class DynamicVisemes(Persistent, BaseEstimator):
     >>> tier = dv.label(utts[0], tracks[0]).dvs                # the utterance with a tier of dynamic visemes
     >>> tier[0].start, tier[-1].end == utts[0].n_frames
     (0, True)
+    >>> dv.resynthesise(tracks[0]).shape, 0 <= dv.leave_one_out_agreement() <= 1
+    ((50, 8), True)
     """
 
     def __init__(self, n_classes: int = 160, n_coef: int = 3, sigma: float = 2.0, min_votes: int = 2,
@@ -176,6 +231,8 @@ class DynamicVisemes(Persistent, BaseEstimator):
 
     # --- gestures ----------------------------------------------------------------------------------------
     def segment(self, track) -> np.ndarray:
+        """:func:`segment` with this inventory's parameters: ``(n_frames, n_dims)`` -> int array
+        ``(n_gestures + 1,)``."""
         return segment(track, self.n_coef, self.sigma, self.min_votes, self.tolerance, self.min_length)
 
     def _vectors(self, track, bounds) -> np.ndarray:
@@ -188,7 +245,19 @@ class DynamicVisemes(Persistent, BaseEstimator):
 
     # --- fitting -------------------------------------------------------------------------------------------
     def fit(self, X, y=None):
-        """Cluster the gestures of training AAM tracks ``X`` (list of ``(n_frames, n_dims)``)."""
+        """Cluster the gestures of training AAM tracks ``X`` (list of ``(n_frames, n_dims)``).
+
+        Parameters
+        ----------
+        X : list of arrays ``(n_frames_i, n_dims)``
+            At least ``max(n_dims, n_coef)`` dimensions and ``n_classes`` gestures (else :class:`VsynthError`, as
+            for an unknown ``distance``).
+        y : ignored
+
+        Returns
+        -------
+        self
+        """
         from sklearn.cluster import KMeans
 
         if self.distance not in ("euclidean", "dtw"):
@@ -237,7 +306,19 @@ class DynamicVisemes(Persistent, BaseEstimator):
 
     # --- labelling ------------------------------------------------------------------------------------------
     def classify(self, track, bounds=None) -> tuple[np.ndarray, np.ndarray]:
-        """Segment boundaries and the class index of each segment (nearest training gesture)."""
+        """Segment boundaries and the class index of each segment (nearest training gesture).
+
+        Parameters
+        ----------
+        track : array ``(n_frames, n_dims)``
+        bounds : int array ``(n_segments + 1,)``, optional
+            Boundaries to use instead of :meth:`segment`'s.
+
+        Returns
+        -------
+        bounds, labels : int arrays ``(n_segments + 1,)``, ``(n_segments,)``
+            ``labels`` index ``classes_``; ``NotFittedError`` before :meth:`fit`.
+        """
         self._require()
         t = np.asarray(track, dtype=np.float64)
         b = self.segment(t) if bounds is None else np.asarray(bounds)
@@ -255,7 +336,19 @@ class DynamicVisemes(Persistent, BaseEstimator):
         return b, self.train_labels_[idx[:, 0]]
 
     def label(self, utt, track):
-        """The utterance with a ``dvs`` tier from ``track`` (reference or synthesised AAM)."""
+        """The utterance with a ``dvs`` tier from ``track`` (reference or synthesised AAM).
+
+        Parameters
+        ----------
+        utt : Utterance
+        track : array ``(utt.n_frames, n_dims)``
+            Of another length: :class:`VsynthError`.
+
+        Returns
+        -------
+        Utterance
+            A copy whose ``dvs`` tier holds one interval per segment, labelled with its class name.
+        """
         if len(track) != utt.n_frames:
             raise VsynthError(f"utterance {utt.id}: track has {len(track)} frames, labels {utt.n_frames}")
         b, labels = self.classify(track)
@@ -263,7 +356,8 @@ class DynamicVisemes(Persistent, BaseEstimator):
         return utt.with_tier("dvs", tier)
 
     def resynthesise(self, track) -> np.ndarray:
-        """Each segment replaced by its class mean, time-warped to the segment's length, ``(n, n_dims)``."""
+        """Each segment of ``track`` ``(n_frames, n_dims)`` replaced by its class mean, time-warped to the
+        segment's length: ``(n_frames, self.n_dims)``."""
         b, labels = self.classify(track)
         out = np.empty((len(track), self.n_dims))
         R = self.resample
@@ -273,7 +367,7 @@ class DynamicVisemes(Persistent, BaseEstimator):
         return out
 
     def leave_one_out_agreement(self) -> float:
-        """Fraction of training gestures whose nearest *other* training gesture is in the same class."""
+        """Fraction (float) of training gestures whose nearest *other* training gesture is in the same class."""
         self._require()
         _, idx = self._neighbours().kneighbors(self.train_vectors_, n_neighbors=2)
         own = np.arange(len(idx))
@@ -301,7 +395,29 @@ class DynamicVisemes(Persistent, BaseEstimator):
 
 
 def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
-    """Gesture counts and durations, phones spanned per DV, and class usage (see ``vsynth dv stats``)."""
+    """Gesture counts and durations, phones spanned per DV, and class usage (see ``vsynth dv stats``).
+
+    Parameters
+    ----------
+    inventory : DynamicVisemes
+    utterances, tracks : lists of Utterance and of arrays ``(n_frames_i, n_dims)``
+        At least one; the first utterance's ``fps`` turns gesture frames into ms.
+
+    Returns
+    -------
+    dict
+        ``gestures``, ``mean_dv_ms``, ``mean_phone_ms`` (phones other than ``sil``, ``sp``), ``phones_per_dv``
+        (mean phones a gesture overlaps), ``classes_for_90pct`` (fewest classes labelling 90% of the
+        gestures), ``classes_used``.
+
+    Examples
+    --------
+    >>> from common.examples import toy_data
+    >>> utts, tracks = toy_data(n_dims=8)
+    >>> s = stats(DynamicVisemes(n_classes=4).fit(tracks), utts, tracks)
+    >>> s["gestures"], round(s["mean_dv_ms"]), s["classes_used"], bool(s["phones_per_dv"] > 1)
+    (98, 159, 4, True)
+    """
     n_seg, dv_frames, spans, phone_ms, usage = 0, [], [], [], np.zeros(inventory.n_classes, int)
     fps = utterances[0].fps if utterances else 29.97
     for utt, tr in zip(utterances, tracks):
@@ -318,20 +434,59 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
 
 
 def resynthesis_corr(inventory: DynamicVisemes, tracks, dims: int = 5) -> float:
-    """Mean Corr (first ``dims`` AAM dimensions) between tracks and their resynthesis from class means."""
+    """Mean Corr (first ``dims`` AAM dimensions, at most ``inventory.n_dims``) between ``tracks`` (list of
+    ``(n_frames_i, n_dims)``) and their resynthesis from the fitted ``inventory``'s class means: a float.
+
+    >>> import numpy as np
+    >>> tracks = [np.random.default_rng(0).normal(size=(60, 8))]
+    >>> round(resynthesis_corr(DynamicVisemes(n_classes=3).fit(tracks), tracks), 3)
+    0.518
+    """
     from .metrics import corr
 
     return float(np.mean([corr(np.asarray(t)[:, : inventory.n_dims], inventory.resynthesise(t), dims) for t in tracks]))
 
 
 def frame_labels(inventory: DynamicVisemes, track) -> np.ndarray:
-    """The class index of every frame of a track."""
+    """The class index (into ``inventory.classes_``) of every frame of a track ``(n_frames, n_dims)``: int
+    array ``(n_frames,)``.
+
+    >>> import numpy as np
+    >>> track = np.random.default_rng(0).normal(size=(60, 8))
+    >>> frame_labels(DynamicVisemes(n_classes=3).fit([track]), track)[:12].tolist()
+    [0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1]
+    """
     b, labels = inventory.classify(track)
     return np.repeat(labels, np.diff(b))
 
 
 def noise_stability(inventory: DynamicVisemes, aam, corpus, ids, noise_px: float = 0.5, seed: int = 0) -> float:
-    """Fraction of frames whose reference DV label is unchanged when the landmarks get N(0, noise_px) noise."""
+    """Fraction of frames whose reference DV label is unchanged when the landmarks get N(0, noise_px) noise.
+
+    Parameters
+    ----------
+    inventory, aam, corpus : fitted DynamicVisemes, :class:`common.aam.AAM`, :class:`common.corpus.Corpus`
+        Or objects with ``aam.project(frames, landmarks) -> (n_frames, n_dims)``, ``corpus.frames(uid)`` and
+        ``corpus.landmarks(uid) -> (n_frames, n_points, 2)``.
+    ids : list of str
+    noise_px : float
+        Standard deviation, pixels.
+    seed : int
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lm = np.sin(np.arange(60.0)[:, None] / [3, 4, 5, 7])[:, :, None] * [10, 5]    # 60 frames, 4 points
+    >>> class Corpus: frames = lambda self, uid: None; landmarks = lambda self, uid: lm
+    >>> class AAM: project = lambda self, frames, landmarks: landmarks.reshape(len(landmarks), -1)
+    >>> dv = DynamicVisemes(n_classes=3).fit([AAM().project(None, lm)])
+    >>> noise_stability(dv, AAM(), Corpus(), ["u"]), round(noise_stability(dv, AAM(), Corpus(), ["u"], noise_px=5), 3)
+    (1.0, 0.933)
+    """
     rng = np.random.default_rng(seed)
     same, total = 0, 0
     for uid in ids:

@@ -24,7 +24,24 @@ CUDA_HELP = ("install a CUDA build of torch, e.g. pip install torch==2.13.0 --in
 
 def resolve_device(device, fallback: bool = False) -> torch.device:
     """``"auto"`` -> cuda, then mps, then cpu; an explicit device must be available (a clear error otherwise,
-    or with ``fallback`` the CPU and a warning: a saved model trained on a GPU still loads without one)."""
+    or with ``fallback`` the CPU and a warning: a saved model trained on a GPU still loads without one).
+
+    Parameters
+    ----------
+    device : str, torch.device or None
+        ``"auto"`` (or None), ``"cpu"``, ``"cuda"``, ``"cuda:N"`` or ``"mps"``.
+    fallback : bool
+        Use the CPU, with a :class:`~common.errors.VsynthWarning`, where the device asked for is not available.
+
+    Returns
+    -------
+    torch.device
+
+    Raises
+    ------
+    VsynthError
+        If ``device`` names no device torch knows, or (without ``fallback``) one that is not available here.
+    """
     d = "auto" if device is None else str(device)
     if d == "auto":
         if torch.cuda.is_available():
@@ -59,7 +76,33 @@ def resolve_device(device, fallback: bool = False) -> torch.device:
 
 def resolve_precision(precision: str, device: torch.device) -> str:
     """``"auto"``: bf16 where the device computes it natively (CUDA with bf16, CPUs with AVX512-BF16/AMX),
-    fp16 with gradient scaling on other GPUs, fp32 otherwise; or ``"fp32"``, ``"bf16"``, ``"fp16"``."""
+    fp16 with gradient scaling on other GPUs, fp32 otherwise; or ``"fp32"``, ``"bf16"``, ``"fp16"``.
+
+    Parameters
+    ----------
+    precision : {"auto", "fp32", "bf16", "fp16"}
+    device : torch.device
+        Read for ``"auto"`` and ``"fp16"`` only.
+
+    Returns
+    -------
+    {"fp32", "bf16", "fp16"}
+
+    Raises
+    ------
+    VsynthError
+        If ``precision`` is none of the four, or is ``"fp16"`` on the CPU.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> resolve_precision("fp32", None), resolve_precision("bf16", SimpleNamespace(type="cpu"))
+    ('fp32', 'bf16')
+    >>> resolve_precision("fp16", SimpleNamespace(type="cpu"))
+    Traceback (most recent call last):
+    ...
+    common.errors.VsynthError: precision 'fp16' needs a GPU; on the CPU use 'bf16' or 'fp32'
+    """
     if precision not in ("auto", "fp32", "bf16", "fp16"):
         raise VsynthError(f"precision must be 'auto', 'fp32', 'bf16' or 'fp16', got {precision!r}")
     if precision == "auto":
@@ -74,7 +117,18 @@ def resolve_precision(precision: str, device: torch.device) -> str:
 
 
 def to_cpu(obj):
-    """Tensors of a (nested) state dict moved to the CPU."""
+    """Tensors of a (nested) state dict moved to the CPU.
+
+    Parameters
+    ----------
+    obj : Tensor, dict, list or anything else
+        Dicts and lists are walked; anything that is neither they nor a tensor is returned as it is.
+
+    Returns
+    -------
+    object
+        The same structure (new dicts and lists), each tensor detached and on the CPU.
+    """
     if isinstance(obj, torch.Tensor):
         return obj.detach().cpu()
     if isinstance(obj, dict):
@@ -87,7 +141,25 @@ def to_cpu(obj):
 class Batches:
     """Training examples (index-coded inputs, numeric inputs, targets) kept on the training device, so a
     batch is one gather there: no per-batch Python loop over utterances and, on a GPU, no per-batch copy.
-    Examples too large for the GPU stay in pinned host memory and each batch is copied asynchronously."""
+    Examples too large for the GPU stay in pinned host memory and each batch is copied asynchronously.
+
+    Parameters
+    ----------
+    tensors : sequence of Tensor
+        Inputs and targets, each with one row per example.
+    device : torch.device
+
+    Attributes
+    ----------
+    n : int
+        Number of examples.
+    device : torch.device
+    on_device : bool
+        Whether the examples are on ``device`` (always on the CPU; on a GPU, where they take at most
+        :attr:`MAX_DEVICE_BYTES`).
+    tensors : tuple of Tensor
+        The examples, on ``device`` or in pinned host memory.
+    """
 
     MAX_DEVICE_BYTES = 2 << 30
 
@@ -103,17 +175,51 @@ class Batches:
 
     def shuffled(self, batch: int, subsample: int = 1, epoch: int = 0):
         """Shuffled batches of the examples; with ``subsample`` k > 1 only every k-th example, starting at
-        ``epoch`` mod k, so k epochs together see every example once."""
+        ``epoch`` mod k, so k epochs together see every example once.
+
+        Parameters
+        ----------
+        batch : int
+            Examples per batch (the last one may be smaller).
+        subsample, epoch : int
+
+        Returns
+        -------
+        list of long Tensor
+            The example indices of each batch, drawn with the torch RNG.
+        """
         perm = torch.randperm(self.n, device=self.device if self.on_device else "cpu")
         if subsample > 1:
             perm = perm[perm % subsample == epoch % subsample]
         return [perm[b0:b0 + batch] for b0 in range(0, len(perm), batch)]
 
     def ordered(self, batch: int):
+        """The examples in order, in batches of ``batch``.
+
+        Parameters
+        ----------
+        batch : int
+
+        Returns
+        -------
+        list of long Tensor
+            The example indices of each batch.
+        """
         idx = torch.arange(self.n, device=self.device if self.on_device else "cpu")
         return [idx[b0:b0 + batch] for b0 in range(0, self.n, batch)]
 
     def batch(self, sel):
+        """The rows ``sel`` of every tensor, on ``device``.
+
+        Parameters
+        ----------
+        sel : long Tensor
+            Example indices (from :meth:`shuffled` or :meth:`ordered`).
+
+        Returns
+        -------
+        tuple of Tensor
+        """
         if self.on_device:
             return tuple(t[sel] for t in self.tensors)
         return tuple(t[sel].to(self.device, non_blocking=True) for t in self.tensors)

@@ -136,7 +136,17 @@ class _Mapper(Checkpoints, SequenceRegressor):
     def fit(self, X, y, validation=None):
         """Train on utterances ``X`` (feature sequences) and tracks ``y``. ``validation``, a pair ``(X_val,
         y_val)`` of held-out utterances (a corpus's own validation split, as the paper keeps one), is what early
-        stopping watches; without it a ``validation_fraction`` of ``X`` is held out for it."""
+        stopping watches; without it a ``validation_fraction`` of ``X`` is held out for it.
+
+        Parameters
+        ----------
+        X, y : list of FeatureSequence, list of arrays ``(n_frames_i, n_dims)``
+        validation : tuple ``(X_val, y_val)`` or None
+
+        Returns
+        -------
+        self
+        """
         X, y = self._check_sequences(X, y)
         if validation is not None:
             try:
@@ -266,6 +276,16 @@ class _Mapper(Checkpoints, SequenceRegressor):
                 and (str(self.device) == "cpu" or "torch" not in sys.modules))
 
     def predict(self, X):
+        """AAM tracks of the utterances' feature sequences ``X``, overlapping output windows averaged.
+
+        Parameters
+        ----------
+        X : list of FeatureSequence
+
+        Returns
+        -------
+        list of float32 arrays ``(n_frames_i, n_dims)``
+        """
         self._check_fitted()
         use_numpy = self._numpy_path()
         out = []
@@ -381,7 +401,16 @@ class DNNRegressor(_Mapper):
         """The network's raw outputs for the frames of one feature sequence ``x``: ``(n, L, D)``, row i the L
         frames centred on frame i, standardised (what :meth:`predict` averages where windows overlap, then
         scales back with ``y_std_`` and ``y_mean_``). For streaming (:mod:`reports.live`), which averages
-        them itself as the frames arrive; the same call shape gives the same numbers bit for bit."""
+        them itself as the frames arrive; the same call shape gives the same numbers bit for bit.
+
+        Parameters
+        ----------
+        x : FeatureSequence
+
+        Returns
+        -------
+        float32 array ``(n_frames, n_output_frames, n_dims)``
+        """
         self._check_fitted()
         self._check_columns(x)
         idx, num, _ = self._inputs(x)

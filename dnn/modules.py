@@ -20,7 +20,31 @@ from torch import nn
 class FastDropout(nn.Module):
     """Inverted dropout whose mask is uniform random bytes against a threshold: ``p`` is rounded to a
     multiple of 1/256 (0.5 exactly; 0.1 becomes 0.1016). The torch RNG drives it, so a seeded fit is
-    repeatable."""
+    repeatable.
+
+    Parameters
+    ----------
+    p : float
+        Probability of dropping an element.
+
+    Attributes
+    ----------
+    p : float
+        As given.
+    threshold : int
+        ``round(256 p)``: a byte below it drops its element (0: nothing dropped; 256 or more: everything).
+
+    Examples
+    --------
+    >>> import torch
+    >>> _ = torch.manual_seed(0)
+    >>> drop = FastDropout(0.1)
+    >>> y = drop(torch.ones(1000))                            # kept elements scaled by 256 / (256 - 26)
+    >>> drop.threshold, bool(0.05 < float((y == 0).float().mean()) < 0.15), round(float(y.max()), 3)
+    (26, True, 1.113)
+    >>> bool(torch.equal(drop.eval()(torch.ones(3)), torch.ones(3)))      # identity in eval mode
+    True
+    """
 
     def __init__(self, p: float):
         super().__init__()
@@ -28,6 +52,17 @@ class FastDropout(nn.Module):
         self.threshold = int(round(self.p * 256))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``x`` with dropout applied in training mode (kept elements scaled by ``256 / (256 - threshold)``),
+        ``x`` itself in eval mode.
+
+        Parameters
+        ----------
+        x : Tensor, any shape
+
+        Returns
+        -------
+        Tensor, the shape of ``x``
+        """
         if not self.training or self.threshold == 0:
             return x
         if self.threshold >= 256:
@@ -40,11 +75,40 @@ class FastDropout(nn.Module):
         return x * keep * (256.0 / (256 - self.threshold))
 
     def extra_repr(self) -> str:
+        """``p=...``, shown in the module's repr.
+
+        Returns
+        -------
+        str
+        """
         return f"p={self.p}"
 
 
 class StackedLSTM(nn.Module):
-    """``n_layers`` one-layer LSTMs (bidirectional or not) with :class:`FastDropout` between them."""
+    """``n_layers`` one-layer LSTMs (bidirectional or not) with :class:`FastDropout` between them.
+
+    Parameters
+    ----------
+    n_in : int
+        Input features per step.
+    hidden : int
+        Hidden units of each LSTM (each way, if bidirectional).
+    n_layers : int
+    dropout : float
+    bidirectional : bool
+
+    Attributes
+    ----------
+    layers : ModuleList of LSTM
+        ``batch_first``.
+    drop : FastDropout
+
+    Examples
+    --------
+    >>> import torch
+    >>> StackedLSTM(3, 4, n_layers=2, dropout=0.5, bidirectional=True)(torch.zeros(2, 5, 3)).shape
+    torch.Size([2, 5, 8])
+    """
 
     def __init__(self, n_in: int, hidden: int, n_layers: int, dropout: float, bidirectional: bool = False):
         super().__init__()
@@ -54,6 +118,16 @@ class StackedLSTM(nn.Module):
         self.drop = FastDropout(dropout)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The last layer's outputs.
+
+        Parameters
+        ----------
+        x : Tensor ``(batch, steps, n_in)``
+
+        Returns
+        -------
+        Tensor ``(batch, steps, hidden)``, ``(batch, steps, 2 * hidden)`` if bidirectional
+        """
         for k, layer in enumerate(self.layers):
             if k:
                 x = self.drop(x)
@@ -68,6 +142,34 @@ class IndexedLinear(nn.Module):
     offset) and ``numeric`` ``(..., n_numeric)`` computes exactly ``dense @ W.T + b``: the sum of the rows of
     ``W.T`` picked by the indices plus ``numeric @ W_num.T + b``. Its cost grows with the number of blocks,
     not with the width of the one-hot part.
+
+    Parameters
+    ----------
+    n_onehot : int
+        Width of the one-hot part.
+    n_numeric : int
+        Number of numeric columns.
+    out : int
+        Output features.
+
+    Attributes
+    ----------
+    table : EmbeddingBag
+        The one-hot part's weights, ``(max(n_onehot, 1), out)``.
+    numeric : Linear or None
+        The numeric part's weights and the bias; None without numeric columns.
+    bias : Parameter ``(out,)`` or None
+        The bias where there is no ``numeric``.
+
+    Examples
+    --------
+    >>> import torch
+    >>> _ = torch.manual_seed(0)
+    >>> lin = IndexedLinear(n_onehot=6, n_numeric=2, out=3)
+    >>> idx, num = torch.tensor([[0, 4], [1, 5]]), torch.randn(2, 2)      # two blocks: columns 0-3 and 4-5
+    >>> dense = torch.cat([torch.nn.functional.one_hot(idx, 6).sum(1).float(), num], 1)
+    >>> bool(torch.allclose(lin(idx, num), dense @ lin.dense_weight().T + lin.numeric.bias, atol=1e-6))
+    True
     """
 
     def __init__(self, n_onehot: int, n_numeric: int, out: int):
@@ -87,6 +189,18 @@ class IndexedLinear(nn.Module):
     gather-sum (measured by ``bench/mapper_speed.py``); both compute the same function."""
 
     def forward(self, indices: torch.Tensor, numeric: torch.Tensor) -> torch.Tensor:
+        """The layer's output.
+
+        Parameters
+        ----------
+        indices : long Tensor ``(..., n_blocks)``
+            Column of the one in each one-hot block, offset into the whole one-hot part.
+        numeric : Tensor ``(..., n_numeric)``
+
+        Returns
+        -------
+        Tensor ``(..., out)``
+        """
         lead = indices.shape[:-1]
         if not indices.shape[-1]:           # no one-hot blocks (audio features): the numeric part alone
             out = 0
@@ -102,7 +216,13 @@ class IndexedLinear(nn.Module):
         return out + self.bias
 
     def dense_weight(self) -> torch.Tensor:
-        """The equivalent ``Linear`` weight ``(out, n_onehot + n_numeric)``."""
+        """The equivalent ``Linear`` weight ``(out, n_onehot + n_numeric)``.
+
+        Returns
+        -------
+        Tensor ``(out, n_onehot + n_numeric)``
+            One-hot columns first, then the numeric ones.
+        """
         parts = [self.table.weight[: self.n_onehot].T]
         if self.numeric is not None:
             parts.append(self.numeric.weight)
@@ -112,7 +232,24 @@ class IndexedLinear(nn.Module):
 def keras_init(module: nn.Module) -> nn.Module:
     """Keras's default initialisation, which the paper's models had (Keras 2, Theano): Glorot-uniform weights
     and zero biases for dense layers (the index-coded input layer as the dense layer it equals); for LSTMs a
-    Glorot-uniform input kernel, an orthogonal recurrent kernel, zero biases but 1 for the forget gate."""
+    Glorot-uniform input kernel, an orthogonal recurrent kernel, zero biases but 1 for the forget gate.
+
+    Parameters
+    ----------
+    module : nn.Module
+        Initialised in place, with all its submodules.
+
+    Returns
+    -------
+    nn.Module
+        ``module``.
+
+    Examples
+    --------
+    >>> lstm = keras_init(StackedLSTM(3, 4, n_layers=1, dropout=0.0)).layers[0]
+    >>> lstm.bias_ih_l0[:8].tolist(), bool((lstm.bias_hh_l0 == 0).all())     # input gate 0, forget gate 1
+    ([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0], True)
+    """
     for m in module.modules():
         if isinstance(m, nn.Linear):
             nn.init.xavier_uniform_(m.weight)
@@ -142,7 +279,31 @@ def keras_init(module: nn.Module) -> nn.Module:
 
 
 class FeedForward(nn.Module):
-    """Input layer, ``n_layers`` hidden ReLU layers of ``hidden`` units with dropout, linear output."""
+    """Input layer, ``n_layers`` hidden ReLU layers of ``hidden`` units with dropout, linear output.
+
+    Parameters
+    ----------
+    n_onehot, n_numeric : int
+        The input's one-hot width and numeric columns (:class:`IndexedLinear`).
+    hidden, n_layers : int
+    n_out : int
+        Outputs per example (``L * n_dims`` in :class:`dnn.estimators.DNNRegressor`).
+    dropout : float
+
+    Attributes
+    ----------
+    inp : IndexedLinear
+        The input layer, ``hidden`` units.
+    body : Sequential
+        ReLU, :class:`FastDropout` and Linear for each further layer, the last one to ``n_out``.
+
+    Examples
+    --------
+    >>> import torch
+    >>> net = FeedForward(n_onehot=6, n_numeric=2, hidden=8, n_layers=2, n_out=5, dropout=0.1)
+    >>> net(torch.tensor([[0, 4], [1, 5]]), torch.zeros(2, 2)).shape
+    torch.Size([2, 5])
+    """
 
     def __init__(self, n_onehot: int, n_numeric: int, hidden: int, n_layers: int, n_out: int, dropout: float):
         super().__init__()
@@ -154,11 +315,50 @@ class FeedForward(nn.Module):
         self.body = nn.Sequential(*layers)
 
     def forward(self, indices, numeric):
+        """Outputs ``(..., n_out)`` of inputs as :meth:`IndexedLinear.forward` takes them.
+
+        Parameters
+        ----------
+        indices : long Tensor ``(..., n_blocks)``
+        numeric : Tensor ``(..., n_numeric)``
+
+        Returns
+        -------
+        Tensor ``(..., n_out)``
+        """
         return self.body(self.inp(indices, numeric))
 
 
 class ManyToOneLSTM(nn.Module):
-    """A window of K frames -> stacked LSTM -> the last state -> L output frames."""
+    """A window of K frames -> stacked LSTM -> the last state -> L output frames.
+
+    Parameters
+    ----------
+    n_onehot, n_numeric : int
+        The input's one-hot width and numeric columns (:class:`IndexedLinear`).
+    hidden, n_layers : int
+        Width of the input layer and of each LSTM, and the number of LSTMs.
+    n_out_frames, n_dims : int
+        L, and the dimensions of each output frame.
+    dropout : float
+
+    Attributes
+    ----------
+    inp : IndexedLinear
+    lstm : StackedLSTM
+    drop : FastDropout
+    out : Linear
+        From the last step's state to ``L * n_dims``.
+    L, D : int
+        ``n_out_frames`` and ``n_dims``.
+
+    Examples
+    --------
+    >>> import torch
+    >>> net = ManyToOneLSTM(6, 2, hidden=8, n_layers=1, n_out_frames=3, n_dims=5, dropout=0.1)
+    >>> net(torch.zeros(2, 7, 2, dtype=torch.long), torch.zeros(2, 7, 2)).shape      # 2 windows of 7 frames
+    torch.Size([2, 3, 5])
+    """
 
     def __init__(self, n_onehot, n_numeric, hidden, n_layers, n_out_frames, n_dims, dropout):
         super().__init__()
@@ -169,13 +369,57 @@ class ManyToOneLSTM(nn.Module):
         self.L, self.D = n_out_frames, n_dims
 
     def forward(self, indices, numeric):
+        """L output frames of each window.
+
+        Parameters
+        ----------
+        indices : long Tensor ``(batch, K, n_blocks)``
+        numeric : Tensor ``(batch, K, n_numeric)``
+
+        Returns
+        -------
+        Tensor ``(batch, L, n_dims)``
+        """
         h = self.lstm(self.inp(indices, numeric))
         return self.out(self.drop(h[:, -1])).view(-1, self.L, self.D)
 
 
 class EncoderDecoder(nn.Module):
     """Bidirectional LSTM encoder (``n_layers`` x ``hidden`` each way) -> a context layer of ``context``
-    units -> unidirectional LSTM decoder (``n_layers`` x ``hidden``) unrolled for L steps -> L frames."""
+    units -> unidirectional LSTM decoder (``n_layers`` x ``hidden``) unrolled for L steps -> L frames.
+
+    The context layer reads the encoder's last output forwards, its first output backwards and the mean of
+    its outputs over the window; the decoder gets the context at every step.
+
+    Parameters
+    ----------
+    n_onehot, n_numeric : int
+        The input's one-hot width and numeric columns (:class:`IndexedLinear`).
+    hidden, n_layers : int
+    context : int
+        Units of the context layer (tanh, with dropout).
+    n_out_frames, n_dims : int
+        L, and the dimensions of each output frame.
+    dropout : float
+
+    Attributes
+    ----------
+    inp : IndexedLinear
+    enc, dec : StackedLSTM
+    ctx : Sequential
+        Linear ``(4 * hidden, context)``, tanh, :class:`FastDropout`.
+    out : Linear
+        From each decoder step to ``n_dims``.
+    L : int
+        ``n_out_frames``.
+
+    Examples
+    --------
+    >>> import torch
+    >>> net = EncoderDecoder(6, 2, hidden=8, n_layers=1, context=4, n_out_frames=3, n_dims=5, dropout=0.1)
+    >>> net(torch.zeros(2, 7, 2, dtype=torch.long), torch.zeros(2, 7, 2)).shape      # 2 windows of 7 frames
+    torch.Size([2, 3, 5])
+    """
 
     def __init__(self, n_onehot, n_numeric, hidden, n_layers, context, n_out_frames, n_dims, dropout):
         super().__init__()
@@ -187,6 +431,17 @@ class EncoderDecoder(nn.Module):
         self.L = n_out_frames
 
     def forward(self, indices, numeric):
+        """L output frames of each window.
+
+        Parameters
+        ----------
+        indices : long Tensor ``(batch, K, n_blocks)``
+        numeric : Tensor ``(batch, K, n_numeric)``
+
+        Returns
+        -------
+        Tensor ``(batch, L, n_dims)``
+        """
         h = self.enc(self.inp(indices, numeric))
         half = h.shape[-1] // 2
         summary = torch.cat([h[:, -1, :half], h[:, 0, half:], h.mean(1)], -1)  # final states both ways + mean

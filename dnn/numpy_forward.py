@@ -9,7 +9,39 @@ from common.errors import ModelFileError
 
 
 def check_dnn_weights(w, n_onehot, n_numeric, h, n_output_frames, n_dims):
-    """The saved weights of a :class:`dnn.modules.FeedForward` have the shapes its configuration gives."""
+    """The saved weights of a :class:`dnn.modules.FeedForward` have the shapes its configuration gives.
+
+    Parameters
+    ----------
+    w : dict
+        Parameter name -> array, as the module's ``state_dict`` names them.
+    n_onehot, n_numeric : int
+        The input's one-hot width and numeric columns.
+    h : dict
+        The hyperparameters; ``hidden`` and ``n_layers`` are read.
+    n_output_frames, n_dims : int
+        L and the dimensions of a frame (the last layer has ``L * n_dims`` outputs).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ModelFileError
+        If a weight is missing, extra or of another shape; the message names up to four.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = {"inp.table.weight": np.eye(6, 3, dtype=np.float32), "inp.bias": np.zeros(3, np.float32),
+    ...      "body.2.weight": np.ones((2, 3), np.float32), "body.2.bias": np.zeros(2, np.float32)}
+    >>> check_dnn_weights(w, 6, 0, {"hidden": 3, "n_layers": 1}, n_output_frames=1, n_dims=2)     # fits
+    >>> check_dnn_weights(w, 6, 0, {"hidden": 3, "n_layers": 1}, n_output_frames=3, n_dims=2)
+    Traceback (most recent call last):
+    ...
+    common.errors.ModelFileError: the weights do not fit the configuration (body.2.bias, body.2.weight: ...
+    """
     H = h["hidden"]
     want = {"inp.table.weight": (max(n_onehot, 1), H)}
     want.update({"inp.numeric.weight": (H, n_numeric), "inp.numeric.bias": (H,)} if n_numeric else {"inp.bias": (H,)})
@@ -26,7 +58,30 @@ def check_dnn_weights(w, n_onehot, n_numeric, h, n_output_frames, n_dims):
 
 def numpy_forward(w, idx, num, chunk: int = 4096):
     """:class:`dnn.modules.FeedForward`'s forward pass (eval mode) in NumPy float32 from its state dict ``w``:
-    the index-coded input layer as a sum of table rows plus the numeric part, then ReLU / Linear layers."""
+    the index-coded input layer as a sum of table rows plus the numeric part, then ReLU / Linear layers.
+
+    Parameters
+    ----------
+    w : dict
+        Parameter name -> float32 array (a saved ``state_dict``).
+    idx : int array ``(n_frames, n_blocks)``
+        Offset column of the one in each one-hot block.
+    num : float32 array ``(n_frames, n_numeric)``
+    chunk : int
+        Frames computed at a time.
+
+    Returns
+    -------
+    float32 array ``(n_frames, n_out)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = {"inp.table.weight": np.eye(6, 3, dtype=np.float32), "inp.bias": np.zeros(3, np.float32),
+    ...      "body.2.weight": np.ones((2, 3), np.float32), "body.2.bias": np.zeros(2, np.float32)}
+    >>> numpy_forward(w, np.array([[0, 4], [1, 2]]), np.zeros((2, 0), np.float32)).tolist()
+    [[1.0, 1.0], [2.0, 2.0]]
+    """
     table = w["inp.table.weight"]
     layers = []
     k = 2

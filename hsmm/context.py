@@ -52,7 +52,22 @@ LEVEL_FIELDS = ("b4", "b5", "b6", "b7", "e2", "e3", "e4", "h1", "h2", "h3", "h4"
 
 
 def layout(units: str) -> tuple[tuple[str, str], ...]:
-    """The label layout of a unit type (see the module docstring)."""
+    """The label layout of a unit type (see the module docstring).
+
+    Parameters
+    ----------
+    units : {"ph", "sv", "dv", "ph+sv", "ph+dv"}
+
+    Returns
+    -------
+    tuple of (str, str)
+        ``(field, prefix)`` pairs in label order.
+
+    Examples
+    --------
+    >>> layout("sv")[:3], layout("ph+sv")[-1]
+    ((('v1', ''), ('v2', '^'), ('v3', '-')), ('vn', '/VN:'))
+    """
     k = kinds(units)
     if k == ("ph",):
         return LAYOUT
@@ -69,7 +84,28 @@ def _symbol(label: str) -> str:
 
 def viseme_contexts(utt, tier, levels: bool = False) -> list[dict[str, str]]:
     """The quin-viseme and span fields of each viseme of ``tier``; with ``levels``, also its syllable, word,
-    phrase and utterance fields (see the module docstring)."""
+    phrase and utterance fields (see the module docstring).
+
+    Parameters
+    ----------
+    utt : Utterance
+    tier : sequence of Interval
+        The visemes of ``utt`` (static or dynamic), in order, in frames.
+    levels : bool
+        Add ``vs``, ``vsn`` and :data:`LEVEL_FIELDS` (those of the phone at each viseme's middle frame).
+
+    Returns
+    -------
+    list of dict
+        One dict of field -> value (str) per viseme.
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I, Utterance
+    >>> u = Utterance.from_alignment("u", 25, [I("i", 2, 4)], [I("sil", 0, 2), I("ay", 2, 4, 1), I("sil", 4, 6)])
+    >>> viseme_contexts(u, unit_tier(u, "sv"))[1]
+    {'v1': 'x', 'v2': 'Vsil', 'v3': 'Vay', 'v4': 'Vsil', 'v5': 'x', 'vn': '1'}
+    """
     from common.visemes import phones_spanned
 
     labels = [_symbol(iv.label) for iv in tier]
@@ -98,7 +134,30 @@ def viseme_contexts(utt, tier, levels: bool = False) -> list[dict[str, str]]:
 
 
 def unit_contexts(utt, units: str, viseme_map=None) -> tuple[list, list[dict[str, str]]]:
-    """The unit intervals of ``utt`` and the context fields of each (see the module docstring)."""
+    """The unit intervals of ``utt`` and the context fields of each (see the module docstring).
+
+    Parameters
+    ----------
+    utt : Utterance
+    units : {"ph", "sv", "dv", "ph+sv", "ph+dv"}
+    viseme_map : VisemeMap or None
+        Static viseme map for ``sv`` where the utterance has no viseme tier (None: the default map).
+
+    Returns
+    -------
+    intervals : list of Interval
+        The units (phones, or visemes for viseme units).
+    contexts : list of dict
+        Each unit's fields (phones + visemes: also those of the viseme holding the phone's middle frame).
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I, Utterance
+    >>> u = Utterance.from_alignment("u", 25, [I("i", 2, 4)], [I("sil", 0, 2), I("ay", 2, 4, 1), I("sil", 4, 6)])
+    >>> tier, ctx = unit_contexts(u, "ph+sv")
+    >>> [iv.label for iv in tier], ctx[1]["p3"], ctx[1]["v3"]
+    (['sil', 'ay', 'sil'], 'ay', 'Vay')
+    """
     k = kinds(units)
     primary = unit_tier(utt, k[0], viseme_map)
     ctx = context_fields(utt) if k[0] == "ph" else viseme_contexts(utt, primary, levels=len(k) == 1)
@@ -113,6 +172,23 @@ def unit_contexts(utt, units: str, viseme_map=None) -> tuple[list, list[dict[str
 
 
 def format_context(fields: dict[str, str], lay) -> str:
+    """The label string of a unit's context fields: each field's prefix and value, in the order of ``lay``.
+
+    Parameters
+    ----------
+    fields : dict
+        Field -> value (str), for every field of ``lay``.
+    lay : tuple of (str, str)
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> format_context({"v1": "x", "v2": "Vsil", "v3": "Vaa", "v4": "Vb", "v5": "x", "vn": "2"}, VISEME_LAYOUT)
+    'x^Vsil-Vaa+Vb=x@2'
+    """
     return "".join(pre + fields[name] for name, pre in lay)
 
 
@@ -141,7 +217,26 @@ def _pattern(forms_by_field, field, value) -> str:
 
 
 def viseme_questions(classes, lay) -> list[Question]:
-    """Identity of each of the five visemes of the quin-viseme and ``vn <= k``, as globs over ``lay``."""
+    """Identity of each of the five visemes of the quin-viseme and ``vn <= k``, as globs over ``lay``.
+
+    Parameters
+    ----------
+    classes : sequence of str
+        The viseme inventory (labels such as ``V_aa``; ``x``, beyond the utterance, is added).
+    lay : tuple of (str, str)
+        A layout with ``v1`` .. ``v5`` and ``vn``.
+
+    Returns
+    -------
+    list of Question
+        ``V-{LL,L,C,R,RR}-{symbol}`` for each position and symbol, then ``V-Span<=k`` (``k = 1 .. 8``).
+
+    Examples
+    --------
+    >>> qs = viseme_questions(["V_aa", "V_b"], VISEME_LAYOUT)
+    >>> len(qs), qs[0], qs[-1].name
+    (23, Question(name='V-LL-Vaa', patterns=('Vaa^*',)), 'V-Span<=8')
+    """
     f = {name: (pre, suf) for name, pre, suf in _forms(lay)}
     symbols = [_symbol(c) for c in classes] + ["x"]
     out = []
@@ -155,7 +250,28 @@ def viseme_questions(classes, lay) -> list[Question]:
 
 def relayout(qs, src, dst) -> list[Question]:
     """Questions written for labels of layout ``src`` rewritten for layout ``dst`` (which holds all of
-    ``src``'s fields); every pattern must test one field."""
+    ``src``'s fields); every pattern must test one field.
+
+    Parameters
+    ----------
+    qs : iterable of Question
+    src, dst : tuple of (str, str)
+        The layout the questions are written for, and the one to rewrite them for.
+
+    Returns
+    -------
+    list of Question
+
+    Raises
+    ------
+    VsynthError
+        If a pattern does not test exactly one field of ``src``.
+
+    Examples
+    --------
+    >>> relayout([Question("C-ay", ("*-ay+*",))], LAYOUT, layout("ph+sv"))
+    [Question(name='C-ay', patterns=('*-ay+*',))]
+    """
     src_forms, f = _forms(src), {name: (pre, suf) for name, pre, suf in _forms(dst)}
     out = []
     for q in qs:
@@ -172,7 +288,26 @@ def relayout(qs, src, dst) -> list[Question]:
 
 def level_questions(lay, phone_questions=None) -> list[Question]:
     """Questions on the viseme's syllable (``vs``, ``vsn``) and, rewritten for ``lay``, vsynth's HTS questions
-    (or ``phone_questions``) whose patterns all test one of :data:`LEVEL_FIELDS`."""
+    (or ``phone_questions``) whose patterns all test one of :data:`LEVEL_FIELDS`.
+
+    Parameters
+    ----------
+    lay : tuple of (str, str)
+        The viseme layout (:func:`layout` of ``"sv"`` or ``"dv"``).
+    phone_questions : list of Question or None
+        Questions over HTS phone labels; None: vsynth's (:func:`common.labels.hts.questions`).
+
+    Returns
+    -------
+    list of Question
+        ``VS-Pos=`` ``s``, ``m``, ``e``, ``single``, ``x``; ``VS-Num<=k`` (``k = 1 .. 8``); the phone questions kept.
+
+    Examples
+    --------
+    >>> qs = level_questions(layout("sv"), phone_questions=[])
+    >>> len(qs), qs[0]
+    (13, Question(name='VS-Pos=s', patterns=('*/VS:s/VSN:*',)))
+    """
     f = {name: (pre, suf) for name, pre, suf in _forms(lay)}
     out = [Question(f"VS-Pos={v}", (_pattern(f, "vs", v),)) for v in ("s", "m", "e", "single", "x")]
     out += [Question(f"VS-Num<={k}", tuple(_pattern(f, "vsn", str(v)) for v in range(1, k + 1)))
@@ -189,7 +324,26 @@ def level_questions(lay, phone_questions=None) -> list[Question]:
 def default_questions(units: str, inventories: dict, phone_questions=None) -> list[Question]:
     """The questions of a unit type: phone questions (vsynth's, or ``phone_questions``) for phones, viseme
     questions over the viseme inventory for visemes, and for viseme units alone the questions on their
-    syllable, word, phrase and utterance (see the module docstring)."""
+    syllable, word, phrase and utterance (see the module docstring).
+
+    Parameters
+    ----------
+    units : {"ph", "sv", "dv", "ph+sv", "ph+dv"}
+    inventories : dict
+        Unit type -> tuple of unit labels (:func:`common.features.unit_inventories`); read for the viseme type.
+    phone_questions : list of Question or None
+        Questions over HTS phone labels; None: vsynth's.
+
+    Returns
+    -------
+    list of Question
+        Globs over the labels of ``layout(units)``.
+
+    Examples
+    --------
+    >>> len(default_questions("sv", {"sv": ("V_aa", "V_b")}, phone_questions=[]))   # 23 viseme + 13 syllable
+    36
+    """
     k, lay = kinds(units), layout(units)
     out = []
     if k[0] == "ph":
@@ -207,7 +361,26 @@ def default_questions(units: str, inventories: dict, phone_questions=None) -> li
 
 @dataclass(frozen=True)
 class CompiledQuestion:
-    """A question as ``field in values`` (``field`` None: answered by the glob itself)."""
+    """A question as ``field in values`` (``field`` None: answered by the glob itself).
+
+    Parameters
+    ----------
+    question : Question
+    field : str or None
+        The one context field every pattern of ``question`` tests; None where they do not.
+    values : frozenset of str
+        The values of ``field`` for which the question holds (empty without ``field``).
+
+    Attributes
+    ----------
+    name : str
+        The question's name.
+
+    Examples
+    --------
+    >>> CompiledQuestion(Question("C-Vaa", ("*-Vaa+*",)), "v3", frozenset({"Vaa"})).name
+    'C-Vaa'
+    """
 
     question: Question
     field: str | None
@@ -219,6 +392,24 @@ class CompiledQuestion:
 
 
 def compile_questions(qs, lay) -> list[CompiledQuestion]:
+    """Each question as a membership test on one field where all its patterns test that field, else its glob.
+
+    Parameters
+    ----------
+    qs : iterable of Question
+    lay : tuple of (str, str)
+
+    Returns
+    -------
+    list of CompiledQuestion
+        One per question, in order, not yet checked against the globs (:func:`verify_compiled`).
+
+    Examples
+    --------
+    >>> cqs = compile_questions([Question("C-Vaa", ("*-Vaa+*",)), Question("odd", ("*aa*",))], VISEME_LAYOUT)
+    >>> [(c.name, c.field, sorted(c.values)) for c in cqs]
+    [('C-Vaa', 'v3', ['Vaa']), ('odd', None, [])]
+    """
     forms = _forms(lay)
     out = []
     for q in qs:
@@ -238,7 +429,27 @@ def _columns(contexts, lay):
 def verify_compiled(compiled: list[CompiledQuestion], contexts: list[dict[str, str]], lay,
                     check: int = 64, seed: int = 0) -> list[CompiledQuestion]:
     """``compiled`` with every field test that disagrees with its glob on ``check`` randomly drawn items
-    turned back into a glob (vsynth's own question set always compiles exactly; a test checks it)."""
+    turned back into a glob (vsynth's own question set always compiles exactly; a test checks it).
+
+    Parameters
+    ----------
+    compiled : list of CompiledQuestion
+    contexts : list of dict
+        Context fields of the items to draw from.
+    lay : tuple of (str, str)
+    check, seed : int
+        How many items to draw (all of them if there are fewer), and the draw's seed.
+
+    Returns
+    -------
+    list of CompiledQuestion
+
+    Examples
+    --------
+    >>> wrong = CompiledQuestion(Question("C-Vaa", ("*-Vaa+*",)), "v3", frozenset({"Vb"}))
+    >>> verify_compiled([wrong], [dict.fromkeys(VISEME_FIELDS, "x") | {"v3": "Vaa"}], VISEME_LAYOUT)[0].field is None
+    True
+    """
     if not contexts:
         return compiled
     idx = np.random.default_rng(seed).choice(len(contexts), size=min(check, len(contexts)), replace=False)
@@ -255,7 +466,27 @@ def verify_compiled(compiled: list[CompiledQuestion], contexts: list[dict[str, s
 
 def answers(contexts: list[dict[str, str]], compiled: list[CompiledQuestion], lay) -> np.ndarray:
     """``(n_questions, n_items)`` bool: does each question hold for each item (field tests by ``isin``,
-    the rest by their globs)."""
+    the rest by their globs).
+
+    Parameters
+    ----------
+    contexts : list of dict
+        Context fields of the items (every field of ``lay``).
+    compiled : list of CompiledQuestion
+    lay : tuple of (str, str)
+
+    Returns
+    -------
+    ndarray of bool, shape ``(n_questions, n_items)``
+
+    Examples
+    --------
+    >>> cqs = compile_questions([Question("C-Vaa", ("*-Vaa+*",)), Question("odd", ("*aa*",))], VISEME_LAYOUT)
+    >>> ctxs = [dict(v1="x", v2="Vsil", v3="Vaa", v4="Vb", v5="x", vn="2"),
+    ...         dict(v1="Vsil", v2="Vaa", v3="Vb", v4="x", v5="x", vn="1")]
+    >>> answers(ctxs, cqs, VISEME_LAYOUT).tolist()
+    [[True, False], [True, True]]
+    """
     cols = _columns(contexts, lay)
     A = np.zeros((len(compiled), len(contexts)), dtype=bool)
     labels = None

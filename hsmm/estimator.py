@@ -55,7 +55,14 @@ from .tree import ContextTree, grow
 
 
 def upsample(track: np.ndarray, fps: float, rate: float) -> np.ndarray:
-    """``track`` ``(n, D)`` at ``fps`` resampled at ``rate`` through a cubic spline of the frame centres."""
+    """``track`` ``(n, D)`` at ``fps`` resampled at ``rate`` through a cubic spline of the frame centres: float64
+    ``(model_frames(n, fps, rate), D)``, the edge frames' values before the first centre and after the last.
+
+    Examples
+    --------
+    >>> upsample(np.arange(4.0)[:, None], 25, 100)[:4, 0].round(3).tolist()
+    [0.0, 0.0, 0.125, 0.375]
+    """
     from scipy.interpolate import CubicSpline
 
     n = len(track)
@@ -68,19 +75,40 @@ def upsample(track: np.ndarray, fps: float, rate: float) -> np.ndarray:
 
 
 def downsample(track: np.ndarray, n: int, fps: float, rate: float) -> np.ndarray:
-    """A model-rate trajectory sampled at the ``n`` video frame centres (linear interpolation)."""
+    """A model-rate trajectory ``(T, D)`` at ``rate`` sampled at the ``n`` video frame centres of ``fps`` (linear
+    interpolation): ``(n, D)``.
+
+    Examples
+    --------
+    >>> downsample(upsample(np.arange(4.0)[:, None], 25, 100), 4, 25, 100)[1:3, 0].round(3).tolist()
+    [1.0, 2.0]
+    """
     tm = (np.arange(len(track)) + 0.5) / rate
     tv = (np.arange(n) + 0.5) / fps
     return np.stack([np.interp(tv, tm, track[:, d]) for d in range(track.shape[1])], axis=1)
 
 
 def model_frames(n: int, fps: float, rate: float) -> int:
+    """The number of frames at ``rate`` (Hz) of ``n`` frames at ``fps``, rounded, at least 1.
+
+    Examples
+    --------
+    >>> model_frames(3, 30.0, 200.0)
+    20
+    """
     return max(int(round(n * rate / fps)), 1)
 
 
 def state_durations(mean: np.ndarray, var: np.ndarray, T: int) -> np.ndarray:
     """Integer state durations summing to ``T``: ``mu + rho sigma2`` (HTS), at least one frame per state where
-    ``T`` allows, the remainder shared by largest remainders."""
+    ``T`` allows, the remainder shared by largest remainders. ``mean``, ``var`` ``(n_states,)`` in frames and
+    frames^2; returns int64 ``(n_states,)``.
+
+    Examples
+    --------
+    >>> state_durations(np.array([2.0, 4.0, 2.0]), np.ones(3), 11).tolist()
+    [3, 5, 3]
+    """
     N = len(mean)
     rho = (T - mean.sum()) / max(var.sum(), 1e-12)
     d = np.maximum(mean + rho * var, 0.0)
@@ -226,7 +254,17 @@ class HSMMRegressor(SequenceRegressor):
 
     # --- fit -------------------------------------------------------------------------------------------------
     def fit(self, X, y):
-        """Steps 1-6 of the module docstring on unit sequences ``X`` and tracks ``y``."""
+        """Steps 1-6 of the module docstring on unit sequences ``X`` and tracks ``y``.
+
+        Parameters
+        ----------
+        X : list of UnitSequence
+        y : list of arrays ``(n_frames_i, n_dims)``
+
+        Returns
+        -------
+        self : HSMMRegressor
+        """
         t_start = time.perf_counter()
         self._check_params()
         X, y = self._check_sequences(X, y, dtype=np.float64)
@@ -396,7 +434,16 @@ class HSMMRegressor(SequenceRegressor):
 
     # --- predict -----------------------------------------------------------------------------------------------
     def predict(self, X):
-        """AAM tracks ``(n_frames, n_dims)`` float32 of ``X``'s utterances at their own unit timing."""
+        """AAM tracks ``(n_frames, n_dims)`` float32 of ``X``'s utterances at their own unit timing.
+
+        Parameters
+        ----------
+        X : list of UnitSequence
+
+        Returns
+        -------
+        list of float32 arrays ``(n_frames_i, n_dims)``
+        """
         self._check_fitted()
         out = []
         N, rate = int(self.n_states), float(self.frame_rate)

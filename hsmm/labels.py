@@ -26,7 +26,12 @@ from .context import default_questions, kinds, layout, unit_contexts
 
 @dataclass
 class UnitSequence:
-    """The full-context units of one utterance.
+    """The full-context units of one utterance; its length (``len``) is its number of frames.
+
+    Parameters
+    ----------
+    id, fps, n_frames, labels, starts, ends, contexts, layout, questions
+        The attributes below, in this order.
 
     Attributes
     ----------
@@ -43,6 +48,13 @@ class UnitSequence:
         How the fields are laid out as a label string.
     questions : tuple of Question
         The questions the trees may ask (shared by the sequences of one featurizer).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> seq = UnitSequence("u", 25.0, 6, ["sil"], np.array([0]), np.array([6]), [{}], (), ())
+    >>> len(seq), seq.labels
+    (6, ['sil'])
     """
 
     id: str
@@ -92,6 +104,23 @@ class ContextLabels(Persistent, TransformerMixin, BaseEstimator):
         self.question_file = question_file
 
     def fit(self, X, y=None):
+        """Learn the unit inventory of ``X`` and the question set.
+
+        Parameters
+        ----------
+        X : list of Utterance
+        y : ignored
+
+        Returns
+        -------
+        ContextLabels
+            ``self``.
+
+        Raises
+        ------
+        VsynthError
+            If ``question_file`` is given for units without phones, or ``units`` is not one of the five.
+        """
         k = kinds(self.units)
         if self.question_file and k[0] != "ph":
             raise VsynthError(f"question_file holds questions about phones; units={self.units!r} has none")
@@ -102,6 +131,22 @@ class ContextLabels(Persistent, TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X) -> list[UnitSequence]:
+        """The full-context unit sequence of each utterance.
+
+        Parameters
+        ----------
+        X : list of Utterance
+
+        Returns
+        -------
+        list of UnitSequence
+            One per utterance, all sharing ``questions_``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            If the featurizer is not fitted.
+        """
         from sklearn.utils.validation import check_is_fitted
 
         check_is_fitted(self, "questions_", msg="ContextLabels is not fitted: call fit() first")

@@ -30,7 +30,28 @@ def _columns(T: int) -> list[np.ndarray]:
 def window_matrix(T: int, sparse: bool = False):
     """The ``(3T, T)`` matrix ``W`` stacking the three windows, rows ordered frame by frame (static, delta,
     delta-delta of frame 0, then of frame 1, ...); edges repeat the edge frame. Dense, or a scipy CSR
-    matrix with ``sparse``."""
+    matrix with ``sparse``.
+
+    Parameters
+    ----------
+    T : int
+        Number of frames.
+    sparse : bool
+        Return a ``scipy.sparse.csr_matrix`` instead of a dense array.
+
+    Returns
+    -------
+    ndarray or csr_matrix, shape ``(3 * T, T)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> window_matrix(3)[:3].tolist()                    # frame 0: static, delta, delta-delta
+    [[1.0, 0.0, 0.0], [-0.5, 0.5, 0.0], [-1.0, 1.0, 0.0]]
+    >>> x = np.array([0.0, 1.0, 4.0, 9.0])
+    >>> bool(np.allclose((window_matrix(4) @ x).reshape(4, 3), deltas(x[:, None])))
+    True
+    """
     from scipy.sparse import coo_matrix
 
     rows, cols, vals = [], [], []
@@ -43,7 +64,27 @@ def window_matrix(T: int, sparse: bool = False):
 
 
 def deltas(x: np.ndarray) -> np.ndarray:
-    """``[static, delta, delta-delta]`` ``(T, 3D)`` of a track ``(T, D)`` (edges repeat the edge frame)."""
+    """``[static, delta, delta-delta]`` ``(T, 3D)`` of a track ``(T, D)`` (edges repeat the edge frame).
+
+    Parameters
+    ----------
+    x : array_like, shape ``(n_frames, n_dims)``
+
+    Returns
+    -------
+    ndarray of float64, shape ``(n_frames, 3 * n_dims)``
+        The statics, then all the deltas, then all the delta-deltas.
+
+    Raises
+    ------
+    VsynthError
+        If ``x`` is not two-dimensional or has no frames.
+
+    Examples
+    --------
+    >>> deltas([[0.0], [1.0], [4.0]]).tolist()
+    [[0.0, 0.5, 1.0], [1.0, 2.0, 2.0], [4.0, 1.5, -3.0]]
+    """
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 2 or len(x) == 0:
         raise VsynthError(f"track must be (n_frames, n_dims), got {x.shape}")
@@ -83,6 +124,22 @@ def _check(mu, var):
 def mlpg(mu: np.ndarray, var: np.ndarray) -> np.ndarray:
     """Static trajectory ``(T, D)`` from means and variances ``(T, 3D)`` of static, delta and delta-delta.
 
+    Parameters
+    ----------
+    mu, var : array_like, shape ``(n_frames, 3 * n_dims)``
+        Per-frame means and variances, laid out as :func:`deltas` lays out its output.
+
+    Returns
+    -------
+    ndarray of float64, shape ``(n_frames, n_dims)``
+
+    Raises
+    ------
+    VsynthError
+        If the shapes differ or are not ``(n_frames, 3 * n_dims)``, or a variance is not positive.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> x = np.cumsum(np.random.default_rng(0).normal(size=(20, 2)), 0)
     >>> mu = deltas(x)                                  # means that are a trajectory's own windows ...
@@ -115,7 +172,32 @@ def mlpg_gv(mu, var, gv_mean, gv_var, omega: float = 1.0, n_iter: int = 30) -> n
 
     Starts from the MLPG trajectory with each dimension's variance scaled to ``gv_mean`` (Toda and Tokuda's
     initialisation), then climbs the combined objective by gradient steps with backtracking, so the
-    objective never decreases."""
+    objective never decreases.
+
+    Parameters
+    ----------
+    mu, var : array_like, shape ``(n_frames, 3 * n_dims)``
+        As :func:`mlpg` takes them.
+    gv_mean, gv_var : array_like, shape ``(n_dims,)``
+        Mean and variance of the per-utterance variance of each dimension (of the training tracks).
+    omega : float
+        Weight of the global-variance term.
+    n_iter : int
+        Most gradient steps taken (fewer where backtracking finds no step that does not lower the objective).
+
+    Returns
+    -------
+    ndarray of float64, shape ``(n_frames, n_dims)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.cumsum(np.random.default_rng(0).normal(size=(20, 2)), 0)
+    >>> mu = deltas(x)
+    >>> c = mlpg_gv(mu, np.ones_like(mu), gv_mean=2 * x.var(0), gv_var=np.ones(2))
+    >>> bool(np.all(c.var(0) > mlpg(mu, np.ones_like(mu)).var(0)))    # pulled towards the larger variance
+    True
+    """
     mu, var = _check(mu, var)
     gv_mean, gv_var = np.asarray(gv_mean, dtype=np.float64), np.asarray(gv_var, dtype=np.float64)
     c = mlpg(mu, var)
@@ -140,7 +222,28 @@ def mlpg_gv(mu, var, gv_mean, gv_var, omega: float = 1.0, n_iter: int = 30) -> n
 
 
 def gv_objective(c, mu, var, gv_mean, gv_var, omega: float = 1.0) -> float:
-    """The objective :func:`mlpg_gv` climbs, at trajectory ``c``."""
+    """The objective :func:`mlpg_gv` climbs, at trajectory ``c``.
+
+    Parameters
+    ----------
+    c : array_like, shape ``(n_frames, n_dims)``
+    mu, var, gv_mean, gv_var, omega
+        As :func:`mlpg_gv` takes them.
+
+    Returns
+    -------
+    float
+        ``log N(W c; mu, U) + omega * log N(v(c); gv_mean, gv_var)`` without their constant terms.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x = np.cumsum(np.random.default_rng(0).normal(size=(20, 2)), 0)
+    >>> mu = deltas(x)
+    >>> f = lambda c: gv_objective(c, mu, np.ones_like(mu), gv_mean=x.var(0), gv_var=np.ones(2))
+    >>> abs(f(x)) < 1e-9, bool(f(0.5 * x) < f(x))                # both terms at their best at x itself
+    (True, True)
+    """
     c = np.asarray(c, dtype=np.float64)
     return _objective_and_grad(c, np.asarray(mu, float), np.asarray(var, float), window_matrix(len(c), sparse=True),
                                np.asarray(gv_mean, float), np.asarray(gv_var, float), omega)[0]

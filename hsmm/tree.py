@@ -19,6 +19,28 @@ from common.errors import VsynthError
 
 
 def node_loglik(occ: float, s1: np.ndarray, s2: np.ndarray, var_floor: np.ndarray) -> float:
+    """``L(S)`` of the module docstring: the log likelihood of a node's frames under one diagonal Gaussian.
+
+    Parameters
+    ----------
+    occ : float
+        Occupancy ``Γ`` of the node.
+    s1, s2 : ndarray, shape ``(n_dims,)``
+        ``Σ γ o`` and ``Σ γ o²``.
+    var_floor : ndarray, shape ``(n_dims,)``
+        Least variance of each dimension.
+
+    Returns
+    -------
+    float
+        0 where ``occ <= 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(node_loglik(10.0, np.zeros(1), np.full(1, 10.0), np.full(1, 1e-3)), 3)   # 10 frames, variance 1
+    -14.189
+    """
     if occ <= 0:
         return 0.0
     mean = s1 / occ
@@ -28,6 +50,28 @@ def node_loglik(occ: float, s1: np.ndarray, s2: np.ndarray, var_floor: np.ndarra
 
 @dataclass
 class Node:
+    """A node of a :class:`ContextTree`.
+
+    Parameters
+    ----------
+    items : int ndarray
+        Indices of the training items at the node (empty in a tree read back by :meth:`ContextTree.from_arrays`).
+    question : int or None
+        Index of the question that splits the node; None at a leaf.
+    yes, no : Node or None
+        The children for the items that match the question and those that do not.
+    leaf : int or None
+        The leaf index; None at an inner node.
+    gain : float
+        The split's log-likelihood gain ``ΔL``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Node(np.arange(3)).leaf is None
+    True
+    """
+
     items: np.ndarray
     question: int | None = None
     yes: "Node | None" = None
@@ -39,7 +83,39 @@ class Node:
 @dataclass
 class ContextTree:
     """A fitted tree: ``root``, the question names it asks in order of splitting (``split_order``), and the
-    leaf index of every training item (``item_leaf``)."""
+    leaf index of every training item (``item_leaf``).
+
+    Parameters
+    ----------
+    root : Node
+    questions : list of Question
+        The questions the tree may ask; a node's ``question`` indexes this list.
+    split_order : list of str
+        Names of the questions asked, in the order the splits were made.
+    n_leaves : int
+    item_leaf : int ndarray, shape ``(n_items,)``, or None
+        Leaf of each training item (None in a tree read back by :meth:`from_arrays`).
+
+    Attributes
+    ----------
+    root, questions, split_order, n_leaves, item_leaf
+        As given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.labels.hts import Question
+    >>> qs = [Question("C-aa", ("*-aa+*",)), Question("L-a", ("a-*",))]
+    >>> labels, occ = ["a-aa+b", "b-aa+b", "a-iy+b", "b-iy+b"], np.full(4, 20.0)
+    >>> mean = np.array([[0.0], [0.2], [5.0], [5.2]])                  # the vowel matters, the left phone not
+    >>> tree = grow(labels, occ, occ[:, None] * mean, occ[:, None] * (mean ** 2 + 1), qs)
+    >>> tree.split_order, tree.n_leaves, tree.item_leaf.tolist(), tree.leaf_of("x-iy+y")
+    (['C-aa'], 2, [0, 0, 1, 1], 1)
+    >>> tree.leaves(np.array([[True, False], [False, False]])).tolist()       # answers of two items
+    [0, 1]
+    >>> ContextTree.from_arrays(tree.to_arrays(), qs).leaf_of("x-aa+y")
+    0
+    """
 
     root: Node
     questions: list
@@ -48,14 +124,34 @@ class ContextTree:
     item_leaf: np.ndarray | None = None
 
     def leaf_of(self, label: str) -> int:
-        """The leaf a (possibly unseen) full-context label falls into."""
+        """The leaf a (possibly unseen) full-context label falls into.
+
+        Parameters
+        ----------
+        label : str
+            A label of the layout the questions are written for.
+
+        Returns
+        -------
+        int
+        """
         node = self.root
         while node.leaf is None:
             node = node.yes if self.questions[node.question].matches(label) else node.no
         return node.leaf
 
     def leaves(self, answers: np.ndarray) -> np.ndarray:
-        """Leaves of many items at once from their answers ``(n_questions, n_items)``."""
+        """Leaves of many items at once from their answers ``(n_questions, n_items)``.
+
+        Parameters
+        ----------
+        answers : bool ndarray, shape ``(n_questions, n_items)``
+            Whether each question holds for each item (:func:`hsmm.context.answers`).
+
+        Returns
+        -------
+        int ndarray, shape ``(n_items,)``
+        """
         out = np.empty(answers.shape[1], dtype=np.int64)
         stack = [(self.root, np.arange(answers.shape[1]))]
         while stack:
@@ -68,7 +164,14 @@ class ContextTree:
         return out
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """The tree as flat arrays (node 0 the root; ``question`` -1 at leaves), for a model file."""
+        """The tree as flat arrays (node 0 the root; ``question`` -1 at leaves), for a model file.
+
+        Returns
+        -------
+        dict
+            ``question``, ``yes``, ``no``, ``leaf`` (int arrays ``(n_nodes,)``, -1 where they do not apply) and
+            ``gain`` (float array ``(n_nodes,)``).
+        """
         nodes, order = [], {}
         stack = [self.root]
         while stack:
@@ -86,6 +189,27 @@ class ContextTree:
 
     @classmethod
     def from_arrays(cls, arrays: dict, questions, split_order=()) -> "ContextTree":
+        """The tree :meth:`to_arrays` wrote.
+
+        Parameters
+        ----------
+        arrays : dict
+            ``question``, ``yes``, ``no``, ``leaf`` and optionally ``gain`` (0 without it).
+        questions : list of Question
+            The questions the arrays index.
+        split_order : sequence of str
+
+        Returns
+        -------
+        ContextTree
+            Without training items (``item_leaf`` None, nodes' ``items`` empty).
+
+        Raises
+        ------
+        VsynthError
+            If the arrays are empty or a node is malformed (a leaf with a question, a child or question index out
+            of range).
+        """
         q, yes, no, leaf = (np.asarray(arrays[k]) for k in ("question", "yes", "no", "leaf"))
         n = len(q)
         bad = [i for i in range(n) if (q[i] < 0) != (leaf[i] >= 0) or (q[i] >= 0 and not (
@@ -114,7 +238,45 @@ def grow(labels, occ, s1, s2, questions, alpha: float = 1.0, min_occupancy: floa
     """Grow a tree over items ``labels`` with statistics ``occ (n,)``, ``s1, s2 (n, D)``.
 
     ``answers`` ``(n_questions, n)`` bool, if given, replaces matching the questions against ``labels``
-    (:func:`hsmm.context.answers` computes it fast from parsed fields); ``labels`` may then be None."""
+    (:func:`hsmm.context.answers` computes it fast from parsed fields); ``labels`` may then be None.
+
+    Parameters
+    ----------
+    labels : list of str or None
+        Each item's full-context label.
+    occ : array_like, shape ``(n_items,)``
+    s1, s2 : array_like, shape ``(n_items, n_dims)``
+        Each item's ``Σ γ o`` and ``Σ γ o²``.
+    questions : list of Question
+    alpha : float
+        MDL factor: a split must gain more than ``alpha * n_dims * log Γ(root)``.
+    min_occupancy : float
+        Least occupancy of either child of a split.
+    var_floor : ndarray, shape ``(n_dims,)``, or None
+        Least variance; None: 1e-3 times the global variance of the items.
+    answers : bool array_like, shape ``(n_questions, n_items)``, or None
+
+    Returns
+    -------
+    ContextTree
+        With ``split_order`` and ``item_leaf`` set.
+
+    Raises
+    ------
+    VsynthError
+        If the labels, statistics and answers do not describe the same items.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.labels.hts import Question
+    >>> qs = [Question("C-aa", ("*-aa+*",)), Question("L-a", ("a-*",))]
+    >>> labels, occ = ["a-aa+b", "b-aa+b", "a-iy+b", "b-iy+b"], np.full(4, 20.0)
+    >>> mean = np.array([[0.0], [0.2], [5.0], [5.2]])                  # the vowel matters, the left phone not
+    >>> tree = grow(labels, occ, occ[:, None] * mean, occ[:, None] * (mean ** 2 + 1), qs)
+    >>> tree.split_order, tree.n_leaves, tree.item_leaf.tolist()
+    (['C-aa'], 2, [0, 0, 1, 1])
+    """
     occ, s1, s2 = np.asarray(occ, float), np.asarray(s1, float), np.asarray(s2, float)
     n, D = s1.shape
     if answers is None:

@@ -12,7 +12,8 @@ MODULES = sorted(".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffi
                  if ">>> " in p.read_text(encoding="utf-8"))
 
 
-SLOW = {"dnn.estimators", "common.audio_features", "common.aam.model"}   # over 1.5 s each (torch; sound; video)
+# over 1.5 s each: torch (dnn.device's lazy torch proxy is imported by doctest's finder), sound, video
+SLOW = {"dnn.estimators", "dnn.device", "common.audio_features", "common.aam.model"}
 
 
 def test_there_are_examples():

@@ -81,7 +81,23 @@ class _TrainingFrames:
 
 
 class Building:
-    """:meth:`fit` and its steps (see the module docstring)."""
+    """:meth:`fit` and its steps (see the module docstring).
+
+    A mixin: its parameters and fitted attributes are those of :class:`common.aam.AAM`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
+    >>> lm = face.landmarks(params).astype(np.float32)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> track = aam.transform([(frames, lm)])[0]
+    >>> aam.head_pose_, aam.photometric_, aam.dims_["combined"] == aam.n_components_, track.shape[0]
+    ('similarity', 'none', True, 12)
+    """
 
     def _skin_mask(self) -> np.ndarray:
         """Template pixels on which the light is measured: outside the outer lip contour (the jaw-and-lips
@@ -106,11 +122,27 @@ class Building:
         X : list of (frames, landmarks) or (frames, landmarks, utterance id)
             ``frames`` uint8 ``(n, h, w)`` or ``(n, h, w, 3)``, or a callable returning them (decoded on
             demand, so that clips need not all be in memory); ``landmarks`` ``(n, n_points, 2)`` pixels.
+        y : None
+            Not used (the scikit-learn signature).
         landmark_groups : dict, optional
             Point index ranges (``outer_lip``, ``inner_lip``, ``jaw``, ``reference``); by default all
             points are modelled and there is no inner-mouth region.
+        corpus_name : str
+            Stored with the model, for the message of :meth:`check_corpus`.
         fps : float, optional
-            Frame rate of the clips; needed for the pose regression's smoothing (seconds).
+            Frame rate of the clips; needed for the pose regression's and the light normalisation's smoothing
+            (seconds).
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        AAMError
+            If there are no clips, the clips' landmark counts or colour differ, a frame rate is needed and not
+            given, a parameter is out of its range, the training data do not vary, or a frame's light cannot be
+            measured.
         """
         clips, lms = self._fit_inputs(X, landmark_groups, corpus_name, fps)
         allpts = np.concatenate(lms)
@@ -360,5 +392,26 @@ class Building:
 
 
 def corpus_clips(corpus, ids):
-    """``(frames callable, landmarks, utterance id)`` triples for :meth:`AAM.fit` / :meth:`AAM.transform`."""
+    """``(frames callable, landmarks, utterance id)`` triples for :meth:`AAM.fit` / :meth:`AAM.transform`.
+
+    Parameters
+    ----------
+    corpus : Corpus
+    ids : list of str
+
+    Returns
+    -------
+    list of tuple
+        One per id; the frames are decoded when the callable is called.
+
+    Examples
+    --------
+    >>> import types
+    >>> import numpy as np
+    >>> corpus = types.SimpleNamespace(frames=lambda uid: np.zeros((3, 4, 4), np.uint8),
+    ...                                landmarks=lambda uid: np.zeros((3, 5, 2)))     # a stand-in for a Corpus
+    >>> clips = corpus_clips(corpus, ["u0", "u1"])
+    >>> len(clips), clips[1][0]().shape, clips[1][1].shape, clips[1][2]
+    (2, (3, 4, 4), (3, 5, 2), 'u1')
+    """
     return [((lambda u=u: corpus.frames(u)), corpus.landmarks(u), u) for u in ids]

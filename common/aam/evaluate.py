@@ -14,7 +14,49 @@ from .render import _match_channels
 def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None, fit_utterances: int = 0) -> dict:
     """Shape reconstruction RMS error (image pixels), appearance PSNR (dB, template pixels, luminance),
     projection speed, what the first five AAM dimensions correlate with (:func:`leading_dimensions`), and,
-    for ``fit_utterances`` clips, the landmark error and speed of fitting without landmarks."""
+    for ``fit_utterances`` clips, the landmark error and speed of fitting without landmarks.
+
+    Parameters
+    ----------
+    aam : AAM
+        A built model.
+    corpus : Corpus
+        One that matches the model (:meth:`AAM.check_corpus <common.aam.AAM.check_corpus>`).
+    split : str
+        The split measured.
+    max_utterances : int, optional
+        Only the first this many of the split.
+    fit_utterances : int
+        How many of them are also fitted without landmarks (:class:`~common.aam.fitting.AAMFitter`), each
+        started from its first frame's landmarks.
+
+    Returns
+    -------
+    dict
+        ``dims``, ``utterances``, ``frames``, ``shape_rms_px``, ``appearance_psnr_db`` (mean over
+        utterances), ``project_fps``, ``explained``, ``pose``, ``photometric``, what
+        :func:`leading_dimensions` returns, and with ``fit_utterances`` ``fit_rms_px``, ``fit_fps``,
+        ``fit_frames``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
+    >>> lm = face.landmarks(params).astype(np.float32)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> import types
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=dict(face.GROUPS))
+    >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
+    ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
+    >>> res = evaluate(aam, corpus, fit_utterances=1)
+    >>> res["utterances"], res["frames"], bool(res["shape_rms_px"] < 1), bool(res["appearance_psnr_db"] > 30)
+    (1, 12, True, True)
+    >>> res["fit_frames"], len(res["between_clip"])
+    (12, 5)
+    """
     aam.check_corpus(corpus)
     ids = corpus.split(split)[:max_utterances] if max_utterances else corpus.split(split)
     sq, se, n, t_proj = 0.0, 0.0, 0, 0.0
@@ -55,7 +97,26 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
 def between_clip_share(tracks, k: int = 5) -> list[float]:
     """For each of the first ``k`` dimensions, the share of its variance over all frames that lies between
     clips: the variance of the per-clip means (weighted by frames) over the total. A dimension of speech has a
-    small share; one that is mostly a constant per clip (the light, the session) a large one."""
+    small share; one that is mostly a constant per clip (the light, the session) a large one.
+
+    Parameters
+    ----------
+    tracks : list of arrays ``(n_frames_i, n_dims)``
+    k : int
+
+    Returns
+    -------
+    list of float
+        ``min(k, n_dims)`` shares in [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> tracks = [rng.normal(size=(30, 3)) + [c, 0, 0] for c in range(4)]     # dimension 0 shifts per clip
+    >>> [round(x, 2) for x in between_clip_share(tracks, k=3)]
+    [0.53, 0.02, 0.06]
+    """
     v = [np.asarray(t, dtype=np.float64)[:, :k] for t in tracks]
     allv = np.concatenate(v)
     mean = allv.mean(0)
@@ -68,7 +129,43 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
     """Pearson r of each of the first ``k`` AAM dimensions, over the frames of ``ids``, with lip aperture
     (:func:`common.lips.lip_aperture`) and, where the corpus has reference points, with the yaw,
     pitch and roll proxies of :func:`common.aam.pose.pose_proxies`: ``{"r_aperture": [...], "r_yaw": ...}``;
-    and ``between_clip``, each dimension's :func:`between_clip_share`."""
+    and ``between_clip``, each dimension's :func:`between_clip_share`.
+
+    Parameters
+    ----------
+    aam : AAM
+        Not used: the tracks are given.
+    corpus : Corpus
+        For the landmarks of ``ids`` and the landmark groups.
+    ids : list of str
+    tracks : list of arrays ``(n_frames_i, n_components)``
+        The AAM tracks of ``ids``, in order.
+    k : int
+
+    Returns
+    -------
+    dict
+        ``r_aperture`` (where the corpus has ``outer_lip`` and ``inner_lip`` groups), ``r_yaw``,
+        ``r_pitch``, ``r_roll`` (where it has a ``reference`` group of at least three points): lists of
+        ``k`` floats (0.0 where a series is constant); ``between_clip``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
+    >>> lm = face.landmarks(params).astype(np.float32)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> import types
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=dict(face.GROUPS))
+    >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
+    ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
+    >>> out = leading_dimensions(aam, corpus, ["u0"], aam.transform([(frames, lm)]))
+    >>> sorted(out), len(out["r_aperture"])
+    (['between_clip', 'r_aperture'], 5)
+    """
     from ..lips import lip_aperture
     from .pose import pose_proxies
 
@@ -95,7 +192,36 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
 def side_by_side(aam, corpus, uid: str, background: str = "frame") -> np.ndarray:
     """Frames ``original | reconstruction`` (uint8, colour for a colour model): the reconstruction with the
     utterance's own pose and light, drawn into the original frame (``background="frame"``: the lower face replaced),
-    onto the model's plate (``"plate"``) or onto flat gray (``"flat"``)."""
+    onto the model's plate (``"plate"``) or onto flat gray (``"flat"``).
+
+    Parameters
+    ----------
+    aam : AAM
+    corpus : Corpus
+    uid : str
+    background : {"frame", "plate", "flat"}
+
+    Returns
+    -------
+    uint8 array ``(n_frames, h, 2 w)`` or ``(n_frames, h, 2 w, 3)``
+        Cropped to even sizes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
+    >>> lm = face.landmarks(params).astype(np.float32)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> import types
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=dict(face.GROUPS))
+    >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
+    ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
+    >>> side_by_side(aam, corpus, "u0").shape
+    (12, 112, 256)
+    """
     aam.check_corpus(corpus)
     lm, frames = corpus.landmarks(uid), corpus.frames(uid)
     v = aam.project(frames, lm, where=f"utterance {uid}")

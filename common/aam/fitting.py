@@ -25,7 +25,53 @@ from .warp import _barycentric, bilinear
 
 
 class AAMFitter:
-    """Fits an :class:`~common.aam.AAM` to frames without landmarks (see the module docstring)."""
+    """Fits an :class:`~common.aam.AAM` to frames without landmarks (see the module docstring).
+
+    Parameters
+    ----------
+    aam : AAM
+        A built model.
+    max_iter : int
+        Most iterations per frame.
+    tol : float
+        Stop when the update is smaller (forward: its largest step in image pixels; inverse: its norm).
+    n_shape : int
+        Leading shape modes in the warp basis (after the four similarity parameters).
+    n_appearance : int
+        Leading appearance components of each region projected out of the error.
+    damping : float
+        Levenberg-style damping, relative to the Hessian's mean diagonal.
+    method : {"forward", "inverse"}
+
+    Attributes
+    ----------
+    U : array ``(n_pix, n_u)``
+        The orthonormal appearance basis projected out (with the light's gain and offset for a
+        light-normalised model).
+    A0 : array ``(n_pix,)``
+        The mean appearance.
+    B : array ``(n_params, n_points, 2)``
+        The orthonormal warp basis (template-shape displacements).
+    R : array ``(n_params, n_pix)``
+        The inverse rule's precomputed update matrix.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
+    >>> lm = face.landmarks(params).astype(np.float32)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> fitter = AAMFitter(aam)
+    >>> pts, iterations = fitter.fit_frame(frames[0].astype(np.float32), lm[0, aam.modelled_])
+    >>> pts.shape, 1 <= iterations <= fitter.max_iter
+    ((34, 2), True)
+    >>> track = fitter.track(frames[:3], lm[0, aam.modelled_] + 1)      # started one pixel off
+    >>> track.shape, bool(np.sqrt(((track - lm[:3, aam.modelled_]) ** 2).sum(-1).mean()) < 1)
+    ((3, 34, 2), True)
+    """
 
     def __init__(self, aam, max_iter: int = 20, tol: float = 1e-2, n_shape: int = 8, n_appearance: int = 20,
                  damping: float = 1e-3, method: str = "forward"):
@@ -111,7 +157,19 @@ class AAMFitter:
         return pr.apply(*pr.invert(s, R, t), x)
 
     def fit_frame(self, gray: np.ndarray, init: np.ndarray) -> tuple[np.ndarray, int]:
-        """Fitted modelled landmarks (image pixels) of one grayscale frame, and the iterations used."""
+        """Fitted modelled landmarks (image pixels) of one grayscale frame, and the iterations used.
+
+        Parameters
+        ----------
+        gray : array ``(h, w)``
+        init : array ``(n_modelled, 2)``
+            Starting landmarks, image pixels.
+
+        Returns
+        -------
+        landmarks : array ``(n_modelled, 2)``
+        iterations : int
+        """
         if self.method == "inverse":
             return self._fit_inverse(gray, init)
         return self._fit_forward(gray, init)
@@ -155,7 +213,19 @@ class AAMFitter:
         return pts, it
 
     def track(self, frames: np.ndarray, init: np.ndarray) -> np.ndarray:
-        """Landmarks ``(n_frames, P, 2)`` of a clip, each frame initialised from the previous fit."""
+        """Landmarks ``(n_frames, P, 2)`` of a clip, each frame initialised from the previous fit.
+
+        Parameters
+        ----------
+        frames : array ``(n_frames, h, w)`` or ``(n_frames, h, w, 3)``
+            Colour frames are fitted on their luminance.
+        init : array ``(n_modelled, 2)``
+            Starting landmarks of the first frame.
+
+        Returns
+        -------
+        array ``(n_frames, n_modelled, 2)``
+        """
         from .model import _gray
 
         out = np.empty((len(frames),) + np.asarray(init).shape)

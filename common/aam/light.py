@@ -43,13 +43,38 @@ MIN_GAIN = 0.2           # a fitted gain below this (or negative: an inverted im
 
 
 class LightWarning(VsynthWarning):
-    """Frames of a clip whose lighting could not be measured and was taken from their neighbours."""
+    """Frames of a clip whose lighting could not be measured and was taken from their neighbours.
+
+    Issued by :meth:`LightModel.measure`.
+    """
 
 
 @dataclass
 class Light:
     """The global lighting of each frame: luminance ``gain`` and ``offset`` ``(n,)`` each, so that a frame's
-    luminance is ``gain * normalised + offset``."""
+    luminance is ``gain * normalised + offset``.
+
+    Indexing (``light[idx]``) gives the frames ``idx`` as a :class:`Light`; ``len(light)`` is the number of
+    frames.
+
+    Parameters
+    ----------
+    gain, offset : float arrays ``(n_frames,)``
+
+    Attributes
+    ----------
+    gain, offset : float arrays ``(n_frames,)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> light = Light(np.array([2.0, 1.0]), np.array([10.0, 0.0]))
+    >>> x = np.array([[1.0, 2.0], [3.0, 4.0]])
+    >>> light.apply(x).tolist(), bool(np.allclose(light.normalise(light.apply(x)), x))
+    ([[12.0, 14.0], [3.0, 4.0]], True)
+    >>> light.features().tolist(), len(light[1:]), len(Light.repeat(light, 4)), Light.neutral(3).gain.tolist()
+    ([[1.0, 0.1], [0.0, 0.0]], 1, 4, [1.0, 1.0, 1.0])
+    """
 
     gain: np.ndarray
     offset: np.ndarray
@@ -63,23 +88,69 @@ class Light:
 
     @classmethod
     def neutral(cls, n: int) -> "Light":
-        """The average training light for ``n`` frames."""
+        """The average training light for ``n`` frames.
+
+        Parameters
+        ----------
+        n : int
+
+        Returns
+        -------
+        Light
+            Gain 1, offset 0.
+        """
         return cls(np.ones(n), np.zeros(n))
 
     @classmethod
     def repeat(cls, one: "Light", n: int) -> "Light":
+        """``n`` frames of the first frame of ``one``.
+
+        Parameters
+        ----------
+        one : Light
+        n : int
+
+        Returns
+        -------
+        Light
+        """
         return cls(np.repeat(one.gain[:1], n), np.repeat(one.offset[:1], n))
 
     def normalise(self, values: np.ndarray) -> np.ndarray:
-        """Luminance ``(n, n_pix)`` under this light -> normalised (the neutral light's)."""
+        """Luminance ``(n, n_pix)`` under this light -> normalised (the neutral light's).
+
+        Parameters
+        ----------
+        values : array ``(n_frames, n_pix)``
+
+        Returns
+        -------
+        array ``(n_frames, n_pix)``
+            ``(values - offset) / gain``, frame by frame.
+        """
         return (values - self.offset[:, None]) / self.gain[:, None]
 
     def apply(self, values: np.ndarray) -> np.ndarray:
-        """Normalised luminance ``(n, n_pix)`` -> under this light."""
+        """Normalised luminance ``(n, n_pix)`` -> under this light.
+
+        Parameters
+        ----------
+        values : array ``(n_frames, n_pix)``
+
+        Returns
+        -------
+        array ``(n_frames, n_pix)``
+            ``values * gain + offset``, frame by frame.
+        """
         return values * self.gain[:, None] + self.offset[:, None]
 
     def features(self) -> np.ndarray:
-        """``(n, 2)``: gain - 1 and offset / 100, zero for the neutral light (inputs of the chroma decoder)."""
+        """``(n, 2)``: gain - 1 and offset / 100, zero for the neutral light (inputs of the chroma decoder).
+
+        Returns
+        -------
+        array ``(n_frames, 2)``
+        """
         return np.stack([self.gain - 1.0, self.offset / 100.0], 1)
 
 
@@ -99,7 +170,42 @@ def _fit(skin: np.ndarray, ref: np.ndarray, chunk: int = 4096):
 
 class LightModel:
     """Per-frame global light of warped textures (see the module docstring). Fitted by :meth:`fit` on training
-    clips; the AAM stores its reference."""
+    clips; the AAM stores its reference (:meth:`config`, :meth:`arrays`, :meth:`from_saved`).
+
+    Parameters
+    ----------
+    smoothing : float
+        Sd in seconds of the Gaussian the per-frame gains and offsets are smoothed with (0: none).
+    iterations : int
+        Rounds of the reference's estimation.
+
+    Attributes
+    ----------
+    fps : float
+        Frame rate of the training clips.
+    reference : float array ``(n_skin,)``
+        The mean normalised skin texture, in the gauge where the average training frame has gain 1, offset 0.
+
+    Examples
+    --------
+    >>> import numpy as np, warnings
+    >>> rng = np.random.default_rng(0)
+    >>> face = rng.uniform(50, 200, size=40)                     # 40 skin pixels
+    >>> gain = np.r_[np.full(10, 0.8), np.full(10, 1.2)]          # two clips under two lights
+    >>> skin = gain[:, None] * face + rng.normal(0, 1, (20, 40))
+    >>> bounds = [(0, 10, "u0"), (10, 20, "u1")]
+    >>> model = LightModel(smoothing=0).fit(skin, bounds, fps=25)
+    >>> light = model.measure_all(skin, bounds)
+    >>> round(float(light.gain.mean()), 3), round(float(light.gain[15] / light.gain[5]), 3)
+    (1.0, 1.501)
+    >>> dark = skin[:10].copy()
+    >>> dark[3] = 0                                              # a black frame
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     light = model.measure(dark, "u0")
+    >>> caught[0].category.__name__, bool(np.isfinite(light.gain).all())
+    ('LightWarning', True)
+    """
 
     def __init__(self, smoothing: float = 1.0, iterations: int = 4):
         self.smoothing = smoothing
@@ -107,7 +213,26 @@ class LightModel:
 
     def fit(self, skin: np.ndarray, bounds: list[tuple[int, int, str]], fps: float) -> "LightModel":
         """``skin``: the skin pixels of every training frame ``(n_frames, n_skin)``; ``bounds``: each clip's
-        ``(start, stop, where)`` rows. Raises :class:`AAMError` naming the first frame with no light."""
+        ``(start, stop, where)`` rows. Raises :class:`AAMError` naming the first frame with no light.
+
+        Parameters
+        ----------
+        skin : array ``(n_frames, n_skin)``
+            Any float dtype (float16 is read in chunks, never copied whole).
+        bounds : list of ``(start, stop, where)``
+            Each clip's rows in ``skin`` and its name for messages.
+        fps : float
+
+        Returns
+        -------
+        LightModel
+            ``self``.
+
+        Raises
+        ------
+        AAMError
+            If a frame's skin is uniform (sd below 1 grey level) or its gain is below 0.2.
+        """
         self.fps = float(fps)
         ref = np.zeros(skin.shape[1])
         for c0 in range(0, len(skin), 4096):
@@ -139,7 +264,26 @@ class LightModel:
                        f"lighting cannot be normalised; drop or fix that frame, or build with photometric='none'")
 
     def measure(self, skin: np.ndarray, where: str = "clip") -> Light:
-        """The smoothed light of one clip's frames from their skin pixels ``(n, n_skin)``."""
+        """The smoothed light of one clip's frames from their skin pixels ``(n, n_skin)``.
+
+        Frames with no measurable light take theirs by linear interpolation from the measurable ones, with a
+        :class:`LightWarning`.
+
+        Parameters
+        ----------
+        skin : array ``(n_frames, n_skin)``
+        where : str
+            The clip's name, for messages.
+
+        Returns
+        -------
+        Light
+
+        Raises
+        ------
+        AAMError
+            If no frame has a measurable light.
+        """
         gain, offset, std = _fit(skin, self.reference)
         bad = (std < MIN_SKIN_STD) | (gain < MIN_GAIN)
         if bad.all():
@@ -160,19 +304,53 @@ class LightModel:
         return gaussian_filter1d(x, sigma, mode="nearest") if sigma > 0 and len(x) > 1 else x
 
     def measure_all(self, skin: np.ndarray, bounds: list[tuple[int, int, str]]) -> Light:
-        """:meth:`measure` of every clip of the training frames, concatenated."""
+        """:meth:`measure` of every clip of the training frames, concatenated.
+
+        Parameters
+        ----------
+        skin : array ``(n_frames, n_skin)``
+        bounds : list of ``(start, stop, where)``
+
+        Returns
+        -------
+        Light
+            ``(n_frames,)`` gains and offsets.
+        """
         parts = [self.measure(skin[a:b], where) for a, b, where in bounds]
         return Light(np.concatenate([p.gain for p in parts]), np.concatenate([p.offset for p in parts]))
 
     # --- persistence (inside the AAM's file) -------------------------------------------------------------
     def config(self) -> dict:
+        """The parameters and ``fps``, as a dict of plain values for the AAM's file.
+
+        Returns
+        -------
+        dict
+        """
         return {"smoothing": self.smoothing, "iterations": self.iterations, "fps": self.fps}
 
     def arrays(self) -> dict:
+        """The fitted reference, keyed ``light_reference``.
+
+        Returns
+        -------
+        dict of arrays
+        """
         return {"light_reference": self.reference}
 
     @classmethod
     def from_saved(cls, cfg: dict, arrays: dict) -> "LightModel":
+        """A fitted model from :meth:`config` and :meth:`arrays`.
+
+        Parameters
+        ----------
+        cfg : dict
+        arrays : dict of arrays
+
+        Returns
+        -------
+        LightModel
+        """
         m = cls(cfg["smoothing"], cfg["iterations"])
         m.fps, m.reference = cfg["fps"], arrays["light_reference"]
         return m

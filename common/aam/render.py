@@ -36,7 +36,32 @@ def _to_rgb(y: np.ndarray, cbcr: np.ndarray) -> np.ndarray:
 
 
 class Rendering:
-    """The AAM's drawing methods (mixed into :class:`~common.aam.AAM`)."""
+    """The AAM's drawing methods (mixed into :class:`~common.aam.AAM`).
+
+    Attributes
+    ----------
+    colour : bool
+        Whether the model draws in colour: built on RGB frames and with an appearance decoder.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
+    >>> lm = face.landmarks(params).astype(np.float32)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> v = aam.transform([(frames, lm)])[0]
+    >>> aam.render(v[:2]).shape, aam.render(v[:2], scale=2).shape, aam.colour, aam.default_scale()
+    ((2, 24, 40), (2, 46, 80), False, 2.0)
+    >>> aam.render_frames(v[:2]).shape, aam.render_frames(v[:2], pose=aam.pose(lm[:2]), background=frames[:2]).shape
+    ((2, 112, 128), (2, 112, 128))
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     aam.write_video(v[:4], d + "/out.mp4", fps=25).name
+    'out.mp4'
+    """
 
     def _decoder_inputs(self, vectors: np.ndarray, design: np.ndarray | None, light: Light | None = None) -> np.ndarray:
         parts = [np.ones((len(vectors), 1)), np.asarray(vectors, dtype=np.float64)]
@@ -71,6 +96,7 @@ class Rendering:
 
     @property
     def colour(self) -> bool:
+        """Whether the model draws in colour: built on RGB frames and with an appearance decoder."""
         return self.channels_ == 3 and getattr(self, "decoder_", None) is not None
 
     def _background_level(self) -> float:
@@ -79,7 +105,21 @@ class Rendering:
     def render(self, vectors, scale: float = 1.0, pose: Pose | None = None, light: Light | None = None) -> np.ndarray:
         """Images of AAM vectors on the template canvas scaled by ``scale``: ``(n, h, w)`` uint8, or
         ``(n, h, w, 3)`` for a colour model; ``pose`` adds each frame's out-of-plane pose effect, ``light``
-        its lighting (None: the neutral pose and light)."""
+        its lighting (None: the neutral pose and light).
+
+        Parameters
+        ----------
+        vectors : array ``(n_frames, n_components)``
+        scale : float
+            Of the template canvas; each side is rounded to an even number of pixels.
+        pose : Pose, optional
+        light : Light, optional
+
+        Returns
+        -------
+        uint8 array ``(n_frames, h, w)`` or ``(n_frames, h, w, 3)``
+            The area outside the face is the median of the mean jaw-region appearance.
+        """
         self._require_fitted()
         vectors = np.atleast_2d(np.asarray(vectors))
         shapes = self._shapes(vectors, pose)
@@ -99,15 +139,28 @@ class Rendering:
 
         Parameters
         ----------
+        vectors : array ``(n_frames, n_components)``
         pose : Pose, optional
             Each frame's placement and out-of-plane pose (e.g. the utterance's own, :meth:`pose`); None: the
             neutral pose, placed where the plate's face is.
         background : None, "flat" or array ``(n, h, w[, 3])``
             What the face is drawn on: None, the stored plate (a training frame of the speaker); "flat", a
             uniform gray; or given frames (e.g. the original video).
+        scale : float
+            Of the video's frame size; each side is rounded to an even number of pixels.
         light : Light, optional
             Each frame's lighting (e.g. the utterance's own, :meth:`light`); None: the plate's own light when
             drawing on the plate (so the face matches it), the neutral (average) light otherwise.
+
+        Returns
+        -------
+        uint8 array ``(n_frames, H, W)`` or ``(n_frames, H, W, 3)`` for a colour model
+            The face blended into the background through a feathered mask.
+
+        Raises
+        ------
+        AAMError
+            If ``background`` frames or ``light`` do not have one frame per vector.
         """
         self._require_fitted()
         vectors = np.atleast_2d(np.asarray(vectors))
@@ -143,14 +196,43 @@ class Rendering:
         return np.stack(out)
 
     def default_scale(self) -> float:
-        """The scale :meth:`write_video` uses: the source's own, doubled for frames under 256 pixels wide."""
+        """The scale :meth:`write_video` uses: the source's own, doubled for frames under 256 pixels wide.
+
+        Returns
+        -------
+        float
+        """
         return 2.0 if self.image_size_[0] < 256 else 1.0
 
     def write_video(self, vectors, path, fps: float, scale: float | None = None, audio=None, pose=None,
                     background=None, chunk: int = 64, light: Light | None = None):
         """Render an AAM track ``(n_frames, n_components)`` into the video's frame (:meth:`render_frames`) and
         write an mp4 (with optional audio, as :func:`common.video.write_video` takes it). Frames are rendered
-        and encoded ``chunk`` at a time, so a long track needs memory for ``chunk`` frames, not all of them."""
+        and encoded ``chunk`` at a time, so a long track needs memory for ``chunk`` frames, not all of them.
+
+        Parameters
+        ----------
+        vectors : array ``(n_frames, n_components)``
+        path : str or Path
+        fps : float
+        scale : float, optional
+            None: :meth:`default_scale`.
+        audio : str, Path or (samples, rate), optional
+        pose, background, light : optional
+            As :meth:`render_frames` takes them, one frame per vector.
+        chunk : int
+            Frames rendered at a time.
+
+        Returns
+        -------
+        Path
+            The video written.
+
+        Raises
+        ------
+        AAMError
+            If ``background`` frames do not have one frame per vector.
+        """
         from ..video import write_video
 
         vectors = np.atleast_2d(np.asarray(vectors))

@@ -29,7 +29,25 @@ def _barycentric(tri_pts: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 
 def point_in_polygon(poly: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Even-odd rule for points ``(n, 2)`` against a polygon ``(m, 2)``."""
+    """Even-odd rule for points ``(n, 2)`` against a polygon ``(m, 2)``.
+
+    Parameters
+    ----------
+    poly : array ``(m, 2)``
+        The polygon's vertices in order.
+    xy : array ``(n, 2)``
+
+    Returns
+    -------
+    bool array ``(n,)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0., 0.], [2., 0.], [2., 2.], [0., 2.]])
+    >>> point_in_polygon(square, np.array([[1., 1.], [3., 1.]])).tolist()
+    [True, False]
+    """
     x, y = xy[:, 0], xy[:, 1]
     inside = np.zeros(len(xy), dtype=bool)
     m = len(poly)
@@ -54,6 +72,43 @@ class Template:
         lies inside it form the inner-mouth region, the others the jaw-and-lips region.
     top : float
         Template pixels above this row are left out of the face region (the nose, for real faces).
+
+    Attributes
+    ----------
+    mean_shape : float array ``(n_points, 2)``
+    size : tuple ``(width, height)``
+    top : float
+    triangles : int32 array ``(n_triangles, 3)``
+        The Delaunay triangulation of the mean shape.
+    pixels : array ``(n_pix, 2)``
+        The face region's template pixels (x, y): inside a triangle and not above ``top``.
+    pixel_index : tuple of arrays ``(n_pix,)``
+        Their rows and columns in the template image.
+    pixel_triangle : int32 array ``(n_pix,)``
+        The triangle of each pixel.
+    bary : array ``(n_pix, 3)``
+        Each pixel's barycentric coordinates in its triangle.
+    triangle_is_mouth : bool array ``(n_triangles,)``
+    mouth : bool array ``(n_pix,)``
+        The inner-mouth region.
+    n_pixels : int
+        ``n_pix``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mean = np.array([[2., 2.], [17., 2.], [17., 17.], [2., 17.], [9.5, 9.5]])
+    >>> T = Template(mean, (20, 20), inner_lip=[])
+    >>> T.n_pixels, T.triangles.shape, int(T.mouth.sum()), bool(np.allclose(T.source_positions(mean), T.pixels))
+    (256, (4, 3), 0, True)
+    >>> ramp = np.tile(np.arange(20, dtype=np.float32), (20, 1))      # each pixel's value is its x
+    >>> v = T.sample(ramp, mean)
+    >>> v.shape, v.dtype, bool(np.allclose(v, T.pixels[:, 0]))
+    ((256,), dtype('float32'), True)
+    >>> T.to_image(v, fill=-1).shape, float(T.to_image(v, fill=-1)[0, 0]), T.nearest_pixel().shape
+    ((20, 20), -1.0, (20, 20))
+    >>> bool(np.allclose(T.smooth(np.ones(T.n_pixels), 2.0), 1))      # the edge keeps its level
+    True
     """
 
     def __init__(self, mean_shape: np.ndarray, size: tuple[int, int], inner_lip: list[int], top: float = 0.0):
@@ -79,20 +134,49 @@ class Template:
 
     @property
     def n_pixels(self) -> int:
+        """The number of template pixels in the face region."""
         return len(self.pixels)
 
     def source_positions(self, shape: np.ndarray) -> np.ndarray:
-        """Where each template pixel comes from in a frame whose landmarks are ``shape`` ``(P, 2)``."""
+        """Where each template pixel comes from in a frame whose landmarks are ``shape`` ``(P, 2)``.
+
+        Parameters
+        ----------
+        shape : array ``(n_points, 2)``
+
+        Returns
+        -------
+        array ``(n_pix, 2)``
+            Source positions (x, y) in the frame.
+        """
         tri = self.triangles[self.pixel_triangle]                    # (n_pix, 3)
         return np.einsum("nk,nkd->nd", self.bary, shape[tri])
 
     def sample(self, image: np.ndarray, shape: np.ndarray) -> np.ndarray:
         """Warp ``image`` (h, w) or (h, w, c) with landmarks ``shape`` to the template: ``(n_pix,)`` or
-        ``(n_pix, c)`` float32."""
+        ``(n_pix, c)`` float32.
+
+        Parameters
+        ----------
+        image : array ``(h, w)`` or ``(h, w, c)``
+        shape : array ``(n_points, 2)``
+            The image's landmarks.
+
+        Returns
+        -------
+        float32 array ``(n_pix,)`` or ``(n_pix, c)``
+        """
         return bilinear(image, self.source_positions(shape))
 
     def nearest_pixel(self) -> np.ndarray:
-        """``(h, w)`` index into the region's pixels of the nearest region pixel, for every template pixel."""
+        """``(h, w)`` index into the region's pixels of the nearest region pixel, for every template pixel.
+
+        Computed on first use and kept.
+
+        Returns
+        -------
+        int64 array ``(h, w)``
+        """
         if getattr(self, "_nearest", None) is None:
             from scipy.ndimage import distance_transform_edt
 
@@ -105,7 +189,18 @@ class Template:
 
     def smooth(self, values: np.ndarray, sigma: float) -> np.ndarray:
         """Gaussian smoothing (``sigma`` template pixels) of pixel values ``(n_pix,)`` or ``(n, n_pix)`` within the
-        face region (normalised, so the region's edge keeps its level)."""
+        face region (normalised, so the region's edge keeps its level).
+
+        Parameters
+        ----------
+        values : array ``(n_pix,)`` or ``(n, n_pix)``
+        sigma : float
+            In template pixels; ``sigma <= 0`` returns ``values`` unchanged.
+
+        Returns
+        -------
+        array, the shape of ``values`` (float32 when smoothed)
+        """
         from scipy.ndimage import gaussian_filter
 
         if sigma <= 0:
@@ -122,7 +217,18 @@ class Template:
         return out if np.ndim(values) == 2 else out[0]
 
     def to_image(self, values: np.ndarray, fill: float = 0.0) -> np.ndarray:
-        """Template pixel values ``(n_pix,)`` as a template image ``(h, w)``."""
+        """Template pixel values ``(n_pix,)`` as a template image ``(h, w)``.
+
+        Parameters
+        ----------
+        values : array ``(n_pix,)``
+        fill : float
+            Level of the pixels outside the face region.
+
+        Returns
+        -------
+        float32 array ``(h, w)``
+        """
         w, h = self.size
         img = np.full((h, w), fill, dtype=np.float32)
         img[self.pixel_index] = values
@@ -131,7 +237,25 @@ class Template:
 
 def bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Bilinear lookup of ``image`` (h, w) or (h, w, c) at points ``(n, 2)`` (x, y), clamped at the border:
-    ``(n,)`` or ``(n, c)`` float32."""
+    ``(n,)`` or ``(n, c)`` float32.
+
+    Parameters
+    ----------
+    image : array ``(h, w)`` or ``(h, w, c)``
+    xy : array ``(n, 2)``
+        Positions (x, y); clamped to ``[0, w - 1.001]`` and ``[0, h - 1.001]``.
+
+    Returns
+    -------
+    float32 array ``(n,)`` or ``(n, c)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ramp = np.tile(np.arange(20, dtype=np.float32), (20, 1))
+    >>> [round(float(v), 3) for v in bilinear(ramp, np.array([[3.5, 0.0], [100.0, 0.0]]))]
+    [3.5, 18.999]
+    """
     h, w = image.shape[:2]
     x = np.clip(xy[:, 0], 0, w - 1.001)
     y = np.clip(xy[:, 1], 0, h - 1.001)
@@ -154,8 +278,31 @@ def warp_to_image(template: Template, values: np.ndarray, shape: np.ndarray, siz
 
     ``background`` is the level of the pixels the face does not cover; outside its region the template holds
     the nearest region pixel's value, which bilinear lookups at the face's edge mix in, so the edge keeps
-    its colour. Returns the image (float32) and the coverage mask ``(h, w)`` bool of the pixels the face
-    covers.
+    its colour.
+
+    Parameters
+    ----------
+    template : Template
+    values : array ``(n_pix,)`` or ``(n_pix, c)``
+    shape : array ``(n_points, 2)``
+        The landmarks in the output image.
+    size : tuple ``(width, height)``
+    background : float
+
+    Returns
+    -------
+    image : float32 array ``(h, w)`` or ``(h, w, c)``
+    covered : bool array ``(h, w)``
+        The pixels the face covers.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mean = np.array([[2., 2.], [17., 2.], [17., 17.], [2., 17.], [9.5, 9.5]])
+    >>> T = Template(mean, (20, 20), inner_lip=[])
+    >>> out, covered = warp_to_image(T, T.pixels[:, 0], mean + 10, (40, 40))     # moved 10 px right and down
+    >>> out.shape, int(covered.sum()), float(out[15, 17]), float(out[0, 0])
+    ((40, 40), 256, 7.0, 0.0)
     """
     w, h = size
     values = np.asarray(values, dtype=np.float32)
@@ -207,7 +354,28 @@ def warp_to_image(template: Template, values: np.ndarray, shape: np.ndarray, siz
 
 def feathered(mask: np.ndarray, sigma: float = 1.5) -> np.ndarray:
     """A soft version ``(h, w)`` in [0, 1] of a coverage mask: 1 well inside, falling to 0 at its edge, so a
-    rendered face blends into the image it is drawn on without a seam."""
+    rendered face blends into the image it is drawn on without a seam.
+
+    Parameters
+    ----------
+    mask : bool array ``(h, w)``
+    sigma : float
+        Sd in pixels of the Gaussian blur.
+
+    Returns
+    -------
+    float32 array ``(h, w)``
+        0 outside ``mask``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> mask = np.zeros((30, 30), bool)
+    >>> mask[5:25, 5:25] = True
+    >>> soft = feathered(mask)
+    >>> float(soft[15, 15]), float(soft[0, 0]), bool(0 < soft[5, 15] < 1)
+    (1.0, 0.0, True)
+    """
     from scipy.ndimage import gaussian_filter
 
     soft = gaussian_filter(mask.astype(np.float32), sigma)

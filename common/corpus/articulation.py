@@ -102,14 +102,38 @@ def _targets(phone: str):
 def segments(phones, fps: float, rng: np.random.Generator, effort: float, lead: float, jitter: float = 0.04):
     """Dominance segments of one utterance.
 
+    A diphthong gives two segments (its halves), every other phone one; each segment's centre is its
+    interval's middle minus ``lead``. Targets of the parameters a segment controls (alpha above 0.2) are moved
+    away from rest by ``effort`` (x 1.15 in stressed vowels, x 0.8 in unstressed ones) plus N(0, ``jitter``)
+    noise, and clipped to [0, 1].
+
     Parameters
     ----------
     phones : sequence of Interval
         The phone tier (frames at ``fps``), with stress on vowels.
+    fps : float
+    rng : numpy.random.Generator
+        For the target jitter.
+    effort : float
+        The utterance's articulation effort (1: the targets as tabled).
+    lead : float
+        Seconds the dominance centres sit before the acoustic centres.
+    jitter : float
+        Sd of the per-token target noise.
 
     Returns
     -------
     centres : (n_seg,) seconds; targets, alphas, theta_before, theta_after, power : (n_seg, 8)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("ba", 2, 10)], [Interval("sil", 0, 2),
+    ...     Interval("b", 2, 4), Interval("aa", 4, 10, 1), Interval("sil", 10, 12)])
+    >>> seg = segments(utt.phones, 25, np.random.default_rng(0), effort=1.0, lead=0.04)
+    >>> len(seg), seg[1].shape, [round(float(c), 2) for c in seg[0]]
+    (6, (4, 8), [0.0, 0.08, 0.24, 0.4])
     """
     centres, targets, alphas, tb, ta, pw = [], [], [], [], [], []
     for p in phones:
@@ -149,7 +173,31 @@ def segments(phones, fps: float, rng: np.random.Generator, effort: float, lead: 
 
 
 def trajectories(n_frames: int, fps: float, centres, targets, alphas, theta_b, theta_a, power) -> np.ndarray:
-    """Parameter tracks ``(n_frames, 8)`` from dominance segments (the model's weighted average)."""
+    """Parameter tracks ``(n_frames, 8)`` from dominance segments (the model's weighted average).
+
+    Parameters
+    ----------
+    n_frames : int
+    fps : float
+    centres, targets, alphas, theta_b, theta_a, power : arrays
+        What :func:`segments` returns: ``(n_seg,)`` seconds, then ``(n_seg, 8)`` each.
+
+    Returns
+    -------
+    array ``(n_frames, 8)``
+        The parameters of :data:`PARAMS` at each frame time, each in [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("ba", 2, 10)], [Interval("sil", 0, 2),
+    ...     Interval("b", 2, 4), Interval("aa", 4, 10, 1), Interval("sil", 10, 12)])
+    >>> tracks = trajectories(utt.n_frames, 25, *segments(utt.phones, 25, np.random.default_rng(0), 1.0, 0.04))
+    >>> aperture = tracks[:, PARAMS.index("aperture")]             # closed for /b/, open for /aa/
+    >>> tracks.shape, round(float(aperture[2]), 2), int(aperture.argmax())
+    ((12, 8), 0.0, 6)
+    """
     t = np.arange(n_frames) / fps
     tau = t[None, :, None] - centres[:, None, None]                    # (S, T, 1)
     theta = np.where(tau < 0, theta_b[:, None, :], theta_a[:, None, :])  # (S, T, K)

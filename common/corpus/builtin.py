@@ -10,8 +10,9 @@ Per utterance ``k`` (generator seeded by ``(seed, k)``):
    smooth head motion; the stored landmarks get N(0, 0.3 px) noise on top, as a tracker would add;
 5. written in the corpus format at 29.97 fps, without audio.
 
-The default corpus (600 utterances, seed 0) is cached under ``corpora/`` of the cache (:class:`common.files.Cache`) and is what
-``load_corpus("builtin")`` returns; ``vsynth corpus make builtin OUT`` writes one anywhere.
+The default corpus (600 utterances, seed 0) is cached under ``corpora/`` of the cache
+(:class:`common.files.Cache`) and is what ``load_corpus("builtin")`` returns; ``vsynth corpus make builtin OUT``
+writes one anywhere.
 """
 
 from __future__ import annotations
@@ -34,7 +35,25 @@ LANDMARK_NOISE_PX = 0.3
 
 def default_path(n: int = DEFAULT_N, seed: int = 0, cache=None) -> Path:
     """Where the default corpus of ``n`` utterances and ``seed`` lives in ``cache``
-    (:class:`common.files.Cache`)."""
+    (:class:`common.files.Cache`).
+
+    Parameters
+    ----------
+    n : int
+    seed : int
+    cache : Cache, path or None
+        None: ``Cache()``, the user cache folder.
+
+    Returns
+    -------
+    Path
+        ``corpora/builtin-v{GENERATOR_VERSION}-n{n}-s{seed}`` under the cache; nothing is created.
+
+    Examples
+    --------
+    >>> default_path(cache="/tmp/c"), default_path(10, seed=1, cache="/tmp/c").name
+    (PosixPath('/tmp/c/corpora/builtin-v2-n600-s0'), 'builtin-v2-n10-s1')
+    """
     from ..files import as_cache
 
     return as_cache(cache) / "corpora" / f"builtin-v{GENERATOR_VERSION}-n{n}-s{seed}"
@@ -43,14 +62,35 @@ def default_path(n: int = DEFAULT_N, seed: int = 0, cache=None) -> Path:
 def synthesise(text: str, uid: str, seed: int, k: int, frontend=None, rate: float | None = None):
     """One utterance of the virtual speaker.
 
+    Parameters
+    ----------
+    text : str
+    uid : str
+        The utterance's id.
+    seed, k : int
+        The corpus seed and the utterance's index: its generator is seeded by ``(seed, k)``.
+    frontend : FrontEnd, optional
+        Only its lexicon is used: the text is timed by a new :class:`~common.frontend.FrontEnd` at :data:`FPS`
+        with Klatt durations at the speaking rate below.
+    rate : float, optional
+        Speaking rate for :class:`~common.durations.DurationModel`; None: drawn from U(0.85, 1.2).
+
     Returns
     -------
     utt : Utterance
-    landmarks : float32 (n_frames, 34, 2)
+    landmarks : float32 array ``(n_frames, 34, 2)``
         Posed, with tracker-like noise.
-    frames : uint8 (n_frames, 112, 128)
-    params : float (n_frames, 8)
+    frames : uint8 array ``(n_frames, 112, 128)``
+    params : float array ``(n_frames, 8)``
         The articulatory tracks (:data:`common.corpus.articulation.PARAMS`).
+
+    Examples
+    --------
+    >>> utt, landmarks, frames, params = synthesise("a cat", "u0", seed=0, k=0)
+    >>> utt.n_frames, landmarks.shape[1:], frames.shape[1:], params.shape[1:]
+    (28, (34, 2), (112, 128), (8,))
+    >>> bool((synthesise("a cat", "u0", 0, 0)[1] == landmarks).all())          # deterministic
+    True
     """
     from ..durations import DurationModel
     from ..frontend import FrontEnd
@@ -99,6 +139,27 @@ def generate(out, n: int = DEFAULT_N, seed: int = 0, jobs: int | None = None, pr
     """Generate the virtual-speaker corpus into ``out`` (see the module docstring).
 
     Utterances already complete in ``out`` are kept, so an interrupted run resumes.
+
+    Parameters
+    ----------
+    out : path
+        The corpus directory (created if missing).
+    n : int
+        Number of utterances (``vs0000``, ``vs0001``, ...), sentences from
+        :func:`common.corpus.sentences.generate` with ``seed``.
+    seed : int
+        Seeds the sentences, each utterance's draws and the splits.
+    jobs : int, optional
+        Worker processes; None: ``min(2, os.cpu_count())``.
+    progress : callable, optional
+        Called with each worker's number of utterances when it finishes (only when ``jobs > 1``).
+
+    Returns
+    -------
+    Corpus
+        With its diphone coverage and generation time in ``info.stats``.
+
+    No example: two utterances already take about a second (rendering and video encoding).
     """
     from .sentences import diphone_coverage, generate as sentences
 
@@ -127,7 +188,23 @@ def generate(out, n: int = DEFAULT_N, seed: int = 0, jobs: int | None = None, pr
 
 
 def load_builtin(n: int = DEFAULT_N, seed: int = 0, cache=None) -> Corpus:
-    """The default corpus in ``cache``, generated there on first use."""
+    """The default corpus in ``cache``, generated there on first use.
+
+    Parameters
+    ----------
+    n, seed : int
+        As for :func:`generate`.
+    cache : Cache, path or None
+        None: ``Cache()``; the corpus lives at :func:`default_path`.
+
+    Returns
+    -------
+    Corpus
+        The one at :func:`default_path` if its ``corpus.json`` is there, else :func:`generate`'s (which resumes
+        an interrupted generation).
+
+    No example: the first call generates the corpus (about a minute for the default 600 utterances).
+    """
     path = default_path(n, seed, cache)
     if (path / "corpus.json").is_file():
         return Corpus(path)

@@ -27,7 +27,29 @@ from ..npzfile import load_checked, save_checked
 
 
 def corpus_key(corpus) -> str:
-    """A digest of a corpus's content manifest (see the module docstring), computed once per loaded corpus."""
+    """A digest of a corpus's content manifest (see the module docstring), computed once per loaded corpus.
+
+    Parameters
+    ----------
+    corpus : Corpus
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 of the manifest, the splits and ``corpus.json``; kept on the corpus
+        object (``corpus._content_key``).
+
+    Examples
+    --------
+    >>> import json, tempfile, types
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / "corpus.json").write_text("{}")
+    ...     a = types.SimpleNamespace(root=Path(d), splits={"train": ["u0"]}, manifest=lambda: [])   # stand-ins
+    ...     b = types.SimpleNamespace(root=Path(d), splits={"train": ["u1"]}, manifest=lambda: [])
+    ...     len(corpus_key(a)), corpus_key(a) == corpus_key(b)
+    (16, False)
+    """
     key = getattr(corpus, "_content_key", None)
     if key is None:
         h = hashlib.sha256(json.dumps(corpus.manifest()).encode())
@@ -38,7 +60,30 @@ def corpus_key(corpus) -> str:
 
 
 def aam_key(aam) -> str:
-    """A digest of what an AAM's tracks depend on: its parameters and fitted components."""
+    """A digest of what an AAM's tracks depend on: its parameters and fitted components.
+
+    Parameters
+    ----------
+    aam : AAM
+        A built model.
+
+    Returns
+    -------
+    str
+        12 hex digits.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (6, 8)), 0, 1)
+    >>> lm = face.landmarks(params)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm)], landmark_groups=dict(face.GROUPS))
+    >>> len(aam_key(aam)), aam_key(aam) == aam_key(aam)
+    (12, True)
+    """
     h = hashlib.sha256(json.dumps(aam.get_params(), sort_keys=True, default=str).encode())
     for a in (aam.comb_components_, aam.shape_components_, aam.comb_mean_):
         h.update(np.ascontiguousarray(a).tobytes())
@@ -48,7 +93,26 @@ def aam_key(aam) -> str:
 
 def corpus_aam(corpus, log=print, cache=None):
     """The AAM of a corpus's training split (default parameters), built once and kept under ``aam/`` of
-    ``cache`` (:class:`common.files.Cache`); returns ``(aam, path)``."""
+    ``cache`` (:class:`common.files.Cache`); returns ``(aam, path)``.
+
+    A cached file that cannot be loaded (:class:`~common.errors.ModelFileError`) is deleted and the model
+    built again. No example: building an AAM with the default parameters takes more than a second even on a
+    few frames.
+
+    Parameters
+    ----------
+    corpus : Corpus
+    log : callable
+        Takes the progress message (``print`` by default).
+    cache : Cache, path or None
+        See :func:`common.files.as_cache`.
+
+    Returns
+    -------
+    aam : AAM
+    path : Path
+        Its file, named by the corpus name, :func:`corpus_key` and the AAM file format version.
+    """
     from ..aam import AAM, corpus_clips
     from ..aam.model import FORMAT_VERSION
 
@@ -66,7 +130,49 @@ def corpus_aam(corpus, log=print, cache=None):
 
 
 def corpus_tracks(corpus, aam, ids, log=print, cache=None) -> dict[str, np.ndarray]:
-    """AAM tracks of utterances ``{id: (n_frames, n_dims)}``, projected once per (AAM, corpus) and cached."""
+    """AAM tracks of utterances ``{id: (n_frames, n_dims)}``, projected once per (AAM, corpus) and cached.
+
+    Utterances missing from the cached file are projected and the file rewritten with them; a damaged file
+    is deleted and rebuilt.
+
+    Parameters
+    ----------
+    corpus : Corpus
+    aam : AAM
+    ids : list of str
+    log : callable
+    cache : Cache, path or None
+
+    Returns
+    -------
+    dict
+        Id -> array ``(n_frames, n_components)``, in the order of ``ids``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> from common.corpus.store import CorpusInfo, CorpusWriter
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
+    ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (6, 8)), 0, 1)    # six frames of the virtual face
+    >>> lm = face.landmarks(params)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm)], landmark_groups=dict(face.GROUPS))
+    >>> d = tempfile.TemporaryDirectory()
+    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, dict(face.GROUPS), (128, 112)))
+    >>> writer.add(utt, lm, "hi", frames=frames)
+    >>> corpus = writer.finish({"train": ["u0"], "val": [], "test": []})
+    >>> tracks = corpus_tracks(corpus, aam, ["u0"], log=print, cache=d.name + "/cache")
+    projecting 1 utterances onto the AAM ...
+    >>> again = corpus_tracks(corpus, aam, ["u0"], log=print, cache=d.name + "/cache")   # from the cache
+    >>> tracks["u0"].shape == (6, aam.n_components_), bool(np.array_equal(again["u0"], tracks["u0"]))
+    (True, True)
+    >>> d.cleanup()
+    """
     path = as_cache(cache) / "tracks" / f"{corpus.info.name}-{corpus_key(corpus)}-{aam_key(aam)}.npz"
     cached = {}
     if path.is_file():
@@ -89,7 +195,51 @@ def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool =
     """``(utterances, tracks)`` of a split: each utterance carries its real video's AAM track as its
     ``reference`` (from which the systems on reference dynamic visemes read their DV labels), and the tracks
     are the targets (the same arrays). ``aam`` defaults to the corpus's cached AAM. With ``audio`` each
-    utterance also carries its recording (16 kHz mono), for the systems on audio features."""
+    utterance also carries its recording (16 kHz mono), for the systems on audio features.
+
+    Parameters
+    ----------
+    corpus : Corpus
+    split : str
+    aam : AAM, optional
+        None: :func:`corpus_aam`.
+    log : callable
+    audio : bool
+    cache : Cache, path or None
+
+    Returns
+    -------
+    X : list of Utterance
+    y : list of arrays ``(n_frames_i, n_components)``
+
+    Raises
+    ------
+    VsynthError
+        With ``audio``, if the corpus has no audio.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from common.aam import AAM
+    >>> from common.corpus import face
+    >>> from common.corpus.store import CorpusInfo, CorpusWriter
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
+    ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
+    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (6, 8)), 0, 1)    # six frames of the virtual face
+    >>> lm = face.landmarks(params)
+    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    >>> aam = AAM(template_width=40).fit([(frames, lm)], landmark_groups=dict(face.GROUPS))
+    >>> d = tempfile.TemporaryDirectory()
+    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, dict(face.GROUPS), (128, 112)))
+    >>> writer.add(utt, lm, "hi", frames=frames)
+    >>> corpus = writer.finish({"train": ["u0"], "val": [], "test": []})
+    >>> X, y = corpus_data(corpus, "train", aam=aam, log=lambda msg: None, cache=d.name + "/cache")
+    >>> len(X), X[0].id, X[0].reference is y[0], y[0].shape == (6, aam.n_components_)
+    (1, 'u0', True, True)
+    >>> d.cleanup()
+    """
     from ..errors import VsynthError
 
     if aam is None:

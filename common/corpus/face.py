@@ -25,7 +25,30 @@ _SKIN, _NECK, _LIP, _CAVITY, _TEETH, _TONGUE = 168, 118, 112, 28, 222, 84
 
 
 def landmarks(params: np.ndarray) -> np.ndarray:
-    """Landmarks ``(n_frames, 34, 2)`` from parameter tracks ``(n_frames, 8)`` (face-centred, no head pose)."""
+    """Landmarks ``(n_frames, 34, 2)`` from parameter tracks ``(n_frames, 8)`` (face-centred, no head pose).
+
+    Parameters
+    ----------
+    params : array ``(n_frames, 8)``
+        The articulatory parameters of :data:`common.corpus.articulation.PARAMS`, each in [0, 1]; the last
+        two (teeth, tongue) do not move points.
+
+    Returns
+    -------
+    float32 array ``(n_frames, 34, 2)``
+        Pixels, in the order of :data:`GROUPS` (see the module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rest, open_jaw = np.full((1, 8), 0.3), np.full((1, 8), 0.3)
+    >>> open_jaw[0, 0] = 1.0
+    >>> lm = landmarks(rest)
+    >>> lm.shape, lm.dtype.name, round(float(lm[0, 0, 0]), 1), round(float(lm[0, 6, 0]), 1)    # the lip corners
+    ((1, 34, 2), 'float32', 45.2, 82.8)
+    >>> bool(landmarks(open_jaw)[0, 27, 1] > lm[0, 27, 1] + 10)                   # the chin drops
+    True
+    """
     jaw, ap, rnd, spr, rai, lab = (params[:, k] for k in range(6))
     n = len(params)
     half_w = 21.0 * (1 + 0.28 * (spr - 0.35) - 0.30 * rnd)           # mouth half-width
@@ -75,7 +98,31 @@ def landmarks(params: np.ndarray) -> np.ndarray:
 
 def head_motion(n_frames: int, fps: float, rng: np.random.Generator, amount: float = 1.0):
     """Small smooth head motion: per frame rotation (rad), scale and translation (px), as sums of slow
-    sinusoids with random phases."""
+    sinusoids with random phases.
+
+    Parameters
+    ----------
+    n_frames : int
+    fps : float
+    rng : numpy.random.Generator
+        Draws the sinusoids' frequencies (0.15-0.8 Hz), phases and weights.
+    amount : float
+        Scales every component's deviation (0: no motion).
+
+    Returns
+    -------
+    rot, scale, dx, dy : float arrays ``(n_frames,)``
+        As :func:`apply_pose` takes them; ``scale`` about 1, the others about 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rot, scale, dx, dy = head_motion(5, 25.0, np.random.default_rng(0))
+    >>> rot.shape, round(float(scale[0]), 3), round(float(dx[0]), 2)
+    ((5,), 1.007, 0.81)
+    >>> [float(np.abs(x).max()) for x in head_motion(5, 25.0, np.random.default_rng(0), amount=0)[::2]]
+    [0.0, 0.0]
+    """
     t = np.arange(n_frames) / fps
 
     def slow(scale):
@@ -88,7 +135,26 @@ def head_motion(n_frames: int, fps: float, rng: np.random.Generator, amount: flo
 
 
 def apply_pose(points: np.ndarray, rot, scale, dx, dy) -> np.ndarray:
-    """Rotate and scale ``(n_frames, P, 2)`` points about the image centre, then translate."""
+    """Rotate and scale ``(n_frames, P, 2)`` points about the image centre, then translate.
+
+    Parameters
+    ----------
+    points : array ``(n_frames, P, 2)``
+        Pixels, x right and y down.
+    rot, scale, dx, dy : float arrays ``(n_frames,)``
+        Rotation (rad), scale, and translation (px) per frame, e.g. from :func:`head_motion`.
+
+    Returns
+    -------
+    float32 array ``(n_frames, P, 2)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> top = np.array([[[64.0, 0.0]]])                       # 56 px above the centre (64, 56)
+    >>> apply_pose(top, np.array([np.pi / 2]), np.array([1.0]), np.array([2.0]), np.array([0.0])).tolist()
+    [[[122.0, 56.0]]]
+    """
     c = np.array([WIDTH / 2, HEIGHT / 2])
     p = points - c
     cos, sin = np.cos(rot)[:, None], np.sin(rot)[:, None]
@@ -109,7 +175,30 @@ def _background(supersample: int) -> np.ndarray:
 
 
 def render(points: np.ndarray, params: np.ndarray, supersample: int = 2) -> np.ndarray:
-    """One grayscale frame ``(HEIGHT, WIDTH)`` uint8 from posed landmarks ``(34, 2)`` and parameters ``(8,)``."""
+    """One grayscale frame ``(HEIGHT, WIDTH)`` uint8 from posed landmarks ``(34, 2)`` and parameters ``(8,)``.
+
+    Parameters
+    ----------
+    points : array ``(34, 2)``
+        Landmarks in pixels (as :func:`landmarks`, possibly posed by :func:`apply_pose`).
+    params : array ``(8,)``
+        The frame's articulatory parameters: ``params[6]`` (teeth), ``params[7]`` (tongue) and ``params[0]``
+        (jaw, for the lower teeth) shade the mouth.
+    supersample : int
+        Drawn at this many times the size, then blurred and downsampled.
+
+    Returns
+    -------
+    uint8 array ``(HEIGHT, WIDTH)``
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> params = np.full(8, 0.3)
+    >>> img = render(landmarks(params[None])[0], params)
+    >>> img.shape, img.dtype.name, bool(img[56, 64] < img[10, 64])          # the lower lip darker than skin
+    ((112, 128), 'uint8', True)
+    """
     from PIL import Image, ImageDraw, ImageFilter
 
     s = supersample

@@ -41,7 +41,36 @@ MEDIAPIPE_GROUPS = {"outer_lip": [0, 20], "inner_lip": [20, 40], "jaw": [40, 61]
 
 
 def read_landmark_file(path: Path, uid: str) -> np.ndarray:
-    """``(n_frames, n_points, 2)`` float32 from ``.npy``, ``.npz`` or ``.csv``."""
+    """``(n_frames, n_points, 2)`` float32 from ``.npy``, ``.npz`` or ``.csv``.
+
+    Parameters
+    ----------
+    path : Path
+        An ``.npy``, an ``.npz`` (the array ``landmarks``, or its only one) or a CSV (one row
+        ``x0,y0,x1,y1,...`` per frame; a first line that does not start with a number is a header). Any other
+        suffix is read as CSV.
+    uid : str
+        The utterance, for the error messages.
+
+    Returns
+    -------
+    float32 array ``(n_frames, n_points, 2)``
+
+    Raises
+    ------
+    CorpusError
+        If the file is missing, truncated or unreadable, a CSV row is not numbers or not as long as the first,
+        an npz holds several arrays none named ``landmarks``, or the array is not ``(n_frames, n_points, 2)``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = Path(d, "u0.csv").write_text("x0,y0,x1,y1\\n1,2,3,4\\n5,6,7,8\\n")
+    ...     read_landmark_file(Path(d, "u0.csv"), "u0").tolist()
+    [[[1.0, 2.0], [3.0, 4.0]], [[5.0, 6.0], [7.0, 8.0]]]
+    """
     try:
         if path.suffix == ".npy":
             arr = np.load(path, allow_pickle=False)
@@ -90,7 +119,27 @@ def _numeric(s: str) -> bool:
 
 def track_mediapipe(frames: np.ndarray, where: str = "video") -> tuple[np.ndarray, np.ndarray]:
     """67 GRID-layout landmarks ``(n, 67, 2)`` per frame with MediaPipe FaceMesh (tracking mode, as GRID's were
-    made) and their depth ``(n, 67)`` in the same pixel units, larger towards the camera; NaN where no face."""
+    made) and their depth ``(n, 67)`` in the same pixel units, larger towards the camera; NaN where no face.
+
+    Parameters
+    ----------
+    frames : uint8 array ``(n, h, w, 3)`` (RGB) or ``(n, h, w)`` (gray)
+    where : str
+        What the error message names.
+
+    Returns
+    -------
+    landmarks : float32 array ``(n, 67, 2)``
+        Pixels, in the order of :data:`MEDIAPIPE_67` (groups :data:`MEDIAPIPE_GROUPS`).
+    depth : float32 array ``(n, 67)``
+
+    Raises
+    ------
+    CorpusError
+        If MediaPipe, or its ``mp.solutions.face_mesh``, is not installed (``pip install 'vsynth[track]'``).
+
+    No example: MediaPipe is an optional extra.
+    """
     try:
         import mediapipe as mp
 
@@ -120,7 +169,58 @@ def import_folder(src, out, name: str | None = None, groups: dict | None = None,
                   track: bool = False, max_gap: int = 5, licence: str = "", provenance: str = ""):
     """Import ``src`` (see the module docstring) into a corpus at ``out``.
 
-    Returns the corpus and a report ``{"imported", "skipped": [{"id", "reason"}], "seconds"}``.
+    Parameters
+    ----------
+    src : path
+        The source folder.
+    out : path
+        The corpus directory.
+    name : str, optional
+        The corpus's name; default the folder's name.
+    groups : dict of str -> [int, int], optional
+        Landmark groups (point index ranges); default ``{"all": [0, n_points]}``, or :data:`MEDIAPIPE_GROUPS`
+        if an utterance was tracked by the time the first one is written.
+    skip_bad : bool
+        Skip an utterance that fails (reported with its reason) rather than raise.
+    track : bool
+        Track the videos that have no landmark file with :func:`track_mediapipe`.
+    max_gap : int
+        See :func:`common.corpus.grid.interpolate_gaps`.
+    licence, provenance : str
+        Stored in ``corpus.json`` (``provenance`` defaults to "imported by vsynth from SRC").
+
+    Returns
+    -------
+    corpus : Corpus
+        Splits by :func:`~common.corpus.assign_splits`.
+    report : dict
+        ``imported`` (the corpus's utterances), ``skipped`` (``[{"id", "reason"}]``), ``seconds``.
+
+    Raises
+    ------
+    CorpusError
+        If ``src`` is not a folder or holds no video or TextGrid, or every utterance was skipped; with
+        ``skip_bad=False``, the first utterance's error (no video, labels or landmarks, another frame rate or
+        number of points than the first, landmarks not as long as the video, labels that do not fit it).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from common.labels import Interval, Utterance, write_textgrid
+    >>> from common.video import write_video
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 3)],
+    ...     [Interval("sil", 0, 1), Interval("hh", 1, 2), Interval("ay", 2, 3, 1), Interval("sil", 3, 4)])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     src = Path(d, "src")
+    ...     src.mkdir()
+    ...     write_textgrid(utt, src / "u0.TextGrid")
+    ...     _ = write_video(src / "u0.mp4", np.zeros((4, 32, 32, 3), np.uint8), 25.0)
+    ...     np.save(src / "u0.npy", np.ones((4, 5, 2)))
+    ...     _ = (src / "u1.TextGrid").write_text("labels without a video")
+    ...     corpus, report = import_folder(src, Path(d, "out"), skip_bad=True)
+    ...     len(corpus), corpus.info.landmark_groups, corpus.landmarks("u0").shape, report["skipped"][0]["id"]
+    (1, {'all': [0, 5]}, (4, 5, 2), 'u1')
     """
     from ..video import read_video, video_info
 

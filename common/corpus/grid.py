@@ -37,7 +37,41 @@ _GROUP_NAMES = {"lips_outer": "outer_lip", "lips_inner": "inner_lip", "jaw": "ja
 
 
 def interpolate_gaps(lm: np.ndarray, max_gap: int, uid: str) -> np.ndarray:
-    """Fill runs of NaN frames of ``(n_frames, P, 2)`` landmarks no longer than ``max_gap``."""
+    """Fill runs of NaN frames of ``(n_frames, P, 2)`` landmarks no longer than ``max_gap``.
+
+    A frame with any non-finite value is filled whole, each coordinate linearly interpolated between the
+    nearest good frames, or held from the nearest one at the clip's ends.
+
+    Parameters
+    ----------
+    lm : array ``(n_frames, P, 2)``
+    max_gap : int
+        The longest run of bad frames that is filled.
+    uid : str
+        The utterance, for the error messages.
+
+    Returns
+    -------
+    array ``(n_frames, P, 2)``
+        A filled copy; ``lm`` itself when every frame is finite.
+
+    Raises
+    ------
+    CorpusError
+        If no frame is finite, or a run of bad frames is longer than ``max_gap``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lm = np.arange(12.0).reshape(6, 1, 2)
+    >>> lm[1:3] = lm[5] = np.nan
+    >>> interpolate_gaps(lm, 2, "u0")[:, 0].tolist()
+    [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0], [6.0, 7.0], [8.0, 9.0], [8.0, 9.0]]
+    >>> interpolate_gaps(lm, 1, "u0")
+    Traceback (most recent call last):
+        ...
+    common.corpus.store.CorpusError: utterance u0: frames 1-2 (2 frames) have no landmarks, more than --max-gap 1
+    """
     bad = ~np.isfinite(lm).all(axis=(1, 2))
     if not bad.any():
         return lm
@@ -69,7 +103,43 @@ def _word_items(words, lexicon):
 
 
 def import_clip(src: Path, uid: str, landmarks: np.ndarray, lexicon, max_gap: int = 5):
-    """One clip -> (Utterance, landmarks, transcript, log entry). Raises :class:`VsynthError` to exclude it."""
+    """One clip -> (Utterance, landmarks, transcript, log entry). Raises :class:`VsynthError` to exclude it.
+
+    Steps 1-3 of the module docstring for ``video/ID.mp4`` and ``align/ID.align`` under ``src``.
+
+    Parameters
+    ----------
+    src : Path
+        The GRID folder.
+    uid : str
+        The clip's id.
+    landmarks : array ``(n_frames, P, 2)``
+        The clip's landmarks, one frame per video frame.
+    lexicon : Lexicon
+        Pronounces the words (letters as letter names).
+    max_gap : int
+        See :func:`interpolate_gaps`.
+
+    Returns
+    -------
+    utt : Utterance
+        At 25 fps, on the video's frames.
+    landmarks : array ``(n_frames, P, 2)``
+        Gaps filled.
+    transcript : str
+    log : dict
+        ``id``; ``aligner_words`` and ``grid_words`` (``[start, end]`` seconds per word) when the aligner
+        worked, else ``fallback`` (why not).
+
+    Raises
+    ------
+    VsynthError
+        To exclude the clip: a :class:`CorpusError` for a video that is not 25 fps, landmarks of another length
+        than the video, labels that end after it, or a landmark gap longer than ``max_gap``; or an error
+        reading the labels or the video.
+
+    No example: it reads a GRID clip's video and runs the aligner.
+    """
     from ..align import AlignmentError, force_align
     from ..durations import KLATT_TABLE
     from ..video import read_audio, video_info
@@ -162,7 +232,37 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
                 ids: list[str] | None = None):
     """Import GRID clips from ``src`` into a corpus at ``out`` (see the module docstring).
 
-    Returns the :class:`~common.corpus.Corpus` and the import log (a dict).
+    Parameters
+    ----------
+    src : path
+        A GRID folder with ``utterances.txt``, ``align/``, ``video/``, ``landmarks.npz`` and ``landmarks.json``.
+    out : path
+        The corpus directory.
+    jobs : int
+        Worker processes (1: none).
+    max_gap : int
+        See :func:`interpolate_gaps`.
+    skip_bad : bool
+        Exclude a clip that fails (logged with its reason) rather than raise.
+    limit : int, optional
+        Import only the first ``limit`` clips.
+    ids : list of str, optional
+        The clips to import, instead of ``utterances.txt``'s.
+
+    Returns
+    -------
+    corpus : Corpus
+        Splits by :func:`~common.corpus.assign_splits` over the imported clips.
+    report : dict
+        :func:`summarise`'s summary (also in ``info.stats``, without ``clips``); the full log, with the
+        excluded clips and each clip's entry, is written to ``import_log.json``.
+
+    Raises
+    ------
+    CorpusError
+        If ``src`` lacks one of the files above; with ``skip_bad=False``, a clip's :class:`VsynthError`.
+
+    No example: it needs GRID's videos and runs the aligner.
     """
     src = Path(src)
     for need in ("utterances.txt", "align", "video", "landmarks.npz", "landmarks.json"):
@@ -199,7 +299,34 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
 
 
 def summarise(logs, excluded, seconds: float) -> dict:
-    """Import statistics: counts, time, and the aligner's word-boundary error against GRID's (ms)."""
+    """Import statistics: counts, time, and the aligner's word-boundary error against GRID's (ms).
+
+    Parameters
+    ----------
+    logs : list of dict
+        :func:`import_clip`'s log entries.
+    excluded : list of dict
+        The excluded clips.
+    seconds : float
+        The import's duration.
+
+    Returns
+    -------
+    dict
+        ``imported``, ``excluded``, ``fallback`` (counts), ``seconds``, and the median and 95th percentile of
+        ``first_word_start_error_ms`` (the first word's start) and ``other_boundary_error_ms`` (every other
+        word start and end); None where no clip was aligned.
+
+    Examples
+    --------
+    >>> logs = [{"id": "a", "aligner_words": [[0.1, 0.5], [0.5, 0.9]], "grid_words": [[0.2, 0.5], [0.52, 0.9]]},
+    ...         {"id": "b", "fallback": "no audio"}]
+    >>> r = summarise(logs, [{"id": "c", "reason": "too short"}], 12.34)
+    >>> r["imported"], r["excluded"], r["fallback"], r["seconds"]
+    (2, 1, 1, 12.3)
+    >>> r["first_word_start_error_ms"], r["other_boundary_error_ms"]
+    ({'median': 100.0, 'p95': 100.0}, {'median': 0.0, 'p95': 18.0})
+    """
     first, rest = [], []
     for lg in logs:
         if "aligner_words" not in lg:

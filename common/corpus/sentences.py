@@ -82,7 +82,29 @@ def _realise(frame: str, rng: np.random.Generator) -> str:
 
 
 def generate(n: int, seed: int, pool_factor: int = 6, frontend=None) -> list[str]:
-    """``n`` sentences chosen for diphone coverage from a seeded pool (see the module docstring)."""
+    """``n`` sentences chosen for diphone coverage from a seeded pool (see the module docstring).
+
+    Parameters
+    ----------
+    n : int
+    seed : int
+        Seeds the pool drawn from the grammar.
+    pool_factor : int
+        The pool holds up to ``pool_factor * n`` distinct candidates.
+    frontend : FrontEnd, optional
+        Gives the candidates' phones; by default a new :class:`common.frontend.FrontEnd`.
+
+    Returns
+    -------
+    list of str
+        At most ``n`` sentences, in the order they were chosen.
+
+    Examples
+    --------
+    >>> chosen = generate(2, seed=0, pool_factor=2)
+    >>> len(chosen), chosen == generate(2, seed=0, pool_factor=2), all(s[-1] in ".?" for s in chosen)
+    (2, True, True)
+    """
     from ..frontend import FrontEnd
 
     fe = frontend if frontend is not None else FrontEnd()
@@ -125,7 +147,29 @@ def _diphones_of(fe, text: str) -> set[tuple[str, str]]:
 
 def diphone_coverage(utterances) -> dict:
     """Distinct diphones (adjacent phone pairs of the phone tiers) in ``utterances``, and how many of
-    the 41 x 41 possible pairs and of the pairs found in CMUdict words (plus pause contexts) that is."""
+    the 41 x 41 possible pairs and of the pairs found in CMUdict words (plus pause contexts) that is.
+
+    Only each CMUdict word's first pronunciation counts, stress marks dropped, between two ``sil``.
+
+    Parameters
+    ----------
+    utterances : iterable of Utterance
+
+    Returns
+    -------
+    dict
+        ``diphones`` (distinct pairs in the utterances), ``of_possible`` (41 x 41), ``lexical_diphones``
+        (distinct pairs of the CMUdict words) and ``lexical_covered`` (the utterances' pairs among them).
+
+    Examples
+    --------
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("ba", 2, 10)], [Interval("sil", 0, 2),
+    ...     Interval("b", 2, 4), Interval("aa", 4, 10, 1), Interval("sil", 10, 12)])
+    >>> cov = diphone_coverage([utt])                            # sil-b, b-aa, aa-sil
+    >>> cov["diphones"], cov["of_possible"], cov["lexical_covered"]
+    (3, 1681, 3)
+    """
     from ..lexicon import _cmudict
 
     seen = set()

@@ -8,7 +8,44 @@ from ..lips import lip_aperture
 
 
 def describe(corpus, split: str = "all", max_utterances: int | None = None) -> dict:
-    """Counts, durations and mouth-opening statistics (see ``vsynth corpus info``)."""
+    """Counts, durations and mouth-opening statistics (see ``vsynth corpus info``).
+
+    Parameters
+    ----------
+    corpus : Corpus
+    split : str
+        ``train``, ``val``, ``test`` or ``all``.
+    max_utterances : int, optional
+        Only the first this many utterances of the split.
+
+    Returns
+    -------
+    dict
+        ``utterances``, ``frames``, ``hours``, ``fps``, ``mean_phone_ms`` (pauses left out; None without
+        phones), ``splits`` (the size of each of the corpus's splits) and, where the corpus has ``outer_lip``
+        and ``inner_lip`` groups, the lip aperture's 5th and 95th percentiles (``aperture_p5``,
+        ``aperture_p95``) and its mean in /aa/, in /p b m/ and in ``sil`` (``aperture_aa``,
+        ``aperture_pbm``, ``aperture_pause``; NaN where there is no such phone).
+
+    Examples
+    --------
+    >>> import types
+    >>> from common.corpus import articulation, face
+    >>> import numpy as np
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("ba", 2, 10)], [Interval("sil", 0, 2),
+    ...     Interval("b", 2, 4), Interval("aa", 4, 10, 1), Interval("sil", 10, 12)])
+    >>> tracks = articulation.trajectories(12, 25, *articulation.segments(utt.phones, 25, np.random.default_rng(0),
+    ...                                                                    1.0, 0.04))
+    >>> info = types.SimpleNamespace(fps=25.0, landmark_groups=dict(face.GROUPS))
+    >>> corpus = types.SimpleNamespace(info=info, splits={"train": ["u0"], "val": [], "test": []},
+    ...     split=lambda name: ["u0"], utterance=lambda uid: utt, landmarks=lambda uid: face.landmarks(tracks))
+    >>> d = describe(corpus)                                     # a stand-in for a one-utterance Corpus
+    >>> d["utterances"], d["frames"], d["mean_phone_ms"], d["splits"]["train"]
+    (1, 12, 160.0, 1)
+    >>> bool(d["aperture_aa"] > d["aperture_pbm"])
+    True
+    """
     ids = corpus.split(split)
     if max_utterances:
         ids = ids[:max_utterances]

@@ -44,11 +44,36 @@ SPLITS = ("train", "val", "test")
 
 
 class CorpusError(VsynthError):
-    """A corpus (or one utterance of it) that is missing or inconsistent."""
+    """A corpus (or one utterance of it) that is missing or inconsistent.
+
+    Examples
+    --------
+    >>> issubclass(CorpusError, VsynthError)
+    True
+    """
 
 
 @dataclass
 class CorpusInfo:
+    """What ``corpus.json`` says (its keys, and these attributes, in the module docstring).
+
+    Parameters
+    ----------
+    name : str
+    fps : float
+    n_points : int
+    landmark_groups : dict
+        Group name -> ``[first, end)`` point index range.
+    image_size : tuple ``(width, height)``
+    channels, audio, provenance, licence, stats
+        1 or 3; ``"none"``, ``"video"`` or ``"wav"``; free text; free text; a free-form dict.
+
+    Examples
+    --------
+    >>> info = CorpusInfo("toy", 25.0, 34, {"jaw": [0, 10]}, (128, 112))
+    >>> CorpusInfo.from_json(info.to_json(), "corpus.json") == info
+    True
+    """
     name: str
     fps: float
     n_points: int
@@ -61,6 +86,12 @@ class CorpusInfo:
     stats: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
+        """The ``corpus.json`` dict (with ``format`` and ``format_version``).
+
+        Returns
+        -------
+        dict
+        """
         return {"format": "vsynth-corpus", "format_version": FORMAT_VERSION, "name": self.name, "fps": self.fps,
                 "n_points": self.n_points, "landmark_groups": self.landmark_groups,
                 "image_size": list(self.image_size), "channels": self.channels, "audio": self.audio,
@@ -68,6 +99,17 @@ class CorpusInfo:
 
     @classmethod
     def from_json(cls, data: dict, where: str) -> "CorpusInfo":
+        """Read a ``corpus.json`` dict (``where``: the file, for messages).
+
+        Returns
+        -------
+        CorpusInfo
+
+        Raises
+        ------
+        CorpusError
+            Not a vsynth corpus description, another format version, or a field missing or mangled.
+        """
         if data.get("format") != "vsynth-corpus":
             raise CorpusError(f"{where}: not a vsynth corpus description (format = {data.get('format')!r})")
         if data.get("format_version") != FORMAT_VERSION:
@@ -84,7 +126,26 @@ class CorpusInfo:
 
 
 def assign_splits(ids, seed: int = 0, fractions=(0.8, 0.1, 0.1)) -> dict[str, list[str]]:
-    """Deterministic train/val/test split by utterance id (a seeded hash order), 80:10:10 by default."""
+    """Deterministic train/val/test split by utterance id (a seeded hash order), 80:10:10 by default.
+
+    Parameters
+    ----------
+    ids : iterable of str
+    seed : int
+    fractions : (train, val, test)
+        Val and test sizes are rounded; train takes the rest.
+
+    Returns
+    -------
+    dict
+        ``train``, ``val``, ``test``: sorted lists of ids.
+
+    Examples
+    --------
+    >>> splits = assign_splits([f"u{k}" for k in range(10)])
+    >>> {k: len(v) for k, v in splits.items()}, splits["test"]
+    ({'train': 8, 'val': 1, 'test': 1}, ['u9'])
+    """
     ids = sorted(ids)
     key = lambda u: hashlib.sha256(f"{seed}:{u}".encode()).hexdigest()  # noqa: E731
     order = sorted(ids, key=key)
@@ -104,6 +165,18 @@ class CorpusWriter:
     root : path
         The corpus directory; created if missing. Existing complete utterances are kept (``resume``).
     info : CorpusInfo
+
+    Attributes
+    ----------
+    root : Path
+    info : CorpusInfo
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     CorpusWriter(d, CorpusInfo("toy", 25.0, 34, {}, (128, 112))).has("u0")    # see Corpus for more
+    False
     """
 
     def __init__(self, root, info: CorpusInfo):
@@ -114,6 +187,7 @@ class CorpusWriter:
             shutil.rmtree(stale, ignore_errors=True)
 
     def has(self, uid: str) -> bool:
+        """Whether utterance ``uid`` is written (its ``video.mp4`` exists): bool."""
         return (self.root / "utterances" / uid / "video.mp4").is_file()
 
     def add(self, utt: Utterance, landmarks: np.ndarray, transcript: str, frames=None, video_src=None,
@@ -122,12 +196,21 @@ class CorpusWriter:
 
         Parameters
         ----------
+        utt : Utterance
+            Its labels; ``utt.id`` names it.
+        landmarks : array (n_frames, n_points, 2)
+            Must fit ``utt.n_frames`` and ``info.n_points``, and be finite (else :class:`CorpusError`).
+        transcript : str
         depth : float array (n_frames, n_points), optional
             Landmark depth where the tracker gives it (``depth.npy``).
         frames : uint8 array (n, h, w[, 3]), optional
-            Encoded to ``video.mp4``; or give ``video_src``, an mp4 to copy.
+            Encoded to ``video.mp4``; or give ``video_src``, an mp4 to copy (one of them, else :class:`CorpusError`).
         audio : (samples, rate) or path, optional
             Muxed into the video (``info.audio == "video"``) or written as ``audio.wav`` (``"wav"``).
+
+        Returns
+        -------
+        None
         """
         from ..video import write_video, write_wav
 
@@ -164,6 +247,13 @@ class CorpusWriter:
                     write_wav(tmp / "audio.wav", *audio)
 
     def finish(self, splits: dict[str, list[str]] | None = None, seed: int = 0) -> "Corpus":
+        """Write ``splits.json`` (``splits``, or :func:`assign_splits` with ``seed``) and ``corpus.json``.
+
+        Returns
+        -------
+        Corpus
+            The corpus written; :class:`CorpusError` if no utterance was.
+        """
         ids = sorted(p.name for p in (self.root / "utterances").iterdir()
                      if p.is_dir() and not p.name.startswith("."))
         if not ids:
@@ -179,7 +269,41 @@ class Corpus:
     """A corpus on disk (see the module docstring); see :func:`load_corpus`.
 
     Frames are decoded lazily, per utterance, and kept in a small in-memory cache (the last 16 clips);
-    labels and landmarks are read on first use and kept.
+    labels and landmarks are read on first use and kept. The methods that take ``uid`` raise
+    :class:`CorpusError`, naming it, where its files are missing or do not fit each other.
+
+    Parameters
+    ----------
+    root : path
+        A corpus directory (:class:`CorpusError` if it has no readable ``corpus.json``, ``splits.json``).
+
+    Attributes
+    ----------
+    root : Path
+    info : CorpusInfo
+    splits : dict
+        ``train``, ``val``, ``test`` id lists.
+    ids : list of str
+        Every utterance of the splits, sorted.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from common.corpus import face
+    >>> from common.labels import Interval, Utterance
+    >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
+    ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
+    >>> lm = face.landmarks(np.full((6, 8), 0.3))                # six frames of the virtual face
+    >>> frames = np.stack([face.render(p, np.full(8, 0.3)) for p in lm])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     writer = CorpusWriter(d, CorpusInfo("toy", 25.0, 34, dict(face.GROUPS), (128, 112)))
+    ...     writer.add(utt, lm, "hi", frames=frames)
+    ...     corpus = Corpus(writer.finish({"train": ["u0"], "val": [], "test": []}).root)
+    ...     corpus.check("u0")
+    ...     (corpus.split("train"), corpus.utterance("u0").n_frames, corpus.landmarks("u0").shape,
+    ...      corpus.frames("u0").shape, corpus.depth("u0"), corpus.audio("u0"), len(corpus.manifest()))
+    (['u0'], 6, (6, 34, 2), (6, 112, 128), None, None, 6)
     """
 
     def __init__(self, root):
@@ -205,7 +329,12 @@ class Corpus:
         """``(relative path, size, modification time in ns)`` of corpus.json, splits.json and every file of the
         corpus's utterances, sorted: what the caches built from the corpus are keyed by
         (:func:`common.corpus.cache.corpus_key`), so a file changed in place (its size or time changes, as
-        make and rsync assume) makes them build anew."""
+        make and rsync assume) makes them build anew. A missing utterance is ``("utterances/ID", -1, -1)``.
+
+        Returns
+        -------
+        list of ``(str, int, int)``
+        """
         out = []
         for name in ("corpus.json", "splits.json"):
             st = (self.root / name).stat()
@@ -227,7 +356,8 @@ class Corpus:
         return f"Corpus({self.info.name!r}, {len(self)} utterances, {self.root})"
 
     def split(self, name: str) -> list[str]:
-        """Utterance ids of ``name`` (``train``, ``val``, ``test`` or ``all``)."""
+        """Utterance ids (list of str) of ``name``: ``train``, ``val``, ``test`` or ``all`` (else
+        :class:`CorpusError`)."""
         if name == "all":
             return list(self.ids)
         if name not in self.splits:
@@ -242,6 +372,7 @@ class Corpus:
         return d
 
     def utterance(self, uid: str) -> Utterance:
+        """The :class:`~common.labels.Utterance` of ``uid`` (labels.TextGrid, with its transcript), read once."""
         if uid not in self._utt:
             d = self._dir(uid)
             text = (d / "transcript.txt").read_text().strip() if (d / "transcript.txt").is_file() else ""
@@ -249,10 +380,11 @@ class Corpus:
         return self._utt[uid]
 
     def utterances(self, split: str = "all") -> list[Utterance]:
+        """The utterances (list of :class:`~common.labels.Utterance`) of a split (see :meth:`split`)."""
         return [self.utterance(u) for u in self.split(split)]
 
     def landmarks(self, uid: str) -> np.ndarray:
-        """Landmarks ``(n_frames, n_points, 2)``, checked against the labels."""
+        """Landmarks ``(n_frames, n_points, 2)`` float32 of ``uid``, checked against the labels."""
         if uid not in self._lm:
             path = self._dir(uid) / "landmarks.npy"
             try:
@@ -271,7 +403,7 @@ class Corpus:
         return self._lm[uid]
 
     def depth(self, uid: str) -> np.ndarray | None:
-        """Landmark depth ``(n_frames, n_points)`` where the tracker recorded it, else None."""
+        """Landmark depth ``(n_frames, n_points)`` float32 of ``uid`` where the tracker recorded it, else None."""
         path = self._dir(uid) / "depth.npy"
         if not path.is_file():
             return None
@@ -285,13 +417,16 @@ class Corpus:
         return d.astype(np.float32, copy=False)
 
     def video_path(self, uid: str) -> Path:
+        """The Path of ``uid``'s ``video.mp4``."""
         p = self._dir(uid) / "video.mp4"
         if not p.is_file():
             raise CorpusError(f"utterance {uid}: video {p} is missing; re-import this utterance")
         return p
 
     def frames(self, uid: str) -> np.ndarray:
-        """Decoded frames, uint8 ``(n_frames, height, width)`` (gray) or ``(..., 3)``."""
+        """Decoded frames of ``uid``, uint8 ``(n_frames, height, width)`` (gray) or ``(..., 3)``; read-only, cut to
+        the labels' length.
+        """
         path = self.video_path(uid)
         st = path.stat()
         frames = _decode(str(path), st.st_size, st.st_mtime_ns, self.info.channels == 1)
@@ -301,7 +436,7 @@ class Corpus:
         return frames[:n]
 
     def audio(self, uid: str, rate: int = 16000) -> np.ndarray | None:
-        """Mono int16 audio at ``rate``, or None if the corpus has none."""
+        """Mono int16 audio ``(n_samples,)`` of ``uid`` at ``rate`` Hz, or None if the corpus has none."""
         from ..video import read_audio
 
         if self.info.audio == "none":
@@ -310,7 +445,9 @@ class Corpus:
         return read_audio(d / "audio.wav" if self.info.audio == "wav" else d / "video.mp4", rate)
 
     def check(self, uid: str) -> None:
-        """Raise :class:`CorpusError` if the utterance's labels, landmarks and video disagree."""
+        """Raise :class:`CorpusError` if the utterance's labels, landmarks and video (its frame rate, its length)
+        disagree; else None.
+        """
         from ..video import video_info
 
         info = video_info(self.video_path(uid))

@@ -16,7 +16,29 @@ PAUSE_LABELS = {"": SILENCE, "sil": SILENCE, "sp": SHORT_PAUSE, "spn": SILENCE, 
 
 
 def read_text(path) -> str:
-    """The text of a label file; UTF-8 or UTF-16 (Praat writes both)."""
+    """The text of a label file; UTF-8 (byte-order mark or not) or UTF-16 with one (Praat writes both).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    LabelFormatError
+        If the file cannot be read or is not UTF-8 / UTF-16 (naming the line of the first bad byte).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "a.lab").write_bytes("0 1 sil\\n".encode("utf-16"))
+    ...     read_text(pathlib.Path(d, "a.lab"))
+    '0 1 sil\\n'
+    """
     p = Path(path)
     try:
         raw = p.read_bytes()
@@ -32,7 +54,31 @@ def read_text(path) -> str:
 
 
 def phone_label(label: str, where: str, line: int | None) -> tuple[str, int | None]:
-    """A phone label from a file (``AH0``, ``ah``, ``sil``, ``""``) -> ``(phone, stress)``."""
+    """A phone label from a file (``AH0``, ``ah``, ``sil``, ``""``) -> ``(phone, stress)``.
+
+    Parameters
+    ----------
+    label : str
+        Any case; pause labels by :data:`PAUSE_LABELS`.
+    where, line
+        The file and line, for messages.
+
+    Returns
+    -------
+    (str, int or None)
+        The phone (lower case, no digit) and its stress: None for pauses and consonants, 0 for a vowel
+        without a digit.
+
+    Raises
+    ------
+    LabelFormatError
+        For an unknown phone or a stress digit on a consonant.
+
+    Examples
+    --------
+    >>> [phone_label(lab, "<example>", 1) for lab in ("AH1", "ah", "", "pau")]
+    [('ah', 1), ('ah', 0), ('sil', None), ('sil', None)]
+    """
     key = label.strip().lower()
     if key in PAUSE_LABELS:
         return PAUSE_LABELS[key], None
@@ -49,19 +95,44 @@ def utterance_from_times(id: str, fps: float, phones, words, where: str, text: s
 
     Parameters
     ----------
+    id : str
+    fps : float
+        Frame rate of the utterance's grid.
     phones : list of (start, end, label, line)
         Contiguous phone intervals; pauses by :data:`PAUSE_LABELS`. A gap before the first phone or
         between phones is read as silence.
     words : list of (start, end, text, line)
-        Word intervals; each must start and end on phone boundaries (within 0.1 ms).
+        Word intervals; each must start and end on phone boundaries (within 0.1 ms). Empty and pause
+        labels are skipped.
     where : str
         The file, for messages.
+    text : str
+        The transcript, stored on the utterance.
     n_frames : int, optional
         Force the last boundary to this frame (e.g. the video's length).
     extra_tiers : dict, optional
         ``"visemes"`` / ``"dvs"`` -> list of (start, end, label, line), covering the utterance.
     balanced : bool
         Snap the phone boundaries with :func:`~common.labels.to_frames`'s ``balanced`` rule.
+
+    Returns
+    -------
+    Utterance
+        Consecutive silences merged into one; syllables and phrases derived by
+        :meth:`~common.labels.Utterance.from_alignment`.
+
+    Raises
+    ------
+    LabelFormatError
+        For overlapping or reversed intervals, unknown phones, words off the phone boundaries, or intervals
+        that cannot each get a frame.
+
+    Examples
+    --------
+    >>> utt = utterance_from_times("u", 100, [(0.1, 0.2, "HH", 1), (0.2, 0.35, "AY1", 2)], [(0.1, 0.35, "hi", 1)],
+    ...                            "<example>")      # the gap before the first phone becomes silence
+    >>> [(p.label, p.start, p.end) for p in utt.phones], [(w.label, w.start, w.end) for w in utt.words]
+    ([('sil', 0, 10), ('hh', 10, 20), ('ay', 20, 35)], [('hi', 10, 35)])
     """
     if not phones:
         raise LabelFormatError("no phone intervals", where)

@@ -17,7 +17,27 @@ GRID_LETTERS = frozenset("abcdefghijklmnopqrstuvxyz")
 
 @dataclass(frozen=True)
 class AlignedWord:
-    """One line of an ``.align`` file; ``start``/``end`` in seconds."""
+    """One line of an ``.align`` file; ``start``/``end`` in seconds.
+
+    Parameters
+    ----------
+    start, end : float
+        Seconds.
+    word : str
+        Lower case; ``sil`` and ``sp`` are pauses.
+    line : int
+        The line of the file it was read from.
+
+    Attributes
+    ----------
+    is_pause : bool
+        True for ``sil`` and ``sp``.
+
+    Examples
+    --------
+    >>> AlignedWord(0.0, 0.5, "sil", 1).is_pause, AlignedWord(0.5, 0.8, "bin", 2).is_pause
+    (True, False)
+    """
 
     start: float
     end: float
@@ -30,7 +50,32 @@ class AlignedWord:
 
 
 def parse_grid_align(text: str, where: str = "<string>") -> list[AlignedWord]:
-    """Parse an ``.align`` file: contiguous, non-decreasing intervals, at least one."""
+    """Parse an ``.align`` file: contiguous, non-decreasing intervals, at least one.
+
+    Parameters
+    ----------
+    text : str
+        ``start end word`` lines, times in 1/25000 s; blank lines are skipped.
+    where : str
+        The file, for messages.
+
+    Returns
+    -------
+    list of AlignedWord
+        Words lower-cased, times in seconds.
+
+    Raises
+    ------
+    LabelFormatError
+        On a line that is not three fields, a time that is not an integer, a reversed, negative or
+        non-contiguous interval, a word that is not letters, or no lines at all.
+
+    Examples
+    --------
+    >>> words = parse_grid_align("0 12500 sil\\n12500 20000 bin\\n20000 27500 Blue\\n")
+    >>> [(w.start, w.end, w.word) for w in words]
+    [(0.0, 0.5, 'sil'), (0.5, 0.8, 'bin'), (0.8, 1.1, 'blue')]
+    """
     out: list[AlignedWord] = []
     for lineno, line in enumerate(text.splitlines(), 1):
         fields = line.split()
@@ -58,14 +103,62 @@ def parse_grid_align(text: str, where: str = "<string>") -> list[AlignedWord]:
 
 
 def read_grid_align(path) -> list[AlignedWord]:
+    """:func:`parse_grid_align` of the file at ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    list of AlignedWord
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = pathlib.Path(d, "a.align").write_text("0 12500 sil\\n12500 20000 bin\\n")
+    ...     transcript(read_grid_align(pathlib.Path(d, "a.align")))
+    'bin'
+    """
     return parse_grid_align(read_text(path), str(path))
 
 
 def format_grid_align(words: list[AlignedWord]) -> str:
+    """The ``.align`` text of ``words``: ``start end word`` lines, times rounded to 1/25000 s.
+
+    Parameters
+    ----------
+    words : list of AlignedWord
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> format_grid_align([AlignedWord(0.0, 0.5, "sil", 1), AlignedWord(0.5, 0.8, "bin", 2)])
+    '0 12500 sil\\n12500 20000 bin\\n'
+    """
     return "".join(f"{round(w.start * UNITS_PER_SECOND)} {round(w.end * UNITS_PER_SECOND)} {w.word}\n"
                    for w in words)
 
 
 def transcript(words: list[AlignedWord]) -> str:
-    """The spoken words without pauses, e.g. ``"bin blue at f two now"``."""
+    """The spoken words without pauses, e.g. ``"bin blue at f two now"``.
+
+    Parameters
+    ----------
+    words : list of AlignedWord
+
+    Returns
+    -------
+    str
+        The non-pause words joined by single spaces.
+
+    Examples
+    --------
+    >>> transcript(parse_grid_align("0 12500 sil\\n12500 20000 bin\\n20000 21000 sp\\n21000 27500 blue\\n"))
+    'bin blue'
+    """
     return " ".join(w.word for w in words if not w.is_pause)

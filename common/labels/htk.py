@@ -20,6 +20,27 @@ UNITS_PER_SECOND = 10_000_000
 
 
 def format_htk(utt: Utterance) -> str:
+    """The utterance as HTK label text (see the module docstring).
+
+    Parameters
+    ----------
+    utt : Utterance
+
+    Returns
+    -------
+    str
+        ``start end PHONE [word]`` lines, times in 100 ns units, vowels with their stress digit, the word on
+        its first phone.
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I, Utterance
+    >>> utt = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> print(format_htk(utt), end="")
+    0 100000 sil
+    100000 200000 HH hi
+    200000 300000 AY1
+    """
     word_start = {w.start: w.label for w in utt.words}
     t = lambda f: round(f / utt.fps * UNITS_PER_SECOND)  # noqa: E731
     lines = []
@@ -31,12 +52,54 @@ def format_htk(utt: Utterance) -> str:
 
 
 def write_htk(utt: Utterance, path) -> None:
+    """Write :func:`format_htk` of ``utt`` to ``path``, through a temporary file renamed into place.
+
+    Parameters
+    ----------
+    utt : Utterance
+    path : str or Path
+
+    Examples
+    --------
+    See :func:`load_htk`.
+    """
     from .io import atomic_write_text
 
     atomic_write_text(path, format_htk(utt))
 
 
 def parse_htk(text: str, fps: float, id: str, where: str = "<string>", n_frames: int | None = None) -> Utterance:
+    """HTK label text -> :class:`Utterance` (see the module docstring for the three- and four-field layouts).
+
+    Blank lines, ``#`` comments and the MLF lines ``#!MLF!#`` and ``.`` are skipped.
+
+    Parameters
+    ----------
+    text : str
+    fps : float
+        Frame rate of the utterance's grid.
+    id : str
+    where : str
+        The file, for messages.
+    n_frames : int, optional
+        Force the last boundary to this frame (e.g. the video's length).
+
+    Returns
+    -------
+    Utterance
+        Its ``text`` is the words joined by spaces.
+
+    Raises
+    ------
+    LabelFormatError
+        On a malformed line, a score as fourth field, a phone that belongs to no word, or no lines at all.
+
+    Examples
+    --------
+    >>> utt = parse_htk("0 100000 sil\\n100000 200000 HH\\n200000 300000 AY1\\n", 100, "u")  # no words: named by phones
+    >>> [(p.label, p.start, p.end) for p in utt.phones], [w.label for w in utt.words]
+    ([('sil', 0, 1), ('hh', 1, 2), ('ay', 2, 3)], ['hh_ay'])
+    """
     phones, words = [], []
     open_word = None
     rows = []
@@ -91,4 +154,30 @@ def parse_htk(text: str, fps: float, id: str, where: str = "<string>", n_frames:
 
 
 def load_htk(path, fps: float, id: str | None = None, n_frames: int | None = None) -> Utterance:
+    """:func:`parse_htk` of the file at ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+    fps : float
+    id : str, optional
+        Defaults to the file's stem.
+    n_frames : int, optional
+        As :func:`parse_htk`.
+
+    Returns
+    -------
+    Utterance
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I, Utterance
+    >>> utt = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_htk(utt, pathlib.Path(d, "u.lab"))
+    ...     back = load_htk(pathlib.Path(d, "u.lab"), 100)
+    >>> back.id, back.phones == utt.phones, back.words == utt.words
+    ('u', True, True)
+    """
     return parse_htk(read_text(path), fps, id or Path(path).stem, str(path), n_frames=n_frames)

@@ -95,7 +95,10 @@ _POS_OF = {w: pos for pos, words in _GPOS.items() for w in words.split()}
 
 
 def guess_pos(word: str) -> str:
-    """Festival-style guessed part of speech: a function-word class from a closed list, else ``content``."""
+    """Festival-style guessed part of speech: a function-word class from a closed list, else ``content``.
+    >>> guess_pos("The"), guess_pos("coins")
+    ('det', 'content')
+    """
     return _POS_OF.get(word.lower(), "content")
 
 
@@ -149,7 +152,13 @@ def positional_fields(utt: Utterance) -> dict[str, np.ndarray]:
 
 
 def context_fields(utt: Utterance) -> list[dict[str, str]]:
-    """The full-context fields of every phone of ``utt`` (see the module docstring)."""
+    """The full-context fields of every phone of ``utt`` (see the module docstring), one dict per phone.
+
+    >>> from common.labels import Interval as I, Utterance
+    >>> f = context_fields(Utterance.from_alignment("u", 100, [I("i", 0, 2)], [I("ay", 0, 2, 1)]))[0]
+    >>> f["p3"], f["b1"], f["b16"], f["e1"], f["c1"]
+    ('ay', '1', 'ay', 'pps', 'x')
+    """
     P, S, W = utt.phones, utt.syllables, utt.words
     par = utt.parents
     syl_of, word_of, phr_of = par["syllable"], par["word"], par["phrase"]
@@ -265,10 +274,15 @@ def _dist_next(flags: np.ndarray, r: int) -> int:
 
 
 def format_label(fields: dict[str, str]) -> str:
+    """One label from ``fields`` (a value per name of :data:`FIELDS`); :func:`parse_label` reads it back."""
     return "".join(pre + fields[name] for name, pre in LAYOUT)
 
 
 def parse_label(label: str, where: str = "<string>", line: int | None = None) -> dict[str, str]:
+    """A label -> its fields by name; :class:`LabelFormatError` (naming ``where``, ``line``) if not in the layout.
+    >>> parse_label(format_label(dict.fromkeys(FIELDS, "x")).replace("-x+", "-ay+", 1))["p3"]
+    'ay'
+    """
     m = _LABEL_RE.match(label)
     if not m:
         raise LabelFormatError(f"not a full-context label in vsynth's HTS layout: {label[:80]!r}", where, line)
@@ -276,22 +290,31 @@ def parse_label(label: str, where: str = "<string>", line: int | None = None) ->
 
 
 def full_context_labels(utt: Utterance) -> list[str]:
+    """The full-context label of every phone of ``utt``, from :func:`context_fields`."""
     return [format_label(f) for f in context_fields(utt)]
 
 
 def format_hts(utt: Utterance) -> str:
+    """The label file text of ``utt``: ``start end label`` lines, times in 100 ns units."""
     t = lambda f: round(f / utt.fps * UNITS_PER_SECOND)  # noqa: E731
     return "".join(f"{t(p.start)} {t(p.end)} {lab}\n" for p, lab in zip(utt.phones, full_context_labels(utt)))
 
 
 def write_hts(utt: Utterance, path) -> None:
+    """Write :func:`format_hts` of ``utt`` to ``path`` (atomically)."""
     from .io import atomic_write_text
 
     atomic_write_text(path, format_hts(utt))
 
 
 def parse_hts(text: str, fps: float, id: str, where: str = "<string>", n_frames: int | None = None) -> Utterance:
-    """Full-context labels -> :class:`Utterance` (words named by their phones)."""
+    """Full-context labels -> :class:`Utterance` (words named by their phones), times snapped at ``fps``.
+
+    >>> from common.labels import Interval as I, Utterance
+    >>> u = parse_hts(format_hts(Utterance.from_alignment("u", 100, [I("i", 0, 2)], [I("ay", 0, 2, 1)])), 100, "u")
+    >>> u.phones, u.words[0].label
+    ((Interval(label='ay', start=0, end=2, stress=1),), 'ay')
+    """
     phones, words = [], []
     open_word = None
     for lineno, line in enumerate(text.splitlines(), 1):
@@ -338,6 +361,7 @@ def parse_hts(text: str, fps: float, id: str, where: str = "<string>", n_frames:
 
 
 def load_hts(path, fps: float, id: str | None = None, n_frames: int | None = None) -> Utterance:
+    """:func:`parse_hts` of the file at ``path``; ``id`` defaults to the file's stem."""
     return parse_hts(read_text(path), fps, id or Path(path).stem, str(path), n_frames=n_frames)
 
 
@@ -345,7 +369,11 @@ def load_hts(path, fps: float, id: str | None = None, n_frames: int | None = Non
 
 @dataclass(frozen=True)
 class Question:
-    """A named set of HTS glob patterns; :meth:`matches` is true if any matches the whole label."""
+    """A named set of HTS glob patterns; :meth:`matches` is true if any matches the whole label.
+
+    >>> [Question("C-ay", ("*-ay+*",)).matches(lab) for lab in ("sil^hh-ay+sil=x", "hh^ay-sil+x=x")]
+    [True, False]
+    """
 
     name: str
     patterns: tuple[str, ...]
@@ -439,6 +467,7 @@ def questions() -> list[Question]:
 
 
 def question_file(qs: list[Question] | None = None) -> str:
+    """The question file text of ``qs`` (default :func:`questions`), one ``QS`` line each."""
     return "".join(q.format() + "\n" for q in (qs if qs is not None else questions()))
 
 
@@ -467,4 +496,5 @@ def parse_questions(text: str, where: str = "<string>") -> list[Question]:
 
 
 def read_questions(path) -> list[Question]:
+    """:func:`parse_questions` of the file at ``path``."""
     return parse_questions(read_text(path), str(path))

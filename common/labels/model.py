@@ -27,7 +27,27 @@ from ..syllables import syllabify
 
 @dataclass(frozen=True)
 class Interval:
-    """A labelled span of frames ``[start, end)``; ``stress`` is set on vowel phones and syllables."""
+    """A labelled span of frames ``[start, end)``; ``stress`` is set on vowel phones and syllables.
+
+    Parameters
+    ----------
+    label : str
+        A phone, a word's text, ``"minor"``/``"major"`` for a phrase, a viseme name; empty for syllables.
+    start, end : int
+        Frames, ``end`` exclusive.
+    stress : int, optional
+        CMUdict stress 0/1/2 of a vowel or syllable; None elsewhere.
+
+    Attributes
+    ----------
+    n_frames : int
+        ``end - start``.
+
+    Examples
+    --------
+    >>> Interval("ay", 2, 5, 1).n_frames
+    3
+    """
 
     label: str
     start: int
@@ -64,6 +84,17 @@ def to_frames(times, fps: float, n_frames: int | None = None, what: str = "inter
     -------
     ndarray of int, (n_intervals + 1,)
         Strictly increasing frame boundaries.
+
+    Raises
+    ------
+    VsynthError
+        For fewer than two boundaries, times that are not finite or decrease, or more intervals than frames.
+
+    Examples
+    --------
+    >>> t = [0, 0.03, 0.03, 0.03, 0.03, 0.1]                  # three empty intervals at 100 fps
+    >>> to_frames(t, 100).tolist(), to_frames(t, 100, balanced=True).tolist(), to_frames(t[:2], 100, 5).tolist()
+    ([0, 3, 4, 5, 6, 10], [0, 2, 3, 4, 5, 10], [0, 5])
     """
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or len(t) < 2:
@@ -142,6 +173,34 @@ class Utterance:
     audio : int16 array ``(n_samples,)``, optional
         The utterance's recording, mono at 16 kHz, for the systems that map sound to motion
         (:class:`common.audio_features.AudioFeatures`). Not a label either.
+
+    Attributes
+    ----------
+    n_frames : int
+        The end of the last phone.
+    duration : float
+        ``n_frames / fps``, seconds.
+    parents : dict of str to int array ``(n_phones,)``
+        Per phone, the index of its ``"syllable"``, ``"word"`` and ``"phrase"`` (-1 for pauses).
+    phone_at_frame : int array ``(n_frames,)``
+        Per frame, the index of its phone.
+
+    Raises
+    ------
+    VsynthError
+        If the tiers do not nest as the module docstring says, or ``fps``, ``reference`` do not fit.
+
+    Examples
+    --------
+    >>> utt = Utterance.from_alignment("u", 100, [Interval("hi", 1, 3), Interval("yo", 4, 6)],
+    ...     [Interval("sil", 0, 1), Interval("hh", 1, 2), Interval("ay", 2, 3, 1), Interval("sp", 3, 4),
+    ...      Interval("y", 4, 5), Interval("ow", 5, 6, 2), Interval("sil", 6, 7)])
+    >>> utt.n_frames, utt.duration, [(p.label, p.start, p.end) for p in utt.phrases]
+    (7, 0.07, [('minor', 1, 3), ('major', 4, 6)])
+    >>> utt.parents["word"].tolist(), utt.frame_index("words").tolist(), [p.label for p in utt.word_phones(1)]
+    ([-1, 0, 0, -1, 1, 1, -1], [-1, 0, 0, -1, 1, 1, -1], ['y', 'ow'])
+    >>> utt.with_tier("visemes", [Interval("V_sil", 0, 7)]).visemes[0].label
+    'V_sil'
     """
 
     id: str
@@ -246,7 +305,18 @@ class Utterance:
         return self.frame_index("phones")
 
     def frame_index(self, tier: str = "phones") -> np.ndarray:
-        """For each frame, the index of the interval of ``tier`` that holds it, (n_frames,)."""
+        """For each frame, the index of the interval of ``tier`` that holds it, (n_frames,).
+
+        Parameters
+        ----------
+        tier : str
+            ``"phones"``, ``"syllables"``, ``"words"``, ``"phrases"``, ``"visemes"`` or ``"dvs"``.
+
+        Returns
+        -------
+        int array ``(n_frames,)``
+            -1 on frames no interval holds (pauses, for syllables, words and phrases).
+        """
         ivs = getattr(self, tier)
         if ivs is None:
             raise VsynthError(f"utterance {self.id} has no {tier} tier")
@@ -256,17 +326,47 @@ class Utterance:
         return out
 
     def with_tier(self, name: str, intervals) -> "Utterance":
-        """A copy with tier ``name`` (``"visemes"`` or ``"dvs"``) replaced."""
+        """A copy with tier ``name`` (``"visemes"`` or ``"dvs"``) replaced.
+
+        Parameters
+        ----------
+        name : str
+        intervals : iterable of Interval
+            Covering the utterance contiguously (checked).
+
+        Returns
+        -------
+        Utterance
+        """
         if name not in ("visemes", "dvs"):
             raise VsynthError(f"tier {name!r} cannot be replaced; build a new Utterance instead")
         return replace(self, **{name: tuple(intervals)})
 
     def with_reference(self, track) -> "Utterance":
-        """A copy whose ``reference`` track is ``track`` ``(n_frames, n_dims)`` (None removes it)."""
+        """A copy whose ``reference`` track is ``track`` ``(n_frames, n_dims)`` (None removes it).
+
+        Parameters
+        ----------
+        track : array ``(n_frames, n_dims)`` or None
+            Stored as float32.
+
+        Returns
+        -------
+        Utterance
+        """
         return replace(self, reference=track)
 
     def with_audio(self, samples) -> "Utterance":
-        """A copy carrying its recording ``samples`` (mono int16 at 16 kHz; None removes it)."""
+        """A copy carrying its recording ``samples`` (mono int16 at 16 kHz; None removes it).
+
+        Parameters
+        ----------
+        samples : int16 array ``(n_samples,)`` or None
+
+        Returns
+        -------
+        Utterance
+        """
         if samples is not None:
             samples = np.asarray(samples)
             if samples.ndim != 1 or samples.dtype != np.int16:
@@ -274,7 +374,17 @@ class Utterance:
         return replace(self, audio=samples)
 
     def word_phones(self, k: int) -> list[Interval]:
-        """The phones of word ``k``."""
+        """The phones of word ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Index into ``words``.
+
+        Returns
+        -------
+        list of Interval
+        """
         idx = np.flatnonzero(self.parents["word"] == k)
         return [self.phones[i] for i in idx]
 
@@ -286,11 +396,21 @@ class Utterance:
 
         Parameters
         ----------
+        id : str
+        fps : float
         words : list of Interval
             Word intervals (frames); pauses between them are not listed.
         phones : list of Interval
             All phones, covering the utterance, pauses included, vowels with stress (``None`` -> 0).
+        text : str
+        visemes, dvs : tuple of Interval, optional
 
+        Returns
+        -------
+        Utterance
+
+        Notes
+        -----
         Syllables come from :func:`~common.syllables.syllabify` within each word; a syllable's stress is
         its vowel's. Phrases end at each pause between words: at ``sp`` a minor phrase, at ``sil`` a
         major one; the last phrase is major.

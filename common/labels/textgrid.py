@@ -24,7 +24,23 @@ _TOKEN = re.compile(r'"((?:[^"]|"")*)"|\[\s*\d*\s*\]|[A-Za-z_]+\s*\?|(<exists>|<
 
 @dataclass
 class Tier:
-    """One tier: ``intervals`` holds ``(xmin, xmax, text, line)``; a point tier holds ``(t, t, mark, line)``."""
+    """One tier: ``intervals`` holds ``(xmin, xmax, text, line)``; a point tier holds ``(t, t, mark, line)``.
+
+    Parameters
+    ----------
+    name : str
+    kind : str
+        ``"IntervalTier"`` or ``"TextTier"`` (a point tier).
+    xmin, xmax : float
+        The tier's span in seconds.
+    intervals : list of (float, float, str, int)
+        ``line`` is the line of the file the interval starts on.
+
+    Examples
+    --------
+    >>> Tier("words", "IntervalTier", 0.0, 1.0, [(0.0, 1.0, "hi", 12)]).intervals[0][2]
+    'hi'
+    """
 
     name: str
     kind: str
@@ -35,12 +51,39 @@ class Tier:
 
 @dataclass
 class TextGrid:
+    """A parsed TextGrid file.
+
+    Parameters
+    ----------
+    xmin, xmax : float
+        The file's span in seconds.
+    tiers : list of Tier
+        In the file's order.
+
+    Examples
+    --------
+    >>> tg = TextGrid(0.0, 1.0, [Tier("Words", "IntervalTier", 0.0, 1.0), Tier("phones", "IntervalTier", 0.0, 1.0)])
+    >>> tg.tier("word", "words").name, tg.tier("visemes")
+    ('Words', None)
+    """
+
     xmin: float
     xmax: float
     tiers: list[Tier]
 
     def tier(self, *names: str) -> Tier | None:
-        """The first tier whose name (case-insensitive) is one of ``names``."""
+        """The first tier whose name (case-insensitive) is one of ``names``, tried in order.
+
+        Parameters
+        ----------
+        *names : str
+            Lower-case names.
+
+        Returns
+        -------
+        Tier or None
+            None when no tier has any of the names.
+        """
         for n in names:
             for t in self.tiers:
                 if t.name.lower() == n:
@@ -49,7 +92,33 @@ class TextGrid:
 
 
 def parse_textgrid(text: str, where: str = "<string>") -> TextGrid:
-    """Parse TextGrid text; errors name ``where`` and the line."""
+    """Parse TextGrid text (long or short format); errors name ``where`` and the line.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    where : str
+        The file, for messages.
+
+    Returns
+    -------
+    TextGrid
+        Interval and point tiers as read; no check that intervals are contiguous (that is
+        :func:`textgrid_to_utterance`'s).
+
+    Raises
+    ------
+    LabelFormatError
+        If the text is not a TextGrid, ends early, or holds a token of the wrong kind.
+
+    Examples
+    --------
+    >>> tg = parse_textgrid('''File type = "ooTextFile"  Object class = "TextGrid"
+    ... 0 1 <exists> 1 "IntervalTier" "words" 0 1 2  0 0.4 ""  0.4 1 "hi"''')   # the short format
+    >>> tg.tiers[0].name, tg.tiers[0].intervals
+    ('words', [(0.0, 0.4, '', 2), (0.4, 1.0, 'hi', 2)])
+    """
     tokens: list[tuple[object, int]] = []
     newlines = [m.start() for m in re.finditer("\n", text)]
     for m in _TOKEN.finditer(text):
@@ -124,12 +193,57 @@ def parse_textgrid(text: str, where: str = "<string>") -> TextGrid:
 
 
 def read_textgrid(path) -> TextGrid:
+    """:func:`parse_textgrid` of the file at ``path`` (UTF-8 or UTF-16).
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    TextGrid
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     p = pathlib.Path(d, "a.TextGrid")
+    ...     _ = p.write_text('"ooTextFile" "TextGrid" 0 1 <exists> 1 "IntervalTier" "phones" 0 1 1 0 1 "sil"')
+    ...     [t.name for t in read_textgrid(p).tiers]
+    ['phones']
+    """
     return parse_textgrid(read_text(path), str(path))
 
 
 def load_textgrid(path, fps: float, id: str | None = None, text: str = "",
                   n_frames: int | None = None) -> Utterance:
-    """Read a TextGrid with ``words`` and ``phones`` tiers into an :class:`Utterance` at ``fps``."""
+    """Read a TextGrid with ``words`` and ``phones`` tiers into an :class:`Utterance` at ``fps``.
+
+    Parameters
+    ----------
+    path : str or Path
+    fps : float
+        Frame rate of the utterance's grid.
+    id : str, optional
+        Defaults to the file's stem.
+    text, n_frames
+        As :func:`textgrid_to_utterance`.
+
+    Returns
+    -------
+    Utterance
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I, Utterance
+    >>> utt = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_textgrid(utt, pathlib.Path(d, "u.TextGrid"))
+    ...     back = load_textgrid(pathlib.Path(d, "u.TextGrid"), 100)
+    >>> back.phones == utt.phones, back.words == utt.words, back.text
+    (True, True, 'hi')
+    """
     from pathlib import Path
 
     tg = read_textgrid(path)
@@ -138,6 +252,41 @@ def load_textgrid(path, fps: float, id: str | None = None, text: str = "",
 
 def textgrid_to_utterance(tg: TextGrid, fps: float, id: str, where: str, text: str = "",
                           n_frames: int | None = None) -> Utterance:
+    """A parsed TextGrid -> :class:`Utterance`, from its ``phones`` (or ``phone``) and ``words`` (or ``word``)
+    tiers, with ``visemes`` and ``dvs`` tiers where it has them.
+
+    Parameters
+    ----------
+    tg : TextGrid
+    fps : float
+        Frame rate of the utterance's grid.
+    id : str
+    where : str
+        The file, for messages.
+    text : str
+        The transcript; defaults to the non-empty words joined by spaces.
+    n_frames : int, optional
+        Force the last boundary to this frame (e.g. the video's length).
+
+    Returns
+    -------
+    Utterance
+        Built by :func:`~common.labels.utterance_from_times` (pauses by :data:`~common.labels.PAUSE_LABELS`).
+
+    Raises
+    ------
+    LabelFormatError
+        If either tier is missing, or the tiers do not make an utterance.
+
+    Examples
+    --------
+    >>> tg = TextGrid(0, 0.3, [Tier("words", "IntervalTier", 0, 0.3, [(0, 0.1, "", 1), (0.1, 0.3, "hi", 2)]),
+    ...                        Tier("phones", "IntervalTier", 0, 0.3, [(0, 0.1, "", 3), (0.1, 0.2, "HH", 4),
+    ...                                                                (0.2, 0.3, "AY1", 5)])])
+    >>> utt = textgrid_to_utterance(tg, 100, "u", "<example>")
+    >>> [(p.label, p.start, p.stress) for p in utt.phones], utt.text
+    ([('sil', 0, None), ('hh', 10, None), ('ay', 20, 1)], 'hi')
+    """
     phones = tg.tier("phones", "phone")
     words = tg.tier("words", "word")
     if phones is None or words is None:
@@ -158,7 +307,25 @@ def _q(s: str) -> str:
 
 
 def format_textgrid(utt: Utterance) -> str:
-    """The utterance as a long-format TextGrid."""
+    """The utterance as a long-format TextGrid.
+
+    Parameters
+    ----------
+    utt : Utterance
+
+    Returns
+    -------
+    str
+        Tiers ``words`` (empty text in pauses), ``phones`` (upper case, vowels with their stress digit;
+        ``sil``, ``sp``), then ``visemes`` and ``dvs`` where ``utt`` has them; times are ``repr`` of seconds.
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I, Utterance
+    >>> utt = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> [line.strip() for line in format_textgrid(utt).splitlines() if "text =" in line]
+    ['text = ""', 'text = "hi"', 'text = "sil"', 'text = "HH"', 'text = "AY1"']
+    """
     sec = lambda f: repr(f / utt.fps)  # noqa: E731 - exact round trip through repr
     total = sec(utt.n_frames)
     tiers = []
@@ -189,6 +356,17 @@ def format_textgrid(utt: Utterance) -> str:
 
 
 def write_textgrid(utt: Utterance, path) -> None:
+    """Write :func:`format_textgrid` of ``utt`` to ``path``, through a temporary file renamed into place.
+
+    Parameters
+    ----------
+    utt : Utterance
+    path : str or Path
+
+    Examples
+    --------
+    See :func:`load_textgrid`.
+    """
     from .io import atomic_write_text
 
     atomic_write_text(path, format_textgrid(utt))
