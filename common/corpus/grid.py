@@ -276,15 +276,13 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
     chunks = [(str(src), str(out), all_ids[j::jobs], max_gap, skip_bad) for j in range(jobs)]
     logs, excluded = [], []
     if jobs == 1:
-        results = map(_work, chunks)
+        results = list(map(_work, chunks))
     else:
-        pool = ProcessPoolExecutor(jobs)
-        results = pool.map(_work, chunks)
+        with ProcessPoolExecutor(jobs) as pool:            # shut down on a worker's error too
+            results = list(pool.map(_work, chunks))
     for lg, ex in results:
         logs += lg
         excluded += ex
-    if jobs != 1:
-        pool.shutdown()
     ok = {lg["id"] for lg in logs}
     info = _info(src, len(all_ids))
     from .store import assign_splits
