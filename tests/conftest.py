@@ -113,8 +113,9 @@ def chromium():
 
 # the files that take longest on two cores (make test's durations), started first: pytest-xdist hands out whole files
 # (--dist loadfile), and a long file started last would leave the other worker idle at the end
-LONGEST_FIRST = ("test_report.py", "test_listen.py", "test_aam.py", "test_rhubarb.py", "test_hsmm_estimator.py",
-                 "test_model_folder.py", "test_live.py", "test_persist.py")
+LONGEST_FIRST = ("test_listen.py", "test_aam.py", "test_report.py", "test_hsmm_estimator.py", "test_rhubarb.py",
+                 "test_model_folder.py", "test_live.py", "test_persist.py", "test_hsmm_model.py", "test_cli.py",
+                 "test_hsmm_tree.py", "test_integrity.py", "test_doctests.py")
 
 
 def pytest_collection_modifyitems(config, items):
