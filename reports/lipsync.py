@@ -322,13 +322,14 @@ def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_secon
     """The text of one output file for a predicted track (see the module docstring); ``sound_seconds`` the
     recording's duration (the last cue ends there)."""
     from common import lipsync as ls
+    from common import lipsync_files as lf
 
     aam = system.aam
     fps = system.fps
     if opts.fmt == "landmarks":
         pts = aam.shapes_in_image(track)
         if opts.fps:
-            pts = ls.interpolate_frames(pts, fps, opts.fps)
+            pts = lf.interpolate_frames(pts, fps, opts.fps)
         layout = {k: list(v) for k, v in modelled_groups(aam).items()}
         return json.dumps({"fps": opts.fps or fps, "units": "pixels of the training corpus's frames (x right, y down)",
                            "image_size": list(aam.image_size_), "layout": layout, "corpus": aam.corpus_name_,
@@ -338,10 +339,10 @@ def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_secon
         w = ls.blendshapes(ls.geometry(shapes, modelled_groups(aam), rest_shape(system, shapes, utt)))
         out_fps = opts.fps or (fps if opts.fmt != "livelinkface" or float(fps).is_integer() else 30.0)
         if out_fps != fps:
-            w = {k: ls.interpolate_frames(v, fps, out_fps) for k, v in w.items()}
-        return ls.export_blendshapes(w, out_fps, {"blendshapes": "json"}.get(opts.fmt, opts.fmt))
+            w = {k: lf.interpolate_frames(v, fps, out_fps) for k, v in w.items()}
+        return lf.export_blendshapes(w, out_fps, {"blendshapes": "json"}.get(opts.fmt, opts.fmt))
     duration = utt.duration if sound_seconds is None else sound_seconds
-    return ls.export_cues(mouth_cues(system, track, utt, opts, duration), opts.fmt, sound_file=sound_file,
+    return lf.export_cues(mouth_cues(system, track, utt, opts, duration), opts.fmt, sound_file=sound_file,
                           duration=duration, dat_fps=opts.dat_fps, preston_blair=opts.preston_blair, shapes=opts.shapes)
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from common import lipsync as ls
+from common import lipsync_files as lf
 
 GROUPS = {"outer_lip": [0, 12], "inner_lip": [12, 20], "jaw": [20, 31]}
 
@@ -65,8 +66,8 @@ def test_hold_rule_merges_short_runs_but_keeps_closures():
 def test_formats_parse_back_and_keep_the_cue_times(fmt):
     c = [(0.0, 0.12, "X"), (0.12, 0.36, "D"), (0.36, 0.48, "C"), (0.48, 0.6, "B"), (0.6, 0.84, "A"),
          (0.84, 1.0, "X")]
-    text = ls.export_cues(c, fmt, sound_file="hi.wav", duration=1.0)
-    back = ls.read_cues(text, fmt)
+    text = lf.export_cues(c, fmt, sound_file="hi.wav", duration=1.0)
+    back = lf.read_cues(text, fmt)
     tol = 1 / 24 + 1e-9 if fmt == "dat" else 0.011
     assert [s for *_, s in back] == [s for *_, s in c]
     assert all(abs(a[0] - b[0]) <= tol and abs(a[1] - b[1]) <= tol for a, b in zip(back, c))
@@ -86,20 +87,20 @@ def test_formats_parse_back_and_keep_the_cue_times(fmt):
         assert lines[0] == "MohoSwitch1" and lines[1] == "1 X" and lines[-1].endswith(" X")
         frames = [int(ln.split()[0]) for ln in lines[1:]]
         assert frames == sorted(set(frames))
-        blair = ls.export_cues(c, "dat", preston_blair=True)
+        blair = lf.export_cues(c, "dat", preston_blair=True)
         assert "MBP" in blair and "AI" in blair and "rest" in blair
     with pytest.raises(ls.LipSyncError, match="between 24 and 100"):
-        ls.export_cues(c, "dat", dat_fps=12)
+        lf.export_cues(c, "dat", dat_fps=12)
 
 
 def test_dat_cues_in_one_moho_frame_keep_the_later_shape_and_closures():
     # a 40 ms closure and the wide-open vowel after it start in the same 24 fps frame: the closure keeps
     # that frame and the vowel follows (it used to be dropped, leaving the mouth closed through it)
     c = [(0.0, 0.5, "X"), (0.5, 0.54, "A"), (0.54, 1.2, "D"), (1.2, 1.5, "X")]
-    assert ls.export_cues(c, "dat", duration=1.5).split("\n")[1:-1] == ["1 X", "13 A", "14 D", "29 X", "37 X"]
+    assert lf.export_cues(c, "dat", duration=1.5).split("\n")[1:-1] == ["1 X", "13 A", "14 D", "29 X", "37 X"]
     # two open shapes in one frame: the later one is shown
     c = [(0.0, 0.5, "X"), (0.5, 0.52, "C"), (0.52, 1.2, "D"), (1.2, 1.5, "X")]
-    assert [s for *_, s in ls.read_cues(ls.export_cues(c, "dat", duration=1.5), "dat")] == ["X", "D", "X"]
+    assert [s for *_, s in lf.read_cues(lf.export_cues(c, "dat", duration=1.5), "dat")] == ["X", "D", "X"]
 
 
 def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
@@ -113,9 +114,9 @@ def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
         assert (w[name] >= 0).all() and (w[name] <= 1).all(), name
     assert np.all(np.diff(w["jawOpen"][:12]) >= 0) and w["jawOpen"][11] > w["jawOpen"][0] + 0.3
     assert w["mouthPucker"][12] > 0.3 and w["mouthSmileLeft"][13] > 0.3 and w["mouthRollLower"][14] > 0.3
-    csv = ls.export_blendshapes(w, 30.0, "csv").splitlines()
+    csv = lf.export_blendshapes(w, 30.0, "csv").splitlines()
     assert csv[0].startswith("frame,time,jawOpen") and len(csv) == len(frames) + 1
-    assert json.loads(ls.export_blendshapes(w, 30.0, "json"))["names"][0] == "jawOpen"
+    assert json.loads(lf.export_blendshapes(w, 30.0, "json"))["names"][0] == "jawOpen"
 
 
 def test_blendshapes_are_zero_at_rest_and_closures_close():
@@ -134,7 +135,7 @@ def test_live_link_face_csv():
     we model them, else 0), 9 head and eye angles; timecode HH:MM:SS:FF.mmm at a whole frame rate."""
     n = 70
     w = {"jawOpen": np.linspace(0, 1, n), "mouthClose": np.full(n, 0.25)}
-    lines = ls.export_blendshapes(w, 30.0, "livelinkface").splitlines()
+    lines = lf.export_blendshapes(w, 30.0, "livelinkface").splitlines()
     head = lines[0].split(",")
     assert head[:4] == ["Timecode", "BlendShapeCount", "EyeBlinkLeft", "EyeLookDownLeft"]
     assert head[19:22] == ["JawOpen", "MouthClose", "MouthFunnel"] and head[-1] == "RightEyeRoll"
@@ -143,20 +144,20 @@ def test_live_link_face_csv():
     assert row[0] == "00:00:02:04.000" and row[1] == "61" and len(row) == 63
     assert float(row[19]) == pytest.approx(64 / 69, abs=1e-7) and row[20] == "0.25000000"
     assert all(float(v) == 0 for k, v in enumerate(row[2:]) if k + 2 not in (19, 20))
-    assert ls.timecode(30 * 3725 + 7, 30) == "01:02:05:07.000"
+    assert lf.timecode(30 * 3725 + 7, 30) == "01:02:05:07.000"
     with pytest.raises(ls.LipSyncError, match="whole number of frames"):
-        ls.export_blendshapes(w, 29.97, "livelinkface")
+        lf.export_blendshapes(w, 29.97, "livelinkface")
     with pytest.raises(ls.LipSyncError, match="not ARKit"):
-        ls.export_blendshapes({"mouthWobble": np.zeros(3)}, 30.0, "livelinkface")
+        lf.export_blendshapes({"mouthWobble": np.zeros(3)}, 30.0, "livelinkface")
 
 
 def test_resampling_interpolates():
     v = np.array([0.0, 1.0, 0.0, 1.0])
-    assert ls.interpolate_frames(v, 25, 50).tolist() == [0, 0.5, 1, 0.5, 0, 0.5, 1, 1]   # 0.16 s either way
-    assert len(ls.interpolate_frames(np.zeros(75), 25, 60)) == 180
-    assert ls.interpolate_frames(v, 25, 25).tolist() == v.tolist()
+    assert lf.interpolate_frames(v, 25, 50).tolist() == [0, 0.5, 1, 0.5, 0, 0.5, 1, 1]   # 0.16 s either way
+    assert len(lf.interpolate_frames(np.zeros(75), 25, 60)) == 180
+    assert lf.interpolate_frames(v, 25, 25).tolist() == v.tolist()
     pts = np.arange(12, dtype=float).reshape(3, 2, 2)
-    assert ls.interpolate_frames(pts, 10, 20)[1].tolist() == [[2, 3], [4, 5]]
+    assert lf.interpolate_frames(pts, 10, 20)[1].tolist() == [[2, 3], [4, 5]]
 
 
 def test_recognised_phones_time_an_utterance(grid_dir):

@@ -16,6 +16,7 @@ import pytest
 
 from common import espeak
 from common import lipsync as ls
+from common import lipsync_files as lf
 
 SPOKEN = "She sells sea shells by the sea shore."            # pocketsphinx aligns espeak's voice saying it
 
@@ -213,12 +214,12 @@ SOUND = r"C:\Users\Daniel\Desktop\av\test & demo.wav"
 
 
 def test_tsv_layout():
-    assert ls.export_cues(CUES, "tsv", sound_file=SOUND, duration=0.92) == (
+    assert lf.export_cues(CUES, "tsv", sound_file=SOUND, duration=0.92) == (
         "0.00\tX\n0.05\tD\n0.27\tC\n0.31\tB\n0.43\tX\n0.47\tG\n0.51\tH\n0.66\tX\n0.92\tX\n")
 
 
 def test_json_layout():
-    assert ls.export_cues(CUES, "json", sound_file=SOUND, duration=0.92) == (
+    assert lf.export_cues(CUES, "json", sound_file=SOUND, duration=0.92) == (
         '{\n'
         '  "metadata": {\n'
         '    "soundFile": "C:\\\\Users\\\\Daniel\\\\Desktop\\\\av\\\\test & demo.wav",\n'
@@ -238,7 +239,7 @@ def test_json_layout():
 
 
 def test_xml_layout():
-    assert ls.export_cues(CUES[:2], "xml", sound_file=SOUND, duration=0.27) == (
+    assert lf.export_cues(CUES[:2], "xml", sound_file=SOUND, duration=0.27) == (
         '<?xml version="1.0" encoding="utf-8"?>\n'
         '<rhubarbResult>\n'
         '  <metadata>\n'
@@ -254,21 +255,21 @@ def test_xml_layout():
 
 def test_dat_layout():
     # Moho's switch file: frame numbers from 1 at --datFrameRate; Preston Blair's names on request
-    assert ls.export_cues(CUES, "dat", duration=0.92) == (
+    assert lf.export_cues(CUES, "dat", duration=0.92) == (
         "MohoSwitch1\n1 X\n2 D\n7 C\n8 B\n11 X\n12 G\n13 H\n16 X\n23 X\n")
-    assert ls.export_cues(CUES[:4], "dat", duration=0.43, preston_blair=True) == (
+    assert lf.export_cues(CUES[:4], "dat", duration=0.43, preston_blair=True) == (
         "MohoSwitch1\n1 rest\n2 AI\n7 E\n8 etc\n11 rest\n")
 
 
 def test_six_shape_rig_gets_rhubarbs_fallbacks():
     """``--extendedShapes ""``: G -> A, H -> C, X -> A, merged with a neighbour of the same shape; the
     closing line of the TSV is A, as Rhubarb's is without X."""
-    assert ls.export_cues(CUES, "tsv", duration=0.92, shapes="") == (
+    assert lf.export_cues(CUES, "tsv", duration=0.92, shapes="") == (
         "0.00\tA\n0.05\tD\n0.27\tC\n0.31\tB\n0.43\tA\n0.51\tC\n0.66\tA\n0.92\tA\n")
-    only_x = ls.export_cues(CUES, "json", duration=0.92, shapes="X")
+    only_x = lf.export_cues(CUES, "json", duration=0.92, shapes="X")
     assert {c["value"] for c in json.loads(only_x)["mouthCues"]} == {"X", "D", "C", "B", "A"}
     with pytest.raises(ls.LipSyncError, match="not a valid"):
-        ls.export_cues(CUES, "tsv", duration=0.92, shapes="GQ")
+        lf.export_cues(CUES, "tsv", duration=0.92, shapes="GQ")
 
 
 def test_cues_end_with_the_sound():

@@ -184,7 +184,7 @@ def lip_sync(args, events: Events) -> str:
 
     import numpy as np
 
-    from common.lipsync import export_cues
+    from common.lipsync_files import export_cues
     from reports.lipsync import (SILENT_PEAK, NoSpeech, Options, absolute, outputs, read_speech, sound_duration,
                                  time_with_hint)
     from reports.model_folder import lipsync_systems
