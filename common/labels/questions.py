@@ -1,0 +1,150 @@
+"""HTS question files: named sets of glob patterns asked of full-context labels (:mod:`common.labels.hts`).
+
+Question files hold ``QS "name" {pattern,...}`` lines; patterns are HTS globs (``*`` any run, ``?`` one
+character) matched against the whole label. :func:`question_file` writes the 57 acoustic-class questions
+and the phone identities for each quinphone position, and ``==``/``<=`` questions on the numeric fields.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+
+from ..errors import LabelFormatError
+from ..phones import PHONES, QUESTIONS, VOWELS
+from .build import read_text
+from .hts import FIELDS, LAYOUT, POS_CLASSES
+
+
+@dataclass(frozen=True)
+class Question:
+    """A named set of HTS glob patterns; :meth:`matches` is true if any matches the whole label.
+
+    >>> [Question("C-ay", ("*-ay+*",)).matches(lab) for lab in ("sil^hh-ay+sil=x", "hh^ay-sil+x=x")]
+    [True, False]
+    """
+
+    name: str
+    patterns: tuple[str, ...]
+
+    @property
+    def regex(self) -> re.Pattern:
+        return glob_regex(self.patterns)
+
+    def matches(self, label: str) -> bool:
+        return self.regex.match(label) is not None
+
+    def format(self) -> str:
+        return f'QS "{self.name}" {{{",".join(self.patterns)}}}'
+
+
+@lru_cache(maxsize=None)
+def glob_regex(patterns: tuple[str, ...]) -> re.Pattern:
+    """One regular expression matching a whole label against any of the HTS glob ``patterns`` (``*`` any run,
+    ``?`` one character), compiled once per pattern set."""
+    alts = ["".join(".*" if c == "*" else "." if c == "?" else re.escape(c) for c in p) for p in patterns]
+    return re.compile("^(?:" + "|".join(alts) + ")$", re.DOTALL)
+
+POSITIONS = (("LL", "p1"), ("L", "p2"), ("C", "p3"), ("R", "p4"), ("RR", "p5"))
+
+
+def field_pattern(field: str, value: str) -> str:
+    """The glob that matches labels whose ``field`` equals ``value``."""
+    k = FIELDS.index(field)
+    pre = LAYOUT[k][1]
+    if k == 0:
+        return f"{value}{LAYOUT[1][1]}*"
+    if k == len(LAYOUT) - 1:
+        return f"*{pre}{value}"
+    return f"*{pre}{value}{LAYOUT[k + 1][1]}*"
+
+
+NUMERIC_QUESTIONS = (
+    ("Seg_Fw", "p6", 7), ("Seg_Bw", "p7", 7),
+    ("L-Syl_Stress", "a1", 2), ("L-Syl_Accent", "a2", 1), ("L-Syl_Num-Segs", "a3", 7),
+    ("C-Syl_Stress", "b1", 2), ("C-Syl_Accent", "b2", 1), ("C-Syl_Num-Segs", "b3", 7),
+    ("Pos_C-Syl_in_C-Word(Fw)", "b4", 7), ("Pos_C-Syl_in_C-Word(Bw)", "b5", 7),
+    ("Pos_C-Syl_in_C-Phrase(Fw)", "b6", 20), ("Pos_C-Syl_in_C-Phrase(Bw)", "b7", 20),
+    ("Num-StressedSyl_before_C-Syl_in_C-Phrase", "b8", 10),
+    ("Num-StressedSyl_after_C-Syl_in_C-Phrase", "b9", 10),
+    ("Num-AccentedSyl_before_C-Syl_in_C-Phrase", "b10", 10),
+    ("Num-AccentedSyl_after_C-Syl_in_C-Phrase", "b11", 10),
+    ("Num-Syl_from_prev-StressedSyl", "b12", 10), ("Num-Syl_from_next-StressedSyl", "b13", 10),
+    ("Num-Syl_from_prev-AccentedSyl", "b14", 10), ("Num-Syl_from_next-AccentedSyl", "b15", 10),
+    ("R-Syl_Stress", "c1", 2), ("R-Syl_Accent", "c2", 1), ("R-Syl_Num-Segs", "c3", 7),
+    ("L-Word_Num-Syls", "d2", 7), ("C-Word_Num-Syls", "e2", 7),
+    ("Pos_C-Word_in_C-Phrase(Fw)", "e3", 13), ("Pos_C-Word_in_C-Phrase(Bw)", "e4", 13),
+    ("Num-ContWord_before_C-Word_in_C-Phrase", "e5", 10), ("Num-ContWord_after_C-Word_in_C-Phrase", "e6", 10),
+    ("Num-Words_from_prev-ContWord", "e7", 6), ("Num-Words_from_next-ContWord", "e8", 6),
+    ("R-Word_Num-Syls", "f2", 7),
+    ("L-Phrase_Num-Syls", "g1", 20), ("L-Phrase_Num-Words", "g2", 13),
+    ("C-Phrase_Num-Syls", "h1", 20), ("C-Phrase_Num-Words", "h2", 13),
+    ("Pos_C-Phrase_in_Utterance(Fw)", "h3", 4), ("Pos_C-Phrase_in_Utterance(Bw)", "h4", 4),
+    ("R-Phrase_Num-Syls", "i1", 20), ("R-Phrase_Num-Words", "i2", 13),
+    ("Num-Syls_in_Utterance", "j1", 28), ("Num-Words_in_Utterance", "j2", 13),
+    ("Num-Phrases_in_Utterance", "j3", 4),
+)
+"""(name, field, largest value asked about); values from 0 (1 for positions) to it."""
+CATEGORICAL_QUESTIONS = (
+    ("C-Syl_Vowel", "b16", tuple(VOWELS) + ("novowel",)),
+    ("L-Word_GPOS", "d1", POS_CLASSES + ("content",)),
+    ("C-Word_GPOS", "e1", POS_CLASSES + ("content",)),
+    ("R-Word_GPOS", "f1", POS_CLASSES + ("content",)),
+    ("C-Phrase_End", "h5", ("major", "minor")),
+)
+_STARTS_AT_ONE = {"p6", "p7", "b4", "b5", "b6", "b7", "e3", "e4", "h3", "h4", "j1", "j2", "j3"}
+
+
+def questions() -> list[Question]:
+    """The question set vsynth writes (see the module docstring)."""
+    out: list[Question] = []
+    for pos, field in POSITIONS:
+        for name, members in QUESTIONS.items():
+            out.append(Question(f"{pos}-{name}", tuple(field_pattern(field, p) for p in sorted(members))))
+        for p in PHONES:
+            out.append(Question(f"{pos}-{p}", (field_pattern(field, p),)))
+    for name, field, top in NUMERIC_QUESTIONS:
+        lo = 1 if field in _STARTS_AT_ONE else 0
+        for v in range(lo, top + 1):
+            out.append(Question(f"{name}=={v}", (field_pattern(field, str(v)),)))
+        for v in range(lo, top):
+            out.append(Question(f"{name}<={v}", tuple(field_pattern(field, str(u)) for u in range(lo, v + 1))))
+    for name, field, values in CATEGORICAL_QUESTIONS:
+        for v in values:
+            out.append(Question(f"{name}=={v}", (field_pattern(field, v),)))
+    return out
+
+
+def question_file(qs: list[Question] | None = None) -> str:
+    """The question file text of ``qs`` (default :func:`questions`), one ``QS`` line each."""
+    return "".join(q.format() + "\n" for q in (qs if qs is not None else questions()))
+
+
+_QS_RE = re.compile(r'^\s*QS\s+"?([^"\s]+)"?\s*\{([^{}]*)\}\s*$')
+
+
+def parse_questions(text: str, where: str = "<string>") -> list[Question]:
+    """Read ``QS "name" {pat,...}`` lines; blank lines and ``#`` comments are skipped."""
+    out = []
+    seen = set()
+    for lineno, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        m = _QS_RE.match(line)
+        if not m:
+            raise LabelFormatError('expected QS "name" {pattern,...}', where, lineno)
+        name, body = m.groups()
+        pats = tuple(p.strip() for p in body.split(",") if p.strip())
+        if not pats:
+            raise LabelFormatError(f"question {name!r} has no patterns", where, lineno)
+        if name in seen:
+            raise LabelFormatError(f"question {name!r} is defined twice", where, lineno)
+        seen.add(name)
+        out.append(Question(name, pats))
+    return out
+
+
+def read_questions(path) -> list[Question]:
+    """:func:`parse_questions` of the file at ``path``."""
+    return parse_questions(read_text(path), str(path))
