@@ -58,7 +58,13 @@ OPENNESS = {"X": 0, "A": 0, "G": 0, "B": 1, "H": 2, "F": 1, "E": 2, "C": 2, "D":
 
 
 class LipSyncError(VsynthError):
-    """Input the lip-sync exports cannot use."""
+    """Input the lip-sync exports cannot use (a :class:`common.errors.VsynthError`, so a ``ValueError``).
+
+    Examples
+    --------
+    >>> issubclass(LipSyncError, ValueError)
+    True
+    """
 
 
 # --- geometry ---------------------------------------------------------------------------------------------
@@ -107,8 +113,35 @@ def _measures(lm: np.ndarray, groups: dict) -> dict:
 
 
 def geometry(landmarks: np.ndarray, groups: dict, rest: np.ndarray) -> dict:
-    """Per-frame mouth geometry ``{name: (n_frames,)}`` (see the module docstring); ``rest`` is the rest
-    shape ``(n_points, 2)`` in the same coordinates and layout as ``landmarks``."""
+    """Per-frame mouth geometry ``{name: (n_frames,)}`` (see the module docstring).
+
+    Parameters
+    ----------
+    landmarks : array ``(n_frames, n_points, 2)``, points as ``(x, y)``, y down
+    groups : dict
+        ``{name: (start, end)}`` slices: ``outer_lip``, ``inner_lip``, and ``jaw`` (else the chin is the lower lip).
+    rest : array ``(n_points, 2)``, the rest shape in the coordinates and layout of ``landmarks`` (width W0)
+
+    Returns
+    -------
+    dict of arrays ``(n_frames,)``, float64: the module docstring's measures (``upper_up_left``, ...)
+
+    Raises
+    ------
+    LipSyncError
+        If ``groups`` has no ``outer_lip`` or no ``inner_lip``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def mouth(gap, w=40.0, lo=8.0):     # outer lip: 2 corners, 3 points above, 3 below; inner lip: 4
+    ...     outer = [[0, 0], [w/4, -8], [w/2, -8], [3*w/4, -8], [w, 0], [3*w/4, lo], [w/2, lo], [w/4, lo]]
+    ...     return np.array(outer + [[w/5, 0], [w/2, -gap/2], [4*w/5, 0], [w/2, gap/2]], dtype=float)
+    >>> groups, rest = {"outer_lip": (0, 8), "inner_lip": (8, 12)}, mouth(1.0)
+    >>> g = geometry(np.stack([rest, mouth(8.0, lo=12.0), mouth(1.0, w=32.0)]), groups, rest)  # open, narrow
+    >>> [g[k].round(3).tolist() for k in ("opening", "width", "lower_down")]
+    [[0.025, 0.2, 0.031], [1.0, 1.0, 0.8], [0.0, 0.1, 0.0]]
+    """
     from .lips import lip_aperture
 
     for need in ("outer_lip", "inner_lip"):
@@ -138,8 +171,25 @@ def geometry(landmarks: np.ndarray, groups: dict, rest: np.ndarray) -> dict:
 
 def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | None = None,
                  fps: float | None = None) -> list[str]:
-    """The Rhubarb shape of every frame (see the module docstring); ``phones`` the frame's phone (for X and
-    H), or None; with ``fps`` a pause of :data:`REST_PAUSE` or more is X whatever the lips do."""
+    """The Rhubarb shape of every frame (see the module docstring and :func:`shape_of`).
+
+    Parameters
+    ----------
+    g : dict, :func:`geometry`'s output (``opening``, ``width`` and ``lower_thick`` are used)
+    phones : list of str, optional, each frame's phone for X (:data:`PAUSES`) and H (runs of ``l``); None: neither
+    thresholds : dict, optional, values that replace those of :data:`THRESHOLDS`
+    fps : float, optional; with it (and ``phones``) a pause of :data:`REST_PAUSE` or more is X whatever the lips do
+
+    Returns
+    -------
+    list of str, one of ``ABCDEFGHX`` per frame
+
+    Examples
+    --------
+    >>> g = {"opening": [0.0, 0.05, 0.05, 0.05, 0.2], "width": [1.0] * 5, "lower_thick": [1.0] * 5}
+    >>> frame_shapes(g), frame_shapes(g, ["sil", "sil", "l", "l", "aa"]), frame_shapes(g, ["sil"] * 5, fps=50)
+    (['A', 'B', 'B', 'B', 'D'], ['X', 'X', 'H', 'H', 'D'], ['X', 'X', 'X', 'X', 'X'])
+    """
     t = {**THRESHOLDS, **(thresholds or {})}
     n = len(g["opening"])
     l_run = _runs_of(phones, "l") if phones is not None else np.zeros(n, int)
@@ -151,10 +201,22 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
 
 def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool = False, pause: bool = False,
              l_run: int = 0, thresholds: dict | None = None) -> str:
-    """One frame's Rhubarb shape (the table of the module docstring): its geometry, whether it is in a pause
-    of at least :data:`REST_PAUSE` (``long_pause``) or a shorter one (``pause``), and the length of the /l/
-    run it is in (``l_run``, 0 outside one).
+    """One frame's Rhubarb shape (the table of the module docstring).
 
+    Parameters
+    ----------
+    opening, width, lower_thick : float, the frame's geometry (:func:`geometry`)
+    long_pause, pause : bool
+        Whether it is in a pause of at least :data:`REST_PAUSE` (X), of any length (X if opening < ``open``).
+    l_run : int, the length of the /l/ run it is in (0 outside one); 2 or more can make it H
+    thresholds : dict, optional, all six keys of :data:`THRESHOLDS` (the default), not merged with it
+
+    Returns
+    -------
+    str, one of ``ABCDEFGHX``
+
+    Examples
+    --------
     >>> [shape_of(o, 1.0, 1.0) for o in (0.0, 0.05, 0.1, 0.2)], shape_of(0.1, 0.8, 1.0), shape_of(0.0, 1.0, 0.5)
     (['A', 'B', 'C', 'D'], 'F', 'G')
     """
@@ -185,8 +247,24 @@ def _pause_runs(phones) -> np.ndarray:
 
 
 def long_pauses(phones, fps: float, min_pause: float = REST_PAUSE) -> np.ndarray:
-    """Per frame (``phones`` the frame's phone), whether it is in a pause of at least ``min_pause`` seconds:
-    the frames :func:`frame_shapes` makes X whatever the lips do."""
+    """Per frame, whether it is in a pause of at least ``min_pause`` seconds: the frames :func:`frame_shapes`
+    makes X whatever the lips do.
+
+    Parameters
+    ----------
+    phones : list of str, each frame's phone; ``sil`` and ``sp`` (:data:`PAUSES`) are pauses
+    fps : float
+    min_pause : float, seconds (default :data:`REST_PAUSE`)
+
+    Returns
+    -------
+    array ``(n_frames,)``, bool
+
+    Examples
+    --------
+    >>> long_pauses(["sil"] * 5 + ["aa"] * 3 + ["sp"] * 2, fps=50).tolist()      # 0.1 s, then 0.04 s
+    [True, True, True, True, True, False, False, False, False, False]
+    """
     return _pause_runs(phones) >= (min_pause * fps - 1e-9)
 
 
@@ -211,8 +289,22 @@ def _runs(labels):
 
 
 def cues(shapes: list[str], fps: float, min_cue: float = 0.06) -> list[tuple[float, float, str]]:
-    """Frame shapes -> ``(start s, end s, shape)`` cues with the hold rule (see the module docstring).
+    """Frame shapes -> ``(start s, end s, shape)`` cues with the hold rule (see the module docstring): a run
+    shorter than ``min_cue`` that is no closure (A, G) joins the neighbour nearer to it in :data:`OPENNESS` (on a
+    tie the longer, then the earlier), one at a time from the start, until every short run left is a closure.
 
+    Parameters
+    ----------
+    shapes : list of str, one shape per frame (:func:`frame_shapes`)
+    fps : float, frame k starts at ``k / fps``
+    min_cue : float, seconds: the shortest run kept as it is
+
+    Returns
+    -------
+    list of ``(start, end, shape)``, each cue ending where the next starts, the last at ``len(shapes) / fps``
+
+    Examples
+    --------
     >>> cues(list("AAABCCCCX"), fps=50, min_cue=0.04)           # B and X last one frame: merged
     [(0.0, 0.06, 'A'), (0.06, 0.18, 'C')]
     """
@@ -248,8 +340,26 @@ def cues(shapes: list[str], fps: float, min_cue: float = 0.06) -> list[tuple[flo
 # --- the rig's shapes -----------------------------------------------------------------------------------------
 
 def check_shapes(shapes: str) -> str:
-    """``shapes``, the extended shapes a rig has (Rhubarb's ``--extendedShapes``: any of G, H, X), or an error
-    naming the first that is not one."""
+    """``shapes``, the extended shapes a rig has (Rhubarb's ``--extendedShapes``: any of G, H, X), checked.
+
+    Parameters
+    ----------
+    shapes : str, any of ``G``, ``H``, ``X`` (``""``: the six basic shapes only)
+
+    Returns
+    -------
+    str, ``shapes`` unchanged
+
+    Raises
+    ------
+    LipSyncError
+        Naming the first (in sorted order) character that is not G, H or X.
+
+    Examples
+    --------
+    >>> check_shapes("GX"), check_shapes("")
+    ('GX', '')
+    """
     bad = sorted(set(shapes) - set("GHX"))
     if bad:
         raise LipSyncError(f"{bad[0]} is not a valid extended shape (G, H and X are)")
@@ -259,6 +369,17 @@ def check_shapes(shapes: str) -> str:
 def rig_shape(shape: str, shapes: str = "GHX") -> str:
     """The shape a rig with the extended ``shapes`` shows for ``shape``: itself, or its fallback (:data:`BASIC`).
 
+    Parameters
+    ----------
+    shape : str, one of ``ABCDEFGHX``
+    shapes : str, the rig's extended shapes (not checked here: :func:`check_shapes`)
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
     >>> [rig_shape(s, "") for s in "GHXA"], rig_shape("H", "GHX")       # a six-drawing rig, and a full one
     (['A', 'C', 'A', 'A'], 'H')
     """
@@ -267,7 +388,22 @@ def rig_shape(shape: str, shapes: str = "GHX") -> str:
 
 def limit_shapes(cue_list, shapes: str = "GHX"):
     """Cues with each extended shape outside ``shapes`` replaced by its fallback (:data:`BASIC`), and
-    neighbouring cues of one shape joined."""
+    neighbouring cues of one shape joined (from the first one's start to the last one's end).
+
+    Parameters
+    ----------
+    cue_list : list of ``(start, end, shape)``
+    shapes : str, the rig's extended shapes; an invalid one raises :class:`LipSyncError` (:func:`check_shapes`)
+
+    Returns
+    -------
+    list of ``(start, end, shape)``
+
+    Examples
+    --------
+    >>> limit_shapes([(0.0, 0.1, "X"), (0.1, 0.2, "A"), (0.2, 0.3, "H")], shapes="")
+    [(0.0, 0.2, 'A'), (0.2, 0.3, 'C')]
+    """
     check_shapes(shapes)
     out = []
     for a, b, s in cue_list:
@@ -280,7 +416,23 @@ def limit_shapes(cue_list, shapes: str = "GHX"):
 
 
 def clip_cues(cue_list, duration: float):
-    """Cues within ``[0, duration]``: the last one ends at the duration, none starts at or after it."""
+    """Cues within ``[0, duration]``: none starts at or after it, the last one ends at it (cut or lengthened).
+
+    Parameters
+    ----------
+    cue_list : list of ``(start, end, shape)``
+    duration : float, seconds
+
+    Returns
+    -------
+    list of ``(start, end, shape)``, empty if no cue starts before ``duration``
+
+    Examples
+    --------
+    >>> c = [(0.0, 0.2, "A"), (0.2, 0.5, "C"), (0.5, 0.7, "X")]
+    >>> clip_cues(c, 0.4), clip_cues(c, 1.0)[-1]
+    ([(0.0, 0.2, 'A'), (0.2, 0.4, 'C')], (0.5, 1.0, 'X'))
+    """
     out = [(a, min(b, duration), s) for a, b, s in cue_list if a < duration - 1e-9]
     if out and out[-1][1] < duration:
         out[-1] = (out[-1][0], duration, out[-1][2])
@@ -324,5 +476,25 @@ pose's mouth width) over the change that makes it 1, clipped to [0, 1] (the jaw 
 system, its own prediction for a pause, :func:`reports.lipsync.rest_pose`) every weight is 0 at rest."""
 
 def blendshapes(g: dict) -> dict[str, np.ndarray]:
-    """ARKit blendshape weights per frame, each in [0, 1] (:data:`BLENDSHAPES`)."""
+    """ARKit blendshape weights per frame, each in [0, 1] (:data:`BLENDSHAPES`).
+
+    Parameters
+    ----------
+    g : dict, :func:`geometry`'s output ``{name: (n_frames,)}``
+
+    Returns
+    -------
+    dict ``{ARKit name: (n_frames,) float32}``, the names of :data:`BLENDSHAPES` in its order
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def mouth(gap, w=40.0, lo=8.0):     # as in geometry's example
+    ...     outer = [[0, 0], [w/4, -8], [w/2, -8], [3*w/4, -8], [w, 0], [3*w/4, lo], [w/2, lo], [w/4, lo]]
+    ...     return np.array(outer + [[w/5, 0], [w/2, -gap/2], [4*w/5, 0], [w/2, gap/2]], dtype=float)
+    >>> lm = np.stack([mouth(1.0), mouth(8.0, lo=12.0), mouth(1.0, w=32.0)])     # rest, open, narrow
+    >>> w = blendshapes(geometry(lm, {"outer_lip": (0, 8), "inner_lip": (8, 12)}, rest=lm[0]))
+    >>> [w[k].astype(float).round(2).tolist() for k in ("jawOpen", "mouthPucker", "mouthFunnel")]
+    [[0.0, 0.5, 0.0], [0.0, 0.0, 0.69], [0.0, 0.0, 0.31]]
+    """
     return {name: f(g).astype(np.float32) for name, f in BLENDSHAPES.items()}

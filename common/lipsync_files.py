@@ -31,11 +31,46 @@ def _t(x: float) -> str:
 
 def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None = None, dat_fps: float = 24.0,
                 preston_blair: bool = False, shapes: str = "GHX") -> str:
-    """Cues as Rhubarb's ``tsv``, ``json``, ``xml`` or Moho ``dat`` text (see the module docstring); ``shapes``
-    the extended shapes the rig has (Rhubarb's ``--extendedShapes``).
+    """Cues as Rhubarb's ``tsv``, ``json``, ``xml`` or Moho ``dat`` text (see the module docstring).
 
+    Parameters
+    ----------
+    cue_list : list of ``(start, end, shape)``
+        Times in seconds (:func:`common.lipsync.cues`). TSV and .dat keep only the starts (and ``duration``).
+    fmt : {"tsv", "json", "xml", "dat"}
+    sound_file : str
+        The ``soundFile`` of the JSON and XML metadata.
+    duration : float, optional
+        Seconds: where the closing rest shape of TSV and .dat starts, and the metadata's ``duration`` (default:
+        the last cue's end, 0 without cues).
+    dat_fps : float
+        The .dat frame rate, 24 to 100.
+    preston_blair : bool
+        In .dat, Preston Blair's names (``MBP``, ``etc``, ``E``, ``AI``, ``O``, ``U``, ``FV``, ``L``, ``rest``
+        for A-H and X) instead of the letters.
+    shapes : str
+        The extended shapes the rig has (Rhubarb's ``--extendedShapes``: any of G, H, X); the others take
+        Rhubarb's fallbacks, and the rest shape is X, or A without it.
+
+    Returns
+    -------
+    str
+        The file's text, ending in a newline.
+
+    Raises
+    ------
+    LipSyncError
+        For an unknown ``fmt``, a ``dat_fps`` outside 24-100 (for .dat), or ``shapes`` other than G, H, X.
+
+    Examples
+    --------
     >>> export_cues([(0.0, 0.1, "X"), (0.1, 0.25, "A"), (0.25, 0.5, "C")], "tsv", shapes="").split()   # X -> A
     ['0.00', 'A', '0.25', 'C', '0.50', 'A']
+    >>> print(export_cues([(0.0, 0.1, "X"), (0.1, 0.25, "A")], "dat", preston_blair=True), end="")   # 24 fps
+    MohoSwitch1
+    1 rest
+    3 MBP
+    7 rest
     """
     rest = "X" if "X" in shapes else BASIC["X"]
     cue_list = limit_shapes(cue_list, shapes)
@@ -82,10 +117,34 @@ def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None
 
 
 def read_cues(text: str, fmt: str, dat_fps: float = 24.0) -> list[tuple[float, float, str]]:
-    """The cues of an exported file (the inverse of :func:`export_cues`; .dat times to its frame grid).
+    """The cues of an exported file (the inverse of :func:`export_cues`, but for what that changes: times
+    truncated to 0.01 s or to the .dat frame grid, the rig's fallbacks, and in TSV and .dat the gaps between cues).
 
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    fmt : {"tsv", "json", "xml", "dat"}
+    dat_fps : float
+        The frame rate the .dat was written at.
+
+    Returns
+    -------
+    list of ``(start, end, shape)``
+        Times in seconds, shapes as the file names them (Preston Blair's names in a .dat written with them).
+        In TSV and .dat each cue ends where the next line starts; the last line (the rest shape) is no cue.
+
+    Raises
+    ------
+    LipSyncError
+        For an unknown ``fmt``, or .dat text that does not start with ``MohoSwitch1``.
+
+    Examples
+    --------
     >>> read_cues(export_cues([(0.0, 0.1, "X"), (0.1, 0.25, "A")], "xml"), "xml")
     [(0.0, 0.1, 'X'), (0.1, 0.25, 'A')]
+    >>> read_cues(export_cues([(0.0, 0.1, "X"), (0.1, 0.25, "A")], "dat", dat_fps=50), "dat", dat_fps=50)
+    [(0.0, 0.1, 'X'), (0.1, 0.24, 'A')]
     """
     if fmt == "tsv":
         rows = [ln.split("\t") for ln in text.splitlines() if ln.strip()]
@@ -120,7 +179,39 @@ LIVE_LINK_FACE_POSE = ("HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw", "LeftEy
 
 def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
     """Blendshape weights ``{name: (n_frames,)}`` at ``fps`` as ``csv`` (``frame,time,<names>``), ``json``
-    or ``livelinkface`` (:func:`export_livelinkface`)."""
+    or ``livelinkface`` (:func:`export_livelinkface`).
+
+    Parameters
+    ----------
+    weights : dict
+        ``{name: (n_frames,)}`` (:func:`common.lipsync.blendshapes`), every array as long as the first; the
+        columns in the dict's order.
+    fps : float
+        Frame rate; frame k is at ``k / fps`` s.
+    fmt : {"csv", "json", "livelinkface"}
+
+    Returns
+    -------
+    str
+        ``csv``: a header and one row per frame, time and weights to four decimals; ``json``: one line,
+        ``{"fps", "names", "frames"}`` with a list of weights (rounded to four decimals) per frame.
+
+    Raises
+    ------
+    LipSyncError
+        For an unknown ``fmt``, and as :func:`export_livelinkface` raises.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = {"jawOpen": np.array([0.0, 0.5]), "mouthClose": np.array([0.25, 0.0])}
+    >>> print(export_blendshapes(w, 50, "csv"), end="")
+    frame,time,jawOpen,mouthClose
+    0,0.0000,0.0000,0.2500
+    1,0.0200,0.5000,0.0000
+    >>> print(export_blendshapes(w, 50, "json"), end="")
+    {"fps": 50, "names": ["jawOpen", "mouthClose"], "frames": [[0.0, 0.25], [0.5, 0.0]]}
+    """
     if fmt == "livelinkface":
         return export_livelinkface(weights, fps)
     names = list(weights)
@@ -138,6 +229,20 @@ def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
 def timecode(frame: int, fps: int) -> str:
     """Live Link Face's timecode of a frame: ``HH:MM:SS:FF.mmm`` (the last part the sub-frame, 0 here).
 
+    Parameters
+    ----------
+    frame : int
+        The frame's number, from 0.
+    fps : int
+        Frames per second.
+
+    Returns
+    -------
+    str
+        Hours, minutes, seconds and the frame within its second (hours not wrapped at 24).
+
+    Examples
+    --------
     >>> timecode(61, 30), timecode(108001, 30)
     ('00:00:02:01.000', '01:00:00:01.000')
     """
@@ -150,7 +255,34 @@ def timecode(frame: int, fps: int) -> str:
 def export_livelinkface(weights: dict, fps: float) -> str:
     """Live Link Face's CSV: ``Timecode,BlendShapeCount,`` the 52 ARKit columns in its order
     (:data:`LIVE_LINK_FACE`; 0 for those not modelled), the 9 head and eye angles (0: the head is not
-    modelled), one row per frame from timecode 00:00:00:00 at an integer ``fps``."""
+    modelled), one row per frame from timecode 00:00:00:00 at an integer ``fps``.
+
+    Parameters
+    ----------
+    weights : dict
+        ``{ARKit name: (n_frames,)}``, every array as long as the first; a name may start in lower case
+        (``jawOpen``, as :func:`common.lipsync.blendshapes` names them) or upper (``JawOpen``).
+    fps : float
+        A whole number of frames per second.
+
+    Returns
+    -------
+    str
+        The header and one row per frame (:func:`timecode`, ``BlendShapeCount`` 61, then the 61 values to
+        eight decimals).
+
+    Raises
+    ------
+    LipSyncError
+        If ``fps`` is not a whole number of at least 1, or a name is not one of :data:`LIVE_LINK_FACE`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rows = [r.split(",") for r in export_livelinkface({"jawOpen": np.array([0.0, 0.5])}, 30).splitlines()]
+    >>> len(rows), len(rows[0]), rows[0][:3], rows[2][:2], rows[2][2 + LIVE_LINK_FACE.index("JawOpen")]
+    (3, 63, ['Timecode', 'BlendShapeCount', 'EyeBlinkLeft'], ['00:00:00:01.000', '61'], '0.50000000')
+    """
     if abs(fps - round(fps)) > 1e-9 or round(fps) < 1:
         raise LipSyncError(f"Live Link Face takes a whole number of frames per second, got {fps:g}: give --fps "
                            f"(30 or 60, as the app records)")
@@ -173,8 +305,24 @@ def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndar
     """Per-frame values ``(n, ...)`` at ``fps`` resampled to ``to_fps`` by linear interpolation between the
     two nearest frames (frame k at time k / fps; past the last frame, the last frame), as float32.
 
+    Parameters
+    ----------
+    values : array ``(n_frames, ...)``
+        At least one frame.
+    fps, to_fps : float
+        The frame rates of ``values`` and of the result.
+
+    Returns
+    -------
+    array ``(m, ...)``, float32
+        ``m = round(n_frames * to_fps / fps)`` frames (at least 1), the same duration at the new rate.
+
+    Examples
+    --------
     >>> interpolate_frames([0.0, 1.0, 2.0], fps=10, to_fps=20).tolist()
     [0.0, 0.5, 1.0, 1.5, 2.0, 2.0]
+    >>> interpolate_frames(np.array([[0.0, 10.0], [1.0, 20.0], [2.0, 30.0], [3.0, 40.0]]), 20, 10).tolist()
+    [[0.0, 10.0], [2.0, 30.0]]
     """
     values = np.asarray(values, dtype=np.float64)
     n = len(values)
