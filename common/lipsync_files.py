@@ -156,7 +156,7 @@ def read_cues(text: str, fmt: str, dat_fps: float = 24.0) -> list[tuple[float, f
         return [(float(c.get("start")), float(c.get("end")), c.text) for c in root.iter("mouthCue")]
     if fmt == "dat":
         lines = text.splitlines()
-        if lines[0] != "MohoSwitch1":
+        if not lines or lines[0] != "MohoSwitch1":
             raise LipSyncError("not Moho switch data (no MohoSwitch1 header)")
         rows = [ln.split() for ln in lines[1:] if ln.strip()]
         return [((int(a) - 1) / dat_fps, (int(b) - 1) / dat_fps, s) for (a, s), (b, _) in zip(rows, rows[1:])]
@@ -175,6 +175,17 @@ LIVE_LINK_FACE = (
 """ARKit's 52 blendshapes in the order of Live Link Face's CSV columns (which importers read by position)."""
 LIVE_LINK_FACE_POSE = ("HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw", "LeftEyePitch", "LeftEyeRoll",
                        "RightEyeYaw", "RightEyePitch", "RightEyeRoll")
+
+
+def _frame_count(weights: dict) -> int:
+    """The frames of blendshape weights ``{name: (n_frames,)}``, all of one length, or an error naming why not."""
+    lengths = {name: len(v) for name, v in weights.items()}
+    if not lengths:
+        raise LipSyncError("no blendshape weights to write")
+    if len(set(lengths.values())) > 1:
+        raise LipSyncError("blendshape weights of different lengths: " +
+                           ", ".join(f"{name} {n}" for name, n in lengths.items()))
+    return next(iter(lengths.values()))
 
 
 def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
@@ -215,7 +226,7 @@ def export_blendshapes(weights: dict, fps: float, fmt: str) -> str:
     if fmt == "livelinkface":
         return export_livelinkface(weights, fps)
     names = list(weights)
-    n = len(next(iter(weights.values())))
+    n = _frame_count(weights)
     if fmt == "csv":
         rows = ["frame,time," + ",".join(names)]
         rows += [f"{k},{k / fps:.4f}," + ",".join(f"{weights[m][k]:.4f}" for m in names) for k in range(n)]
@@ -287,7 +298,7 @@ def export_livelinkface(weights: dict, fps: float) -> str:
         raise LipSyncError(f"Live Link Face takes a whole number of frames per second, got {fps:g}: give --fps "
                            f"(30 or 60, as the app records)")
     fps = int(round(fps))
-    n = len(next(iter(weights.values())))
+    n = _frame_count(weights)
     ours = {name[0].upper() + name[1:]: np.asarray(v) for name, v in weights.items()}
     unknown = sorted(set(ours) - set(LIVE_LINK_FACE))
     if unknown:

@@ -149,6 +149,13 @@ def test_live_link_face_csv():
         lf.export_blendshapes(w, 29.97, "livelinkface")
     with pytest.raises(ls.LipSyncError, match="not ARKit"):
         lf.export_blendshapes({"mouthWobble": np.zeros(3)}, 30.0, "livelinkface")
+    for fmt in ("csv", "json", "livelinkface"):                       # bad input: an error that says what is wrong
+        with pytest.raises(ls.LipSyncError, match="no blendshape weights"):
+            lf.export_blendshapes({}, 30.0, fmt)
+        with pytest.raises(ls.LipSyncError, match="different lengths: jawOpen 70, mouthClose 3"):
+            lf.export_blendshapes({"jawOpen": w["jawOpen"], "mouthClose": np.zeros(3)}, 30.0, fmt)
+    with pytest.raises(ls.LipSyncError, match="no MohoSwitch1 header"):
+        lf.read_cues("", "dat")
 
 
 def test_resampling_interpolates():
