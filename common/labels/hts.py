@@ -110,8 +110,24 @@ POSITIONAL_FIELDS = ("p6", "p7", "b1", "b3", "b4", "b5", "b6", "b7", "e2", "e3",
 
 
 def positional_fields(utt: Utterance) -> dict[str, np.ndarray]:
-    """Vectorised numeric fields of :data:`POSITIONAL_FIELDS` per phone, ``(n_phones,)`` int arrays with -1
-    where the field is ``x`` (pauses). :func:`context_fields` takes these fields from here."""
+    """Vectorised numeric fields of :data:`POSITIONAL_FIELDS` per phone; :func:`context_fields` takes them from here.
+
+    Parameters
+    ----------
+    utt : Utterance
+
+    Returns
+    -------
+    dict of str to int array ``(n_phones,)``
+        -1 where the field is ``x`` (pauses; ``j1``-``j3`` are set on every phone).
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I
+    >>> u = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> {k: positional_fields(u)[k].tolist() for k in ("p6", "p7", "j2")}
+    {'p6': [-1, 1, 2], 'p7': [-1, 2, 1], 'j2': [1, 1, 1]}
+    """
     par = utt.parents
     syl_of, word_of, phr_of = par["syllable"], par["word"], par["phrase"]
     n_ph = len(utt.phones)
@@ -152,6 +168,17 @@ def positional_fields(utt: Utterance) -> dict[str, np.ndarray]:
 def context_fields(utt: Utterance) -> list[dict[str, str]]:
     """The full-context fields of every phone of ``utt`` (see the module docstring), one dict per phone.
 
+    Parameters
+    ----------
+    utt : Utterance
+
+    Returns
+    -------
+    list of dict of str to str
+        Per phone, a value for each name of :data:`FIELDS`, ``"x"`` where the field does not apply.
+
+    Examples
+    --------
     >>> from common.labels import Interval as I, Utterance
     >>> f = context_fields(Utterance.from_alignment("u", 100, [I("i", 0, 2)], [I("ay", 0, 2, 1)]))[0]
     >>> f["p3"], f["b1"], f["b16"], f["e1"], f["c1"]
@@ -272,12 +299,46 @@ def _dist_next(flags: np.ndarray, r: int) -> int:
 
 
 def format_label(fields: dict[str, str]) -> str:
-    """One label from ``fields`` (a value per name of :data:`FIELDS`); :func:`parse_label` reads it back."""
+    """One label from ``fields``; :func:`parse_label` reads it back.
+
+    Parameters
+    ----------
+    fields : dict of str to str
+        A value for each name of :data:`FIELDS` (KeyError if one is missing; values are not checked).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> format_label({**dict.fromkeys(FIELDS, "x"), "p3": "ay"})[:14]
+    'x^x-ay+x=x@x_x'
+    """
     return "".join(pre + fields[name] for name, pre in LAYOUT)
 
 
 def parse_label(label: str, where: str = "<string>", line: int | None = None) -> dict[str, str]:
-    """A label -> its fields by name; :class:`LabelFormatError` (naming ``where``, ``line``) if not in the layout.
+    """A label -> its fields by name.
+
+    Parameters
+    ----------
+    label : str
+    where : str
+        The file, for messages.
+    line : int, optional
+
+    Returns
+    -------
+    dict of str to str
+
+    Raises
+    ------
+    LabelFormatError
+        If ``label`` is not in :data:`LAYOUT` with alphanumeric values (naming ``where`` and ``line``).
+
+    Examples
+    --------
     >>> parse_label(format_label(dict.fromkeys(FIELDS, "x")).replace("-x+", "-ay+", 1))["p3"]
     'ay'
     """
@@ -288,18 +349,64 @@ def parse_label(label: str, where: str = "<string>", line: int | None = None) ->
 
 
 def full_context_labels(utt: Utterance) -> list[str]:
-    """The full-context label of every phone of ``utt``, from :func:`context_fields`."""
+    """The full-context label of every phone of ``utt``: :func:`format_label` of each of :func:`context_fields`.
+
+    Parameters
+    ----------
+    utt : Utterance
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I
+    >>> full_context_labels(Utterance.from_alignment("u", 100, [I("i", 0, 2)], [I("ay", 0, 2, 1)]))[0][:19]
+    'x^x-ay+x=x@1_1/A:x_'
+    """
     return [format_label(f) for f in context_fields(utt)]
 
 
 def format_hts(utt: Utterance) -> str:
-    """The label file text of ``utt``: ``start end label`` lines, times in 100 ns units."""
+    """The label file text of ``utt``: ``start end label`` lines, times in 100 ns units.
+
+    Parameters
+    ----------
+    utt : Utterance
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from common.labels import Interval as I
+    >>> u = Utterance.from_alignment("u", 100, [I("i", 1, 3)], [I("sil", 0, 1), I("ay", 1, 3, 1)])
+    >>> [line.split()[:2] for line in format_hts(u).splitlines()]
+    [['0', '100000'], ['100000', '300000']]
+    """
     t = lambda f: round(f / utt.fps * UNITS_PER_SECOND)  # noqa: E731
     return "".join(f"{t(p.start)} {t(p.end)} {lab}\n" for p, lab in zip(utt.phones, full_context_labels(utt)))
 
 
 def write_hts(utt: Utterance, path) -> None:
-    """Write :func:`format_hts` of ``utt`` to ``path`` (atomically)."""
+    """Write :func:`format_hts` of ``utt`` to ``path`` (atomically; its folder is made if missing).
+
+    Parameters
+    ----------
+    utt : Utterance
+    path : str or Path
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from common.labels import Interval as I
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_hts(Utterance.from_alignment("u", 100, [I("i", 0, 2)], [I("ay", 0, 2, 1)]), Path(d, "u.lab"))
+    ...     Path(d, "u.lab").read_text().split()[:2]
+    ['0', '200000']
+    """
     from .io import atomic_write_text
 
     atomic_write_text(path, format_hts(utt))
@@ -359,5 +466,33 @@ def parse_hts(text: str, fps: float, id: str, where: str = "<string>", n_frames:
 
 
 def load_hts(path, fps: float, id: str | None = None, n_frames: int | None = None) -> Utterance:
-    """:func:`parse_hts` of the file at ``path``; ``id`` defaults to the file's stem."""
+    """:func:`parse_hts` of the file at ``path``; ``id`` defaults to the file's stem.
+
+    Parameters
+    ----------
+    path : str or Path
+    fps : float
+    id : str, optional
+    n_frames : int, optional
+
+    Returns
+    -------
+    Utterance
+
+    Raises
+    ------
+    LabelFormatError
+        If the file cannot be read or decoded (:func:`~common.labels.build.read_text`), or as :func:`parse_hts`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from common.labels import Interval as I
+    >>> u = Utterance.from_alignment("u", 100, [I("i", 1, 3)], [I("sil", 0, 1), I("ay", 1, 3, 1)])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_hts(u, Path(d, "bbaf2n.lab"))
+    ...     v = load_hts(Path(d, "bbaf2n.lab"), 100)
+    >>> v.id, v.phones == u.phones
+    ('bbaf2n', True)
+    """
     return parse_hts(read_text(path), fps, id or Path(path).stem, str(path), n_frames=n_frames)
