@@ -41,7 +41,7 @@ import numpy as np
 from common.errors import VsynthError
 from common.features import unit_kinds as kinds, unit_tier
 from common.labels.hts import LAYOUT, context_fields
-from common.labels.questions import Question, questions
+from common.labels.hts_questions import Question, questions
 
 VISEME_FIELDS = ("v1", "v2", "v3", "v4", "v5", "vn")
 VISEME_LAYOUT = (("v1", ""), ("v2", "^"), ("v3", "-"), ("v4", "+"), ("v5", "="), ("vn", "@"))
@@ -295,7 +295,7 @@ def level_questions(lay, phone_questions=None) -> list[Question]:
     lay : tuple of (str, str)
         The viseme layout (:func:`layout` of ``"sv"`` or ``"dv"``).
     phone_questions : list of Question or None
-        Questions over HTS phone labels; None: vsynth's (:func:`common.labels.questions.questions`).
+        Questions over HTS phone labels; None: vsynth's (:func:`common.labels.hts_questions.questions`).
 
     Returns
     -------

@@ -45,7 +45,7 @@ import numpy as np
 
 from common.errors import ModelFileError, VsynthError, VsynthWarning
 from common.estimator import SequenceRegressor
-from common.labels.questions import Question
+from common.labels.hts_questions import Question
 
 from .context import CompiledQuestion, answers, compile_questions, verify_compiled
 from .model import TiedHSMM

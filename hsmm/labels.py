@@ -18,7 +18,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 
 from common.errors import VsynthError
 from common.features import unit_inventories
-from common.labels.questions import Question, read_questions
+from common.labels.hts_questions import Question, read_questions
 from common.persist import Persistent
 
 from .context import default_questions, kinds, layout, unit_contexts

@@ -104,7 +104,7 @@ class ContextTree:
     Examples
     --------
     >>> import numpy as np
-    >>> from common.labels.questions import Question
+    >>> from common.labels.hts_questions import Question
     >>> qs = [Question("C-aa", ("*-aa+*",)), Question("L-a", ("a-*",))]
     >>> labels, occ = ["a-aa+b", "b-aa+b", "a-iy+b", "b-iy+b"], np.full(4, 20.0)
     >>> mean = np.array([[0.0], [0.2], [5.0], [5.2]])                  # the vowel matters, the left phone not
@@ -269,7 +269,7 @@ def grow(labels, occ, s1, s2, questions, alpha: float = 1.0, min_occupancy: floa
     Examples
     --------
     >>> import numpy as np
-    >>> from common.labels.questions import Question
+    >>> from common.labels.hts_questions import Question
     >>> qs = [Question("C-aa", ("*-aa+*",)), Question("L-a", ("a-*",))]
     >>> labels, occ = ["a-aa+b", "b-aa+b", "a-iy+b", "b-iy+b"], np.full(4, 20.0)
     >>> mean = np.array([[0.0], [0.2], [5.0], [5.2]])                  # the vowel matters, the left phone not

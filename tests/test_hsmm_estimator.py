@@ -211,7 +211,7 @@ def test_own_questions_compile_to_exact_field_tests(generated_utterances):
 
 
 def test_a_glob_that_is_not_a_field_test_is_still_answered(generated_utterances):
-    from common.labels.questions import Question
+    from common.labels.hts_questions import Question
 
     q = Question("odd", ("*a*",))
     ctx = contexts(generated_utterances[:3])

@@ -265,7 +265,7 @@ def test_questions_agree_with_fields(generated_utterances):
     """Every glob question, evaluated on the label string, equals the same test on the parsed fields:
     the layout's delimiters make each pattern hit only its own field."""
     from common.labels.hts import format_label
-    from common.labels.questions import CATEGORICAL_QUESTIONS, NUMERIC_QUESTIONS, POSITIONS
+    from common.labels.hts_questions import CATEGORICAL_QUESTIONS, NUMERIC_QUESTIONS, POSITIONS
     from common.phones import QUESTIONS
     qs = {q.name: q for q in questions()}
     numeric = [(field, [(qs[n], n[len(name):len(name) + 2], int(n[len(name) + 2:])) for n in qs

@@ -6,7 +6,7 @@ from .htk import format_htk, load_htk, parse_htk, write_htk
 from .hts import context_fields, format_hts, full_context_labels, load_hts, parse_hts, parse_label, write_hts
 from .io import atomic_write_text
 from .model import Interval, Utterance, to_frames
-from .questions import Question, parse_questions, question_file, questions, read_questions
+from .hts_questions import Question, parse_questions, question_file, questions, read_questions
 from .textgrid import format_textgrid, load_textgrid, parse_textgrid, read_textgrid, write_textgrid
 
 __all__ = [

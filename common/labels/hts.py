@@ -40,7 +40,7 @@ Accent is our stand-in for a pitch accent, Festival's default rule: the primary-
 content word. Reading labels back gives the phones, stress, syllables, words and phrases; HTS labels do not
 carry spelling, so words read back are named by their phones (``k_ao_r``).
 
-The question files asked of these labels: :mod:`common.labels.questions`.
+The question files asked of these labels: :mod:`common.labels.hts_questions`.
 """
 
 from __future__ import annotations

@@ -26,8 +26,8 @@ class Question:
     ----------
     name : str
         The question's name; one with quotes or white space would not read back from a question file.
-    patterns : tuple of str
-        HTS globs (``*`` any run, ``?`` one character); a tuple, since :func:`glob_regex` caches by it.
+    patterns : sequence of str
+        HTS globs (``*`` any run, ``?`` one character), kept as a tuple (:func:`glob_regex` caches by it).
 
     Attributes
     ----------
@@ -43,10 +43,15 @@ class Question:
     'QS "C-Syl_Stress<=1" {*/B:0-*,*/B:1-*}'
     >>> bool(q.regex.match("x^x-ay+x=x@1_1/A:x_x_x/B:1-1-1@1-1")), q.matches("x/B:2-x")
     (True, False)
+    >>> Question("a", ["*-aa+*"]).patterns                      # a list is kept as a tuple
+    ('*-aa+*',)
     """
 
     name: str
     patterns: tuple[str, ...]
+
+    def __post_init__(self):
+        object.__setattr__(self, "patterns", tuple(self.patterns))    # a list given: hashable for glob_regex
 
     @property
     def regex(self) -> re.Pattern:
