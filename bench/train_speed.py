@@ -27,7 +27,8 @@ from torch import nn
 from common.corpus import load_corpus
 from common.corpus.cache import corpus_data
 from common.dvlabels import DVLabeller
-from common.features import LinguisticFeatures, make_windows
+from common.features import LinguisticFeatures
+from common.windows import make_windows
 from common.files import Cache
 from dnn import DNNRegressor, LSTMRegressor
 from dnn.modules import keras_init

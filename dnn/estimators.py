@@ -48,7 +48,7 @@ import numpy as np
 
 from common.errors import ModelFileError, VsynthError
 from common.estimator import SequenceRegressor, init_from
-from common.features import make_windows, overlap_average
+from common.windows import make_windows, overlap_average
 
 from .checkpoints import Checkpoints
 from .device import Batches, resolve_device, resolve_precision, torch

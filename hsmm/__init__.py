@@ -6,6 +6,7 @@ it); imports :mod:`common` only.
 - :mod:`hsmm.tree`: decision-tree context clustering with the MDL rule;
 - :mod:`hsmm.context`: unit contexts (HTS full-context fields, quin-visemes) and fast question answers;
 - :mod:`hsmm.labels`: ``ContextLabels``, the featurizer (utterances -> full-context unit sequences);
+- :mod:`hsmm.frames`: the model's frame rate (up- and downsampling tracks) and the state durations of synthesis;
 - :mod:`hsmm.estimator`: ``HSMMRegressor``, training and synthesis behind ``fit`` / ``predict``.
 """
 

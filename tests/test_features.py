@@ -4,7 +4,8 @@ from sklearn.model_selection import GridSearchCV, GroupKFold
 from sklearn.pipeline import Pipeline
 
 from common.errors import VsynthError
-from common.features import LinguisticFeatures, make_windows, overlap_average
+from common.features import LinguisticFeatures
+from common.windows import make_windows, overlap_average
 from common.framewise import FramewiseRidge
 from common.labels import Interval, Utterance, full_context_labels, questions
 from common.phones import QUESTIONS

@@ -13,7 +13,8 @@ from common.labels.hts import format_label
 from hsmm import ContextLabels
 from hsmm.context import (VISEME_LAYOUT, answers, compile_questions, format_context, layout, unit_contexts,
                           verify_compiled, viseme_questions)
-from hsmm.estimator import HSMMRegressor, downsample, state_durations, upsample
+from hsmm.estimator import HSMMRegressor
+from hsmm.frames import downsample, state_durations, upsample
 
 from conftest import random_text
 

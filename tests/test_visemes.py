@@ -3,7 +3,8 @@ import pytest
 
 from common.errors import VsynthError
 from common.phones import DEFAULT_VISEME_MAP
-from common.visemes import DynamicVisemes, frame_labels, resynthesis_corr, segment, static_viseme_tier
+from common.viseme_measures import frame_labels, resynthesis_corr
+from common.visemes import DynamicVisemes, segment, static_viseme_tier
 
 
 def test_segments_at_acceleration_sign_changes():

@@ -111,7 +111,8 @@ def cmd_dv_fit(args) -> int:
 def cmd_dv_stats(args) -> int:
     from common.aam import AAM
     from common.corpus import load_corpus
-    from common.visemes import DynamicVisemes, noise_stability, resynthesis_corr, stats
+    from common.viseme_measures import noise_stability, resynthesis_corr, stats
+    from common.visemes import DynamicVisemes
 
     corpus = load_corpus(args.corpus, args.cache)
     inv = DynamicVisemes.load(args.model)

@@ -1,0 +1,50 @@
+"""Windows of frames for the sequence models, and back: :func:`make_windows` cuts an utterance's frames into
+overlapping windows of ``K`` input frames around each output window of ``L`` frames (the paper's context K and
+output length L of the LSTMs, Figures 4 and 5), and :func:`overlap_average` puts the per-window outputs back on
+the utterance's frames, averaging where output windows overlap."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import VsynthError
+
+
+def make_windows(X: np.ndarray, K: int, L: int):
+    """Input windows ``(n_windows, K, d)`` and the first output frame of each, for a sequence ``(n, d)``.
+
+    Window ``w`` covers input frames ``s_w .. s_w + K - 1`` (clipped at the edges) and predicts the L frames
+    starting at ``s_w + (K - L) // 2``; windows advance one frame, so each frame is predicted by L windows
+    (fewer at the edges), and :func:`overlap_average` averages them. Returns ``(windows, out_first)``,
+    ``out_first`` int ``(n + L - 1,)``.
+
+    >>> W, first = make_windows(np.arange(5.0)[:, None], K=3, L=1)
+    >>> W.shape, first.tolist(), W[0, :, 0].tolist()
+    ((5, 3, 1), [0, 1, 2, 3, 4], [0.0, 0.0, 1.0])
+    """
+    n = len(X)
+    out_first = np.arange(-(L - 1), n)
+    starts = out_first - (K - L) // 2
+    src = np.clip(starts[:, None] + np.arange(K)[None, :], 0, n - 1)
+    return X[src], out_first
+
+
+def overlap_average(outputs: np.ndarray, out_first: np.ndarray, n_frames: int) -> np.ndarray:
+    """Average overlapping window outputs ``(n_windows, L, D)`` into one track ``(n_frames, D)``.
+
+    ``out_first`` as :func:`make_windows` gives it; raises :class:`VsynthError` if a frame has no window.
+
+    >>> W, first = make_windows(np.arange(5.0)[:, None], K=3, L=1)
+    >>> overlap_average(W[:, 1:2], first, 5)[:, 0].tolist()        # each window's middle frame
+    [0.0, 1.0, 2.0, 3.0, 4.0]
+    """
+    n_w, L, D = outputs.shape
+    frames = out_first[:, None] + np.arange(L)[None, :]
+    keep = (frames >= 0) & (frames < n_frames)
+    acc = np.zeros((n_frames, D))
+    cnt = np.zeros(n_frames)
+    np.add.at(acc, frames[keep], outputs[keep])
+    np.add.at(cnt, frames[keep], 1)
+    if np.any(cnt == 0):
+        raise VsynthError("some frames are covered by no window")
+    return (acc / cnt[:, None]).astype(outputs.dtype)
