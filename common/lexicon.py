@@ -158,7 +158,8 @@ class Lexicon:
         Parameters
         ----------
         word : Word or str
-            A str is lower-cased and read as ``Word(word)``: neither spelled nor capitals.
+            A str is read as the normaliser reads one word: lower-cased, and written in capitals (two or more
+            letters, all upper-case) as the normaliser marks it (``caps``); never spelled.
 
         Returns
         -------
@@ -170,7 +171,7 @@ class Lexicon:
             If the word is unknown and ``use_rules`` is False, or it must be spelled and holds no letter a-z.
         """
         if isinstance(word, str):
-            word = Word(word.lower())
+            word = Word(word.lower(), caps=word.isupper() and len(word) > 1)
         w = word.text
         if word.spell:
             return self.spell(w)

@@ -36,3 +36,10 @@ def test_unknown_capitals_are_spelled():
 def test_rules_can_be_switched_off():
     with pytest.raises(FrontendError, match="not in the lexicon"):
         Lexicon(use_rules=False).lookup("blorkish")
+
+
+def test_a_word_given_as_a_string_in_capitals_is_spelled_as_the_normaliser_would():
+    lex = Lexicon()
+    assert lex.lookup("NHS").source == "spelled" and [p for p, _ in lex.lookup("NHS").phones][:2] == ["eh", "n"]
+    assert lex.lookup("NATO").source == "cmudict"                   # a known word in capitals is the word
+    assert lex.lookup("nhs").source == "rules" and lex.lookup("I").source == "cmudict"
