@@ -1,6 +1,7 @@
 """Small data for the docstring examples and quick checks: a few short sentences timed by the front end, each
 with a random AAM-like track (:func:`toy_data`), or spoken by the virtual speaker as video frames with their
-landmarks (:func:`toy_clips`); no corpus on disk."""
+landmarks (:func:`toy_clips`); random poses of the virtual speaker's face, rendered (:func:`toy_face`), and an
+AAM of them (:func:`toy_aam`); no corpus on disk."""
 
 from __future__ import annotations
 
@@ -43,3 +44,35 @@ def toy_clips(n: int = 3, seed: int = 0):
         _, landmarks, frames, _ = synthesise(text, f"u{k}", seed, k)
         clips.append((frames, landmarks, f"u{k}"))
     return clips, dict(face.GROUPS)
+
+
+def toy_face(n_frames: int = 12, seed: int = 0):
+    """``(frames, landmarks, landmark_groups)``: ``n_frames`` random poses of the virtual speaker's face
+    (:mod:`common.corpus.face`, each of its 8 articulation parameters drawn from N(0.3, 0.2) clipped to [0, 1]
+    with ``seed``), rendered: uint8 frames ``(n_frames, 112, 128)``, float32 landmarks ``(n_frames, 34, 2)``
+    and their point groups. No speech and no corpus, so it takes milliseconds.
+
+    >>> frames, lm, groups = toy_face(6)
+    >>> frames.shape, lm.shape, lm.dtype.name, sorted(groups)
+    ((6, 112, 128), (6, 34, 2), 'float32', ['inner_lip', 'jaw', 'outer_lip'])
+    """
+    from .corpus import face
+
+    params = np.clip(np.random.default_rng(seed).normal(0.3, 0.2, (n_frames, 8)), 0, 1)
+    lm = face.landmarks(params).astype(np.float32)
+    frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
+    return frames, lm, dict(face.GROUPS)
+
+
+def toy_aam(n_frames: int = 12, seed: int = 0):
+    """``(aam, frames, landmarks)``: an AAM with a 40-pixel template (:class:`common.aam.AAM`, its other
+    settings the defaults) fitted on :func:`toy_face`'s frames, as one clip ``"u0"``.
+
+    >>> aam, frames, lm = toy_aam()
+    >>> aam.template_width, aam.n_points_, len(frames)
+    (40, 34, 12)
+    """
+    from .aam import AAM
+
+    frames, lm, groups = toy_face(n_frames, seed)
+    return AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=groups), frames, lm

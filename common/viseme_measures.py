@@ -16,8 +16,10 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
     Parameters
     ----------
     inventory : DynamicVisemes
+        Fitted (else ``NotFittedError``).
     utterances, tracks : lists of Utterance and of arrays ``(n_frames_i, n_dims)``
-        At least one; the first utterance's ``fps`` turns gesture frames into ms.
+        At least one pair, in the same order (``zip`` stops at the shorter list). The first utterance's ``fps``
+        turns all gesture lengths into ms; each utterance's own ``fps`` turns its phones' lengths into ms.
 
     Returns
     -------
@@ -50,9 +52,30 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
 
 
 def resynthesis_corr(inventory: DynamicVisemes, tracks, dims: int = 5) -> float:
-    """Mean Corr (first ``dims`` AAM dimensions, at most ``inventory.n_dims``) between ``tracks`` (list of
-    ``(n_frames_i, n_dims)``) and their resynthesis from the fitted ``inventory``'s class means: a float.
+    """Mean Corr (first ``dims`` AAM dimensions) between ``tracks`` and their resynthesis from the fitted
+    ``inventory``'s class means (:meth:`DynamicVisemes.resynthesise`).
 
+    Parameters
+    ----------
+    inventory : DynamicVisemes
+        Fitted (else ``NotFittedError``).
+    tracks : list of arrays ``(n_frames_i, n_dims)``
+        At least one, each at least 2 frames and ``inventory.n_dims`` dimensions.
+    dims : int
+        How many leading coefficients :func:`common.metrics.corr` scores, at most ``inventory.n_dims``.
+
+    Returns
+    -------
+    float
+        The mean over ``tracks`` of each track's Corr.
+
+    Raises
+    ------
+    VsynthError
+        From :func:`common.metrics.corr`: a track of one frame, or ``dims`` over ``inventory.n_dims``.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> tracks = [np.random.default_rng(0).normal(size=(60, 8))]
     >>> round(resynthesis_corr(DynamicVisemes(n_classes=3).fit(tracks), tracks), 3)
@@ -64,9 +87,22 @@ def resynthesis_corr(inventory: DynamicVisemes, tracks, dims: int = 5) -> float:
 
 
 def frame_labels(inventory: DynamicVisemes, track) -> np.ndarray:
-    """The class index (into ``inventory.classes_``) of every frame of a track ``(n_frames, n_dims)``: int
-    array ``(n_frames,)``.
+    """The class index (into ``inventory.classes_``) of every frame of a track ``(n_frames, n_dims)``.
 
+    Parameters
+    ----------
+    inventory : DynamicVisemes
+        Fitted (else ``NotFittedError``).
+    track : array ``(n_frames, n_dims)``
+        Segmented and labelled by :meth:`DynamicVisemes.classify`.
+
+    Returns
+    -------
+    int array ``(n_frames,)``
+        Each frame's gesture's class.
+
+    Examples
+    --------
     >>> import numpy as np
     >>> track = np.random.default_rng(0).normal(size=(60, 8))
     >>> frame_labels(DynamicVisemes(n_classes=3).fit([track]), track)[:12].tolist()
@@ -85,13 +121,17 @@ def noise_stability(inventory: DynamicVisemes, aam, corpus, ids, noise_px: float
         Or objects with ``aam.project(frames, landmarks) -> (n_frames, n_dims)``, ``corpus.frames(uid)`` and
         ``corpus.landmarks(uid) -> (n_frames, n_points, 2)``.
     ids : list of str
+        The utterances, at least one (an empty list raises ``ZeroDivisionError``).
     noise_px : float
         Standard deviation, pixels.
     seed : int
+        Seed of the one generator that draws the noise of all ``ids`` in turn.
 
     Returns
     -------
     float
+        Frames whose :func:`frame_labels` from the noisy landmarks equal those from the clean ones, over all
+        frames of ``ids``, in [0, 1].
 
     Examples
     --------

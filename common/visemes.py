@@ -72,9 +72,22 @@ def static_viseme_tier(utt, viseme_map) -> tuple[Interval, ...]:
 
 
 def phones_spanned(utt, starts, ends) -> np.ndarray:
-    """For intervals ``[starts, ends)`` (int arrays ``(n_intervals,)`` of frames), how many of the utterance's
-    phones each overlaps: int array ``(n_intervals,)``.
+    """For intervals ``[starts, ends)`` of frames, how many of the utterance's phones each overlaps.
 
+    Parameters
+    ----------
+    utt : Utterance
+        Its phones in time order, not overlapping.
+    starts, ends : int arrays ``(n_intervals,)``
+        The intervals' first frames and their ends (exclusive).
+
+    Returns
+    -------
+    int array ``(n_intervals,)``
+        For each interval, the number of phones that start before its end and end after its start.
+
+    Examples
+    --------
     >>> from common.labels import Interval, Utterance
     >>> utt = Utterance.from_alignment("u", 25, [Interval("hi", 2, 6)],
     ...     [Interval("sil", 0, 2), Interval("hh", 2, 3), Interval("ay", 3, 6, 1), Interval("sil", 6, 8)])
@@ -231,8 +244,17 @@ class DynamicVisemes(Persistent, BaseEstimator):
 
     # --- gestures ----------------------------------------------------------------------------------------
     def segment(self, track) -> np.ndarray:
-        """:func:`segment` with this inventory's parameters: ``(n_frames, n_dims)`` -> int array
-        ``(n_gestures + 1,)``."""
+        """:func:`segment` with this inventory's parameters.
+
+        Parameters
+        ----------
+        track : array ``(n_frames, n_dims)``
+
+        Returns
+        -------
+        int array ``(n_gestures + 1,)``
+            Gesture boundaries ``[0, b1, ..., n_frames]``.
+        """
         return segment(track, self.n_coef, self.sigma, self.min_votes, self.tolerance, self.min_length)
 
     def _vectors(self, track, bounds) -> np.ndarray:
@@ -356,8 +378,19 @@ class DynamicVisemes(Persistent, BaseEstimator):
         return utt.with_tier("dvs", tier)
 
     def resynthesise(self, track) -> np.ndarray:
-        """Each segment of ``track`` ``(n_frames, n_dims)`` replaced by its class mean, time-warped to the
-        segment's length: ``(n_frames, self.n_dims)``."""
+        """Each segment of ``track`` replaced by its class mean, time-warped to the segment's length.
+
+        Parameters
+        ----------
+        track : array ``(n_frames, n_dims)``
+            Segmented and labelled by :meth:`classify`.
+
+        Returns
+        -------
+        float64 array ``(n_frames, self.n_dims)``
+            For each segment, its class centroid (less the duration) as ``resample`` frames, linearly
+            resampled to the segment's frames; ``NotFittedError`` before :meth:`fit`.
+        """
         b, labels = self.classify(track)
         out = np.empty((len(track), self.n_dims))
         R = self.resample
@@ -367,7 +400,14 @@ class DynamicVisemes(Persistent, BaseEstimator):
         return out
 
     def leave_one_out_agreement(self) -> float:
-        """Fraction (float) of training gestures whose nearest *other* training gesture is in the same class."""
+        """Fraction of training gestures whose nearest *other* training gesture is in the same class.
+
+        Returns
+        -------
+        float
+            In [0, 1]; neighbours by Euclidean distance between gesture vectors, whatever ``distance``.
+            ``NotFittedError`` before :meth:`fit` (or :meth:`load`).
+        """
         self._require()
         _, idx = self._neighbours().kneighbors(self.train_vectors_, n_neighbors=2)
         own = np.arange(len(idx))

@@ -13,8 +13,22 @@ import numpy as np
 
 
 def upsample(track: np.ndarray, fps: float, rate: float) -> np.ndarray:
-    """``track`` ``(n, D)`` at ``fps`` resampled at ``rate`` through a cubic spline of the frame centres: float64
-    ``(model_frames(n, fps, rate), D)``, the edge frames' values before the first centre and after the last.
+    """``track`` ``(n, D)`` at ``fps`` resampled at ``rate`` through a cubic spline of the frame centres.
+
+    Parameters
+    ----------
+    track : array ``(n, D)``
+        The video-rate track, at least one frame; a single frame is repeated.
+    fps : float
+        Its frame rate (Hz); frame ``i`` is centred at ``(i + 0.5) / fps``.
+    rate : float
+        The model frame rate (Hz).
+
+    Returns
+    -------
+    float64 array ``(model_frames(n, fps, rate), D)``
+        The natural cubic spline through the frame centres at the model frames' centres; before the first
+        centre and after the last, the edge frames' values.
 
     Examples
     --------
@@ -33,8 +47,22 @@ def upsample(track: np.ndarray, fps: float, rate: float) -> np.ndarray:
 
 
 def downsample(track: np.ndarray, n: int, fps: float, rate: float) -> np.ndarray:
-    """A model-rate trajectory ``(T, D)`` at ``rate`` sampled at the ``n`` video frame centres of ``fps`` (linear
-    interpolation): ``(n, D)``.
+    """A model-rate trajectory ``(T, D)`` at ``rate`` sampled at the ``n`` video frame centres of ``fps``.
+
+    Parameters
+    ----------
+    track : array ``(T, D)``
+        The model-rate trajectory, at least one frame; frame ``j`` is centred at ``(j + 0.5) / rate``.
+    n : int
+        How many video frames to return.
+    fps, rate : float
+        The video and model frame rates (Hz).
+
+    Returns
+    -------
+    float64 array ``(n, D)``
+        Linear interpolation at the video frame centres ``(i + 0.5) / fps``; outside the trajectory's first and
+        last centres, its edge values.
 
     Examples
     --------
@@ -49,6 +77,18 @@ def downsample(track: np.ndarray, n: int, fps: float, rate: float) -> np.ndarray
 def model_frames(n: int, fps: float, rate: float) -> int:
     """The number of frames at ``rate`` (Hz) of ``n`` frames at ``fps``, rounded, at least 1.
 
+    Parameters
+    ----------
+    n : int
+        Frames at ``fps``.
+    fps, rate : float
+        The video and model frame rates (Hz).
+
+    Returns
+    -------
+    int
+        ``max(round(n * rate / fps), 1)``.
+
     Examples
     --------
     >>> model_frames(3, 30.0, 200.0)
@@ -59,13 +99,32 @@ def model_frames(n: int, fps: float, rate: float) -> int:
 
 def state_durations(mean: np.ndarray, var: np.ndarray, T: int) -> np.ndarray:
     """Integer state durations summing to ``T``: ``mu + rho sigma2`` (HTS), at least one frame per state where
-    ``T`` allows, the remainder shared by largest remainders. ``mean``, ``var`` ``(n_states,)`` in frames and
-    frames^2; returns int64 ``(n_states,)``.
+    ``T`` allows, the remainder shared by largest remainders.
+
+    ``rho = (T - sum(mean)) / sum(var)``. Where ``T >= n_states`` every state first gets one frame and the other
+    ``T - n_states`` are shared in proportion to ``max(mu + rho sigma2 - 1, 0)``; otherwise all ``T`` frames
+    are shared in proportion to ``max(mu + rho sigma2, 0)`` and some states get none. If nothing is wanted,
+    the frames are shared equally. Fractions are rounded down and the frames left over go to the largest
+    fractional parts (ties to the earlier state).
+
+    Parameters
+    ----------
+    mean, var : arrays ``(n_states,)``
+        The states' duration means (frames) and variances (frames^2).
+    T : int
+        The unit's number of frames, >= 0.
+
+    Returns
+    -------
+    int64 array ``(n_states,)``
+        Durations summing to ``T``.
 
     Examples
     --------
     >>> state_durations(np.array([2.0, 4.0, 2.0]), np.ones(3), 11).tolist()
     [3, 5, 3]
+    >>> state_durations(np.array([2.0, 4.0, 2.0]), np.ones(3), 2).tolist()     # fewer frames than states
+    [0, 2, 0]
     """
     N = len(mean)
     rho = (T - mean.sum()) / max(var.sum(), 1e-12)

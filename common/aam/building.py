@@ -89,11 +89,9 @@ class Building:
     --------
     >>> import numpy as np
     >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
-    >>> lm = face.landmarks(params).astype(np.float32)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_face
+    >>> frames, lm, groups = toy_face(12)                   # 12 frames of the virtual face
+    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=groups)
     >>> track = aam.transform([(frames, lm)])[0]
     >>> aam.head_pose_, aam.photometric_, aam.dims_["combined"] == aam.n_components_, track.shape[0]
     ('similarity', 'none', True, 12)

@@ -41,14 +41,10 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
     Examples
     --------
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
-    >>> lm = face.landmarks(params).astype(np.float32)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_aam
+    >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=dict(face.GROUPS))
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=aam.landmark_groups_)
     >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
     ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
     >>> res = evaluate(aam, corpus, fit_utterances=1)
@@ -152,14 +148,10 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
     Examples
     --------
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
-    >>> lm = face.landmarks(params).astype(np.float32)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_aam
+    >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=dict(face.GROUPS))
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=aam.landmark_groups_)
     >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
     ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
     >>> out = leading_dimensions(aam, corpus, ["u0"], aam.transform([(frames, lm)]))
@@ -209,14 +201,10 @@ def side_by_side(aam, corpus, uid: str, background: str = "frame") -> np.ndarray
     Examples
     --------
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
-    >>> lm = face.landmarks(params).astype(np.float32)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_aam
+    >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=dict(face.GROUPS))
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=aam.landmark_groups_)
     >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
     ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
     >>> side_by_side(aam, corpus, "u0").shape

@@ -58,12 +58,8 @@ class AAMFitter:
     Examples
     --------
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
-    >>> lm = face.landmarks(params).astype(np.float32)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_aam
+    >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> fitter = AAMFitter(aam)
     >>> pts, iterations = fitter.fit_frame(frames[0].astype(np.float32), lm[0, aam.modelled_])
     >>> pts.shape, 1 <= iterations <= fitter.max_iter

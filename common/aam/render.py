@@ -46,12 +46,8 @@ class Rendering:
     Examples
     --------
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (12, 8)), 0, 1)   # 12 frames of the virtual face
-    >>> lm = face.landmarks(params).astype(np.float32)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_aam
+    >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> v = aam.transform([(frames, lm)])[0]
     >>> aam.render(v[:2]).shape, aam.render(v[:2], scale=2).shape, aam.colour, aam.default_scale()
     ((2, 24, 40), (2, 46, 80), False, 2.0)

@@ -75,12 +75,8 @@ def aam_key(aam) -> str:
     Examples
     --------
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (6, 8)), 0, 1)
-    >>> lm = face.landmarks(params)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm)], landmark_groups=dict(face.GROUPS))
+    >>> from common.examples import toy_aam
+    >>> aam, _, _ = toy_aam(6)
     >>> len(aam_key(aam)), aam_key(aam) == aam_key(aam)
     (12, True)
     """
@@ -152,18 +148,14 @@ def corpus_tracks(corpus, aam, ids, log=print, cache=None) -> dict[str, np.ndarr
     --------
     >>> import tempfile
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
     >>> from common.corpus.store import CorpusInfo, CorpusWriter
+    >>> from common.examples import toy_aam
     >>> from common.labels import Interval, Utterance
     >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
     ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (6, 8)), 0, 1)    # six frames of the virtual face
-    >>> lm = face.landmarks(params)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm)], landmark_groups=dict(face.GROUPS))
+    >>> aam, frames, lm = toy_aam(6)                           # an AAM of six frames of the virtual face
     >>> d = tempfile.TemporaryDirectory()
-    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, dict(face.GROUPS), (128, 112)))
+    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, aam.landmark_groups_, (128, 112)))
     >>> writer.add(utt, lm, "hi", frames=frames)
     >>> corpus = writer.finish({"train": ["u0"], "val": [], "test": []})
     >>> tracks = corpus_tracks(corpus, aam, ["u0"], log=print, cache=d.name + "/cache")
@@ -221,18 +213,14 @@ def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool =
     --------
     >>> import tempfile
     >>> import numpy as np
-    >>> from common.aam import AAM
-    >>> from common.corpus import face
     >>> from common.corpus.store import CorpusInfo, CorpusWriter
+    >>> from common.examples import toy_aam
     >>> from common.labels import Interval, Utterance
     >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
     ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
-    >>> params = np.clip(np.random.default_rng(0).normal(0.3, 0.2, (6, 8)), 0, 1)    # six frames of the virtual face
-    >>> lm = face.landmarks(params)
-    >>> frames = np.stack([face.render(p, q) for p, q in zip(lm, params)])
-    >>> aam = AAM(template_width=40).fit([(frames, lm)], landmark_groups=dict(face.GROUPS))
+    >>> aam, frames, lm = toy_aam(6)                           # an AAM of six frames of the virtual face
     >>> d = tempfile.TemporaryDirectory()
-    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, dict(face.GROUPS), (128, 112)))
+    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, aam.landmark_groups_, (128, 112)))
     >>> writer.add(utt, lm, "hi", frames=frames)
     >>> corpus = writer.finish({"train": ["u0"], "val": [], "test": []})
     >>> X, y = corpus_data(corpus, "train", aam=aam, log=lambda msg: None, cache=d.name + "/cache")
