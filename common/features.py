@@ -73,13 +73,16 @@ _ACOUSTIC = np.array([[p in members for members in QUESTIONS.values()] for p in 
 class FeatureSequence:
     """Features of one utterance: one-hot blocks as column indices plus numeric columns.
 
-    Attributes
+    Parameters
     ----------
-    indices : int32 (n_frames, n_blocks)
+    indices : int32 array ``(n_frames, n_blocks)``
         Column of the 1 in each one-hot block, offset into ``[0, n_onehot)``.
-    numeric : float32 (n_frames, n_numeric)
+    numeric : float32 array ``(n_frames, n_numeric)``
     n_onehot : int
+        Width of the one-hot part of the dense vector; ``n_features`` (property) is the whole width.
 
+    Examples
+    --------
     >>> fs = FeatureSequence(np.array([[0, 3], [1, 2]], np.int32), np.array([[0.5], [1.0]], np.float32), 4)
     >>> len(fs), fs.n_features, fs.toarray().tolist()
     (2, 5, [[1.0, 0.0, 0.0, 1.0, 0.5], [0.0, 1.0, 1.0, 0.0, 1.0]])
@@ -123,9 +126,20 @@ def unit_tier(utt, kind: str, viseme_map=None):
     """The intervals of one unit type of ``utt``: its phones, its static visemes (the corpus's own tier, else
     one per phone by ``viseme_map``) or its ``dvs`` tier.
 
-    ``kind``: ``"ph"``, ``"sv"`` or ``"dv"``; returns a tuple of Interval; raises :class:`VsynthError` for
-    ``"dv"`` on an utterance without a ``dvs`` tier.
+    Parameters
+    ----------
+    utt : Utterance
+    kind : {"ph", "sv", "dv"}
+        ``"dv"`` on an utterance without a ``dvs`` tier raises :class:`VsynthError`.
+    viseme_map : VisemeMap, optional
+        Used for ``"sv"`` when ``utt`` has no ``visemes`` tier (default :data:`common.phones.DEFAULT_VISEME_MAP`).
 
+    Returns
+    -------
+    tuple of Interval
+
+    Examples
+    --------
     >>> from common.frontend import FrontEnd
     >>> [iv.label for iv in unit_tier(FrontEnd(fps=25.0)("the cat", id="u0"), "sv")]
     ['V_sil', 'V_thdh', 'V_aa', 'V_kg', 'V_ae', 'V_td', 'V_sil']
@@ -180,8 +194,15 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
     ----------
     inventories_ : dict
         Unit type -> tuple of unit labels.
+    groups_ : tuple of str
+        The groups in use: ``groups``, or all of :data:`GROUPS`.
+    n_onehot_ : int
+        One-hot width of the narrow/wide vector (before concatenated framing).
     n_features_ : int
         Width of the dense feature vector.
+    mean_, std_, scale_mask_ : arrays ``(n_numeric,)``
+        Float32 normaliser of the narrow/wide vector's numeric columns (0 and 1 where not standardised); the
+        bool mask of the standardised ones (not 0/1 over the training frames; none if not ``normalise``).
 
     Examples
     --------
@@ -221,8 +242,21 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     # --- fit / transform --------------------------------------------------------------------------------
     def fit(self, X, y=None):
-        """Learn the unit inventories from utterances ``X`` (and the normaliser of the numeric features); ``y`` is
-        ignored; returns ``self``. Parameters are checked first (:class:`VsynthError`).
+        """Learn the unit inventories from utterances ``X`` and the normaliser of the numeric features.
+
+        Parameters
+        ----------
+        X : list of Utterance
+        y : ignored
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        VsynthError
+            For a bad parameter (checked first, before any work), or a ``dv`` utterance without a ``dvs`` tier.
         """
         groups = self._check_params()
         self.inventories_ = unit_inventories(self._kinds, X, self.viseme_map)
@@ -242,7 +276,24 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         return self.context if self.framing == "concatenated" else 1
 
     def transform(self, X) -> list[FeatureSequence]:
-        """One :class:`FeatureSequence` ``(n_frames_i, n_features_)`` per utterance of ``X`` (a list)."""
+        """The features of each utterance, numeric columns standardised as fitted.
+
+        Parameters
+        ----------
+        X : list of Utterance
+
+        Returns
+        -------
+        list of FeatureSequence
+            One per utterance of ``X``, dense ``(n_frames_i, n_features_)``.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before :meth:`fit`.
+        VsynthError
+            For a unit not in the fitted inventory, or a ``dv`` utterance without a ``dvs`` tier.
+        """
         from sklearn.utils.validation import check_is_fitted
 
         check_is_fitted(self, "inventories_", msg="LinguisticFeatures is not fitted: call fit() first")
@@ -341,7 +392,13 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         self.mean_, self.std_, self.scale_mask_ = st["mean"], st["std"], st["scale_mask"]
 
     def feature_names(self) -> list[str]:
-        """Names of the dense columns of the *narrow/wide* vector (before concatenated framing)."""
+        """Names of the dense columns of the *narrow/wide* vector (before concatenated framing); needs ``fit``.
+
+        Returns
+        -------
+        list of str
+            One-hot columns, then numeric: ``n_features_`` names (``n_features_ / context`` if concatenated).
+        """
         cols = _Columns(values=False)
         self._columns(cols)
         return cols.names + cols.num_names
