@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import VsynthError
 from .visemes import DynamicVisemes, phones_spanned
 
 
@@ -36,8 +37,14 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
     >>> s["gestures"], round(s["mean_dv_ms"]), s["classes_used"], bool(s["phones_per_dv"] > 1)
     (98, 159, 4, True)
     """
+    utterances, tracks = list(utterances), list(tracks)
+    if len(utterances) != len(tracks) or not utterances:
+        raise VsynthError(f"need one track per utterance, got {len(utterances)} utterances and {len(tracks)} tracks")
+    for utt, tr in zip(utterances, tracks):
+        if len(tr) != utt.n_frames:
+            raise VsynthError(f"utterance {utt.id}: its track has {len(tr)} frames, the utterance {utt.n_frames}")
     n_seg, dv_frames, spans, phone_ms, usage = 0, [], [], [], np.zeros(inventory.n_classes, int)
-    fps = utterances[0].fps if utterances else 29.97
+    fps = utterances[0].fps
     for utt, tr in zip(utterances, tracks):
         b, labels = inventory.classify(tr)
         n_seg += len(labels)
@@ -121,7 +128,7 @@ def noise_stability(inventory: DynamicVisemes, aam, corpus, ids, noise_px: float
         Or objects with ``aam.project(frames, landmarks) -> (n_frames, n_dims)``, ``corpus.frames(uid)`` and
         ``corpus.landmarks(uid) -> (n_frames, n_points, 2)``.
     ids : list of str
-        The utterances, at least one (an empty list raises ``ZeroDivisionError``).
+        The utterances, at least one (else :class:`~common.errors.VsynthError`).
     noise_px : float
         Standard deviation, pixels.
     seed : int
@@ -143,6 +150,8 @@ def noise_stability(inventory: DynamicVisemes, aam, corpus, ids, noise_px: float
     >>> noise_stability(dv, AAM(), Corpus(), ["u"]), round(noise_stability(dv, AAM(), Corpus(), ["u"], noise_px=5), 3)
     (1.0, 0.933)
     """
+    if not len(ids):
+        raise VsynthError("noise stability needs at least one utterance")
     rng = np.random.default_rng(seed)
     same, total = 0, 0
     for uid in ids:

@@ -3,7 +3,7 @@ import pytest
 
 from common.errors import VsynthError
 from common.phones import DEFAULT_VISEME_MAP
-from common.viseme_measures import frame_labels, resynthesis_corr
+from common.viseme_measures import frame_labels, noise_stability, resynthesis_corr, stats
 from common.visemes import DynamicVisemes, segment, static_viseme_tier
 
 
@@ -75,6 +75,15 @@ def test_label_gives_a_dv_tier(small_corpus, small_aam):
     dtw = DynamicVisemes(n_classes=12, distance="dtw").fit(tracks)
     b, labels = dtw.classify(tracks[1])
     assert len(labels) == len(b) - 1
+    utts = [small_corpus.utterance(u) for u in ids]
+    st = stats(dv, utts, tracks)
+    assert st["gestures"] >= len(ids) and 0 < st["classes_used"] <= 12 and st["mean_dv_ms"] > 0
+    with pytest.raises(VsynthError, match="one track per utterance, got 2 utterances and 1 tracks"):
+        stats(dv, utts[:2], tracks[:1])
+    with pytest.raises(VsynthError, match=f"utterance {ids[1]}: its track has 3 frames"):
+        stats(dv, utts[:2], [tracks[0], tracks[1][:3]])
+    with pytest.raises(VsynthError, match="at least one utterance"):
+        noise_stability(dv, small_aam, small_corpus, [])
 
 
 def test_too_few_gestures():
