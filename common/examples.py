@@ -14,6 +14,23 @@ def toy_data(n_dims: int = 5, fps: float = 25.0, seed: int = 0):
     """``(utterances, tracks)``: :data:`SENTENCES` twice over, timed by :class:`common.frontend.FrontEnd` at
     ``fps``, each with a standard-normal track ``(n_frames, n_dims)`` drawn with ``seed``.
 
+    Parameters
+    ----------
+    n_dims : int
+        Columns of each track.
+    fps : float
+        Frame rate of the timing.
+    seed : int
+        Seed of the tracks.
+
+    Returns
+    -------
+    utterances : list of Utterance
+        Eight, ids ``u0`` .. ``u7``.
+    tracks : list of float64 arrays ``(n_frames_i, n_dims)``
+
+    Examples
+    --------
     >>> utts, tracks = toy_data()
     >>> len(utts), utts[0].text, tracks[0].shape
     (8, 'the cat sat on the mat', (50, 5))
@@ -31,6 +48,22 @@ def toy_clips(n: int = 3, seed: int = 0):
     (:func:`common.corpus.builtin.synthesise`), each clip ``(frames, landmarks, id)`` as
     :meth:`common.aam.AAM.fit` takes them, and the point groups of its 34 landmarks.
 
+    Parameters
+    ----------
+    n : int
+        Sentences, from the first (all of them when ``n >= len(SENTENCES)``).
+    seed : int
+        The virtual speaker's seed; clip ``k`` is generated from ``(seed, k)``.
+
+    Returns
+    -------
+    clips : list of (uint8 array ``(n_frames_i, 112, 128)``, float32 array ``(n_frames_i, 34, 2)``, str)
+        Frames, landmarks and id (``u0``, ``u1``, ...).
+    landmark_groups : dict of str to list of int
+        ``outer_lip``, ``inner_lip`` and ``jaw``: each a ``[start, stop)`` range of landmark indices.
+
+    Examples
+    --------
     >>> clips, groups = toy_clips(1)
     >>> frames, landmarks, uid = clips[0]
     >>> frames.shape[1:], landmarks.shape[1:], sorted(groups)[:2]
@@ -52,6 +85,20 @@ def toy_face(n_frames: int = 12, seed: int = 0):
     with ``seed``), rendered: uint8 frames ``(n_frames, 112, 128)``, float32 landmarks ``(n_frames, 34, 2)``
     and their point groups. No speech and no corpus, so it takes milliseconds.
 
+    Parameters
+    ----------
+    n_frames : int
+    seed : int
+
+    Returns
+    -------
+    frames : uint8 array ``(n_frames, 112, 128)``
+    landmarks : float32 array ``(n_frames, 34, 2)``
+    landmark_groups : dict of str to list of int
+        As :func:`toy_clips` gives them.
+
+    Examples
+    --------
     >>> frames, lm, groups = toy_face(6)
     >>> frames.shape, lm.shape, lm.dtype.name, sorted(groups)
     ((6, 112, 128), (6, 34, 2), 'float32', ['inner_lip', 'jaw', 'outer_lip'])
@@ -68,6 +115,20 @@ def toy_aam(n_frames: int = 12, seed: int = 0):
     """``(aam, frames, landmarks)``: an AAM with a 40-pixel template (:class:`common.aam.AAM`, its other
     settings the defaults) fitted on :func:`toy_face`'s frames, as one clip ``"u0"``.
 
+    Parameters
+    ----------
+    n_frames, seed : int
+        Passed to :func:`toy_face`.
+
+    Returns
+    -------
+    aam : common.aam.AAM
+        Fitted.
+    frames : uint8 array ``(n_frames, 112, 128)``
+    landmarks : float32 array ``(n_frames, 34, 2)``
+
+    Examples
+    --------
     >>> aam, frames, lm = toy_aam()
     >>> aam.template_width, aam.n_points_, len(frames)
     (40, 34, 12)

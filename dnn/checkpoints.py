@@ -15,7 +15,26 @@ from .device import to_cpu, torch
 
 
 class Checkpoints:
-    """Mixin of :class:`dnn.estimators._Mapper`: its checkpoint files."""
+    """Mixin of :class:`dnn.estimators._Mapper`: its checkpoint files.
+
+    A checkpoint is ``checkpoint_dir / "checkpoint-{key}.pt"``, ``key`` the first 24 hex digits of a SHA-256
+    of the estimator's parameters (all but ``resume``, ``checkpoint_dir`` and ``keep_checkpoints``), the preset's
+    values and every input and target array of the training and validation utterances. It holds, as CPU tensors,
+    everything a fit needs to go on: the epoch, the best validation loss and the epochs since it, the module's,
+    the optimiser's and the best epoch's states, both loss curves, torch's random state (and CUDA's, on a GPU),
+    and the device type and precision it was made with; it is written through a temporary file. An unreadable
+    checkpoint is skipped with a :class:`~common.errors.VsynthWarning` (training starts afresh); one made on
+    another device or precision is resumed with a warning that the numbers will not repeat exactly.
+
+    It has no parameters of its own (hence no Parameters section): it reads the host estimator's
+    ``checkpoint_dir`` (no checkpoint is read when it is empty), ``get_params()``, ``device_``, ``precision_``
+    and ``module_``.
+
+    Attributes
+    ----------
+    loss_curve_, validation_curve_ : list of float
+        The host's, saved with a checkpoint and set from one when it is resumed.
+    """
 
     def _config_key(self, X, y, h, Xv=(), yv=()) -> str:
         """A digest of everything a fit depends on: the parameters (but ``resume`` and where checkpoints go),

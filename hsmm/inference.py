@@ -23,7 +23,27 @@ NEG = -np.inf
 
 def logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
     """``log(sum(exp(x)))`` along ``axis``; all ``-inf`` gives ``-inf`` (a lean version of scipy's, which costs
-    more per call than these small arrays do)."""
+    more per call than these small arrays do).
+
+    Parameters
+    ----------
+    x : float array
+    axis : int
+        The axis summed over, removed from the result.
+
+    Returns
+    -------
+    float array
+        ``x``'s shape without ``axis``; computed around the maximum, so large values do not overflow.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> logsumexp(np.log(np.array([[1.0, 3.0], [0.5, 0.5]])), axis=1).round(3).tolist()
+    [1.386, 0.0]
+    >>> logsumexp(np.full((2, 3), -np.inf), axis=0).tolist(), float(logsumexp(np.array([1000.0, 1000.0]), 0))
+    ([-inf, -inf, -inf], 1000.6931471805599)
+    """
     m = x.max(axis=axis, keepdims=True)
     m = np.where(np.isfinite(m), m, 0.0)
     with np.errstate(divide="ignore"):
@@ -56,6 +76,20 @@ def forward_backward(logB: np.ndarray, logP: np.ndarray):
     loglik : float
     gamma : (T, N) frame occupancies (each row sums to 1)
     dur : (N, D_max) posterior duration probabilities of each state
+
+    Raises
+    ------
+    VsynthError
+        If there are more states than frames, or no segmentation with durations up to ``D_max`` covers the frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> logB = np.log(np.array([[0.9, 0.1]] * 3 + [[0.1, 0.9]] * 3))     # 6 frames: 3 of state 0, 3 of state 1
+    >>> logP = np.log(np.full((2, 5), 0.2))                              # durations 1..5 equally likely
+    >>> loglik, gamma, dur = forward_backward(logB, logP)
+    >>> round(loglik, 3), gamma[:, 0].round(2).tolist(), (dur.argmax(1) + 1).tolist()
+    (-3.63, [1.0, 0.99, 0.9, 0.1, 0.01, 0.0], [3, 3])
     """
     T, N = logB.shape
     Dmax = logP.shape[1]
@@ -97,7 +131,33 @@ def forward_backward(logB: np.ndarray, logP: np.ndarray):
 
 
 def viterbi(logB: np.ndarray, logP: np.ndarray):
-    """Best segmentation: ``(log score, ends)`` with ``ends[j]`` the last frame of chain state ``j``."""
+    """Best segmentation: ``(log score, ends)`` with ``ends[j]`` the last frame of chain state ``j``.
+
+    Parameters
+    ----------
+    logB : (T, N) log output densities
+    logP : (N, D_max) log duration probabilities
+
+    Returns
+    -------
+    score : float
+        The best segmentation's log output densities plus log duration probabilities.
+    ends : int64 array ``(N,)``
+        Its last frame of each state; ``ends[-1] == T - 1``.
+
+    Raises
+    ------
+    VsynthError
+        If there are more states than frames, or no segmentation with durations up to ``D_max`` covers the frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> logB = np.log(np.array([[0.9, 0.1]] * 3 + [[0.1, 0.9]] * 3))
+    >>> score, ends = viterbi(logB, np.log(np.full((2, 5), 0.2)))
+    >>> round(score, 3), ends.tolist()
+    (-3.851, [2, 5])
+    """
     T, N = logB.shape
     Dmax = logP.shape[1]
     if N > T:

@@ -8,7 +8,37 @@ from ..errors import ModelFileError
 
 
 def load_format1(cls, path, cfg, arrays):
-    """An AAM of the first file format (``vsynth-aam`` v1, before :mod:`common.persist`), as ``cls``."""
+    """An AAM of the first file format (``vsynth-aam`` v1, before :mod:`common.persist`), as ``cls``.
+
+    The model is made with its ``variance`` and ``template_width``, similarity head pose, the hull face region and
+    no appearance smoothing; as v1 files hold no plate, its neutral face sits in the middle of a flat frame at the
+    template's scale. It has no pose regression or photometric normalisation.
+
+    Parameters
+    ----------
+    cls : type
+        :class:`common.aam.AAM` (or a subclass).
+    path : str or Path
+        The file, for the error message.
+    cfg : dict
+        The file's configuration: ``format_version``, ``variance``, ``template_width``, ``image_size``,
+        ``template_size``, ``n_points``, ``landmark_groups``, ``channels``, ``t_scale``, ``shape_weight``,
+        ``dims`` and ``corpus``.
+    arrays : dict of str to array
+        The file's arrays: ``shape_*``, ``align_mean``, ``comb_*``, ``template_mean`` and ``t_offset`` as
+        :meth:`common.aam.AAM.load` reads them today, the ``mouth_*`` and ``jaw_*`` appearance ``mean``,
+        ``components`` and ``var``, and ``ref_mean`` where the model has reference points.
+
+    Returns
+    -------
+    cls
+        The fitted model.
+
+    Raises
+    ------
+    ModelFileError
+        If ``cfg["format_version"]`` is not 1.
+    """
     if cfg.get("format_version") != 1:
         raise ModelFileError(f"{path}: AAM format vsynth-aam v{cfg.get('format_version')}; this vsynth reads "
                              f"v1 and its own; rebuild it with 'vsynth aam build'")
