@@ -44,7 +44,8 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
     >>> from common.examples import toy_aam
     >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=aam.landmark_groups_)
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112),
+    ...                              landmark_groups=aam.landmark_groups_)
     >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
     ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
     >>> res = evaluate(aam, corpus, fit_utterances=1)
@@ -151,7 +152,8 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
     >>> from common.examples import toy_aam
     >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=aam.landmark_groups_)
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112),
+    ...                              landmark_groups=aam.landmark_groups_)
     >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
     ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
     >>> out = leading_dimensions(aam, corpus, ["u0"], aam.transform([(frames, lm)]))
@@ -204,7 +206,8 @@ def side_by_side(aam, corpus, uid: str, background: str = "frame") -> np.ndarray
     >>> from common.examples import toy_aam
     >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
     >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112), landmark_groups=aam.landmark_groups_)
+    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112),
+    ...                              landmark_groups=aam.landmark_groups_)
     >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
     ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
     >>> side_by_side(aam, corpus, "u0").shape
