@@ -51,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted
 
 from .errors import VsynthError
 from .persist import Persistent
@@ -66,6 +67,7 @@ GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "syl
           "utterance")
 SHARED = ("word", "phrase", "utterance")
 POSITIONS = ("start", "middle", "end", "single", "none")
+_NOT_FITTED = "LinguisticFeatures is not fitted: call fit() first"
 _ACOUSTIC = np.array([[p in members for members in QUESTIONS.values()] for p in PHONES], dtype=np.float32)
 
 
@@ -294,9 +296,7 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         VsynthError
             For a unit not in the fitted inventory, or a ``dv`` utterance without a ``dvs`` tier.
         """
-        from sklearn.utils.validation import check_is_fitted
-
-        check_is_fitted(self, "inventories_", msg="LinguisticFeatures is not fitted: call fit() first")
+        check_is_fitted(self, "inventories_", msg=_NOT_FITTED)
         out = []
         for u in X:
             idx, num, n_onehot = self._raw(u)
@@ -399,6 +399,7 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
         list of str
             One-hot columns, then numeric: ``n_features_`` names (``n_features_ / context`` if concatenated).
         """
+        check_is_fitted(self, "inventories_", msg=_NOT_FITTED)
         cols = _Columns(values=False)
         self._columns(cols)
         return cols.names + cols.num_names

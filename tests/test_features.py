@@ -204,3 +204,11 @@ def test_an_utterance_that_is_one_pause_has_features():
     for units in ("ph", "sv"):
         out = LinguisticFeatures(units=units).fit([utt]).transform([utt])[0]
         assert len(out) == 25 and np.isfinite(out.numeric).all()
+
+
+def test_not_fitted_is_said():
+    from sklearn.exceptions import NotFittedError
+
+    for call in (lambda f: f.transform([she_looked()]), lambda f: f.feature_names()):
+        with pytest.raises(NotFittedError, match="LinguisticFeatures is not fitted: call fit"):
+            call(LinguisticFeatures(units="ph"))
