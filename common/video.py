@@ -268,7 +268,7 @@ def audio_info(path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
-    head = _pcm16_wav(path, read=False)
+    head = _pcm16_wav(path)
     if head is not None:
         return {"rate": head[0], "channels": head[1]}
     proc = subprocess.run([ffmpeg_exe(), "-hide_banner", "-nostdin", "-i", str(path)], capture_output=True)
@@ -284,8 +284,9 @@ def audio_info(path) -> dict:
     return {"rate": int(m.group(1)), "channels": ch}
 
 
-def _pcm16_wav(path: Path, read: bool = True):
-    """``(rate, channels, samples or None)`` of an uncompressed 16-bit PCM WAV file, or None for any other file.
+def _pcm16_wav(path: Path, read_at: int | None = None):
+    """``(rate, channels, samples or None)`` of an uncompressed 16-bit PCM WAV file, or None for any other file;
+    the samples are read only from a mono file at ``read_at`` Hz (the header alone otherwise).
 
     The samples of a mono one at the rate asked for are what ffmpeg's decoding returns (int16 to float and
     back is exact), so those files skip starting ffmpeg twice (about 0.04 s each, most of the cost of
@@ -296,7 +297,7 @@ def _pcm16_wav(path: Path, read: bool = True):
             if f.getsampwidth() != 2 or f.getcomptype() != "NONE":
                 return None
             rate, channels = f.getframerate(), f.getnchannels()
-            data = f.readframes(f.getnframes()) if read else None
+            data = f.readframes(f.getnframes()) if (rate, channels) == (read_at, 1) else None
     except (wave.Error, EOFError, OSError):
         return None
     samples = None if data is None else np.frombuffer(data[: len(data) // 2 * 2], dtype="<i2").astype(np.int16)
@@ -336,8 +337,8 @@ def read_audio(path, rate: int = 16000) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise MediaError(f"{path}: audio file not found")
-    wav = _pcm16_wav(path)
-    if wav is not None and wav[:2] == (rate, 1):
+    wav = _pcm16_wav(path, read_at=rate)
+    if wav is not None and wav[2] is not None:
         return wav[2]
     proc = subprocess.run([ffmpeg_exe(), "-v", "error", "-i", str(path), "-vn", "-f", "f32le", "-ac", "1",
                            "-ar", str(rate), "-"], capture_output=True)
