@@ -28,10 +28,7 @@ class VsynthError(ValueError):
 class FrontendError(VsynthError):
     """Text that the front end cannot turn into speech (empty, nothing speakable, ...).
 
-    Parameters
-    ----------
-    message : str
-        What was expected, what came in, where, and how to fix it.
+    Its message as :class:`VsynthError`'s.
 
     Examples
     --------
@@ -77,10 +74,7 @@ class LabelFormatError(VsynthError):
 class AAMError(VsynthError):
     """Input the AAM cannot use (bad landmarks, frames of the wrong size, a model of another corpus).
 
-    Parameters
-    ----------
-    message : str
-        What was expected, what came in, where, and how to fix it.
+    Its message as :class:`VsynthError`'s.
 
     Examples
     --------
@@ -92,10 +86,7 @@ class AAMError(VsynthError):
 class ModelFileError(VsynthError):
     """A saved model that is missing, truncated or from an incompatible version.
 
-    Parameters
-    ----------
-    message : str
-        What was expected, what came in, where, and how to fix it.
+    Its message as :class:`VsynthError`'s.
 
     Examples
     --------
@@ -126,10 +117,7 @@ class VsynthWarning(UserWarning):
 class FrontendWarning(VsynthWarning):
     """Text the front end changed or dropped to go on (unknown characters, spelled-out words, ...).
 
-    Parameters
-    ----------
-    message : str
-        What was changed or dropped, and where.
+    Its message as :class:`VsynthWarning`'s.
 
     Examples
     --------

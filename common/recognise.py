@@ -44,10 +44,7 @@ class RecognitionError(VsynthError):
 class NoSpeechRecognised(RecognitionError):
     """A recording in which nothing was recognised as speech (silence, noise).
 
-    Parameters
-    ----------
-    message : str
-        What went wrong, naming the recording.
+    Its message as :class:`RecognitionError`'s.
 
     Examples
     --------
