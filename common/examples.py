@@ -137,3 +137,38 @@ def toy_aam(n_frames: int = 12, seed: int = 0):
 
     frames, lm, groups = toy_face(n_frames, seed)
     return AAM(template_width=40).fit([(frames, lm, "u0")], landmark_groups=groups), frames, lm
+
+
+def toy_corpus(folder, n_frames: int = 6, seed: int = 0):
+    """A corpus of one utterance ``"u0"`` written to ``folder``: the word "hi" (``sil hh ay sil``) over
+    :func:`toy_face`'s ``n_frames`` frames and landmarks, at 25 fps, in the training split.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A new or empty folder.
+    n_frames, seed : int
+        Passed to :func:`toy_face`; at least 4 frames.
+
+    Returns
+    -------
+    common.corpus.Corpus
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     corpus = toy_corpus(d + "/toy")
+    ...     corpus.split("train"), [p.label for p in corpus.utterance("u0").phones], corpus.landmarks("u0").shape
+    (['u0'], ['sil', 'hh', 'ay', 'sil'], (6, 34, 2))
+    """
+    from .corpus.store import CorpusInfo, CorpusWriter
+    from .labels import Interval, Utterance
+
+    frames, lm, groups = toy_face(n_frames, seed)
+    n, mid = n_frames, n_frames // 2
+    utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, n - 1)], [
+        Interval("sil", 0, 1), Interval("hh", 1, mid), Interval("ay", mid, n - 1, 1), Interval("sil", n - 1, n)])
+    writer = CorpusWriter(folder, CorpusInfo("toy", 25.0, lm.shape[1], groups, frames.shape[:0:-1]))
+    writer.add(utt, lm, "hi", frames=frames)
+    return writer.finish({"train": ["u0"], "val": [], "test": []})

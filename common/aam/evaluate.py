@@ -40,19 +40,17 @@ def evaluate(aam, corpus, split: str = "test", max_utterances: int | None = None
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from common.examples import toy_aam
+    >>> import tempfile
+    >>> from common.examples import toy_aam, toy_corpus
     >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
-    >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112),
-    ...                              landmark_groups=aam.landmark_groups_)
-    >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
-    ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
-    >>> res = evaluate(aam, corpus, fit_utterances=1)
+    >>> d = tempfile.TemporaryDirectory()
+    >>> corpus = toy_corpus(d.name + "/toy", n_frames=12)   # one utterance over those frames
+    >>> res = evaluate(aam, corpus, "train", fit_utterances=1)
     >>> res["utterances"], res["frames"], bool(res["shape_rms_px"] < 1), bool(res["appearance_psnr_db"] > 30)
     (1, 12, True, True)
     >>> res["fit_frames"], len(res["between_clip"])
     (12, 5)
+    >>> d.cleanup()
     """
     aam.check_corpus(corpus)
     ids = corpus.split(split)[:max_utterances] if max_utterances else corpus.split(split)
@@ -148,17 +146,15 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from common.examples import toy_aam
+    >>> import tempfile
+    >>> from common.examples import toy_aam, toy_corpus
     >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
-    >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112),
-    ...                              landmark_groups=aam.landmark_groups_)
-    >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
-    ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
+    >>> d = tempfile.TemporaryDirectory()
+    >>> corpus = toy_corpus(d.name + "/toy", n_frames=12)   # one utterance over those frames
     >>> out = leading_dimensions(aam, corpus, ["u0"], aam.transform([(frames, lm)]))
     >>> sorted(out), len(out["r_aperture"])
     (['between_clip', 'r_aperture'], 5)
+    >>> d.cleanup()
     """
     from ..lips import lip_aperture
     from .pose import pose_proxies
@@ -202,16 +198,14 @@ def side_by_side(aam, corpus, uid: str, background: str = "frame") -> np.ndarray
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from common.examples import toy_aam
+    >>> import tempfile
+    >>> from common.examples import toy_aam, toy_corpus
     >>> aam, frames, lm = toy_aam()                      # an AAM of 12 frames of the virtual face
-    >>> import types
-    >>> info = types.SimpleNamespace(name="toy", n_points=34, image_size=(128, 112),
-    ...                              landmark_groups=aam.landmark_groups_)
-    >>> corpus = types.SimpleNamespace(info=info, split=lambda name: ["u0"], landmarks=lambda uid: lm,
-    ...                                frames=lambda uid: frames)                # a stand-in for a Corpus
+    >>> d = tempfile.TemporaryDirectory()
+    >>> corpus = toy_corpus(d.name + "/toy", n_frames=12)   # one utterance over those frames
     >>> side_by_side(aam, corpus, "u0").shape
     (12, 112, 256)
+    >>> d.cleanup()
     """
     aam.check_corpus(corpus)
     lm, frames = corpus.landmarks(uid), corpus.frames(uid)

@@ -148,16 +148,10 @@ def corpus_tracks(corpus, aam, ids, log=print, cache=None) -> dict[str, np.ndarr
     --------
     >>> import tempfile
     >>> import numpy as np
-    >>> from common.corpus.store import CorpusInfo, CorpusWriter
-    >>> from common.examples import toy_aam
-    >>> from common.labels import Interval, Utterance
-    >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
-    ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
-    >>> aam, frames, lm = toy_aam(6)                           # an AAM of six frames of the virtual face
+    >>> from common.examples import toy_aam, toy_corpus
+    >>> aam, _, _ = toy_aam(6)                                 # an AAM of six frames of the virtual face
     >>> d = tempfile.TemporaryDirectory()
-    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, aam.landmark_groups_, (128, 112)))
-    >>> writer.add(utt, lm, "hi", frames=frames)
-    >>> corpus = writer.finish({"train": ["u0"], "val": [], "test": []})
+    >>> corpus = toy_corpus(d.name + "/toy")                  # one utterance over those frames
     >>> tracks = corpus_tracks(corpus, aam, ["u0"], log=print, cache=d.name + "/cache")
     projecting 1 utterances onto the AAM ...
     >>> again = corpus_tracks(corpus, aam, ["u0"], log=print, cache=d.name + "/cache")   # from the cache
@@ -213,16 +207,10 @@ def corpus_data(corpus, split: str = "train", aam=None, log=print, audio: bool =
     --------
     >>> import tempfile
     >>> import numpy as np
-    >>> from common.corpus.store import CorpusInfo, CorpusWriter
-    >>> from common.examples import toy_aam
-    >>> from common.labels import Interval, Utterance
-    >>> utt = Utterance.from_alignment("u0", 25, [Interval("hi", 1, 5)], [Interval("sil", 0, 1),
-    ...     Interval("hh", 1, 3), Interval("ay", 3, 5, 1), Interval("sil", 5, 6)])
-    >>> aam, frames, lm = toy_aam(6)                           # an AAM of six frames of the virtual face
+    >>> from common.examples import toy_aam, toy_corpus
+    >>> aam, _, _ = toy_aam(6)                                 # an AAM of six frames of the virtual face
     >>> d = tempfile.TemporaryDirectory()
-    >>> writer = CorpusWriter(d.name + "/toy", CorpusInfo("toy", 25.0, 34, aam.landmark_groups_, (128, 112)))
-    >>> writer.add(utt, lm, "hi", frames=frames)
-    >>> corpus = writer.finish({"train": ["u0"], "val": [], "test": []})
+    >>> corpus = toy_corpus(d.name + "/toy")                  # one utterance over those frames
     >>> X, y = corpus_data(corpus, "train", aam=aam, log=lambda msg: None, cache=d.name + "/cache")
     >>> len(X), X[0].id, X[0].reference is y[0], y[0].shape == (6, aam.n_components_)
     (1, 'u0', True, True)
