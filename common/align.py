@@ -111,8 +111,6 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: 
         For input that is not int16, too short or silent, a word without phones, or words that pocketsphinx
         cannot align to the audio. (Needs pocketsphinx; see :class:`AlignmentError` for an example.)
     """
-    from pocketsphinx import Decoder
-
     x = np.asarray(samples)
     if x.dtype != np.int16:
         raise AlignmentError(f"{where}: expected int16 samples at {RATE} Hz")
@@ -122,14 +120,17 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: 
         raise AlignmentError(f"{where}: audio is silent (peak amplitude {np.abs(x).max()})")
     if not words:
         raise AlignmentError(f"{where}: no words to align")
+    for word, phones in words:
+        if not phones:
+            raise AlignmentError(f"{where}: word {word!r} has no phones")
+    from pocketsphinx import Decoder
+
     # no language model or dictionary: the words to align are added below (loading the defaults took 0.28 s,
     # most of the time of aligning a 3 s clip; the alignments are identical)
     dec = Decoder(samprate=RATE, bestpath=False, loglevel="FATAL", lm=None, dict=None)
     names = []
     for k, (word, phones) in enumerate(words):
         name = f"vsw{k}"
-        if not phones:
-            raise AlignmentError(f"{where}: word {word!r} has no phones")
         dec.add_word(name, " ".join(p.upper() for p in phones), k == len(words) - 1)
         names.append(name)
     raw = x.tobytes()
