@@ -43,6 +43,43 @@ from .persist import Persistent
 SCORE_DIMS = 5  # the paper's D: Corr, NRMSE and GV are reported on the first five AAM coefficients
 
 
+def paired(X, y, what: str = "inputs"):
+    """``(list(X), list(y))``, one track per utterance, at least one.
+
+    Parameters
+    ----------
+    X : iterable
+        The utterances' inputs (``what`` names them in the message).
+    y : iterable
+        Their tracks, in the same order.
+    what : str
+        What ``X`` holds, for the message.
+
+    Returns
+    -------
+    tuple of two lists
+
+    Raises
+    ------
+    VsynthError
+        When there are no inputs, or not as many tracks as inputs.
+
+    Examples
+    --------
+    >>> paired(iter("ab"), [1, 2])
+    (['a', 'b'], [1, 2])
+    >>> try:
+    ...     paired(["a", "b"], [1], "utterances")
+    ... except VsynthError as exc:
+    ...     print(exc)
+    need one track per utterance: 2 utterances, 1 tracks
+    """
+    X, y = list(X), list(y)
+    if len(X) != len(y) or not X:
+        raise VsynthError(f"need one track per utterance: {len(X)} {what}, {len(y)} tracks")
+    return X, y
+
+
 def init_from(params: dict):
     """An ``__init__`` that stores each of ``params`` (name -> default, in signature order) as an attribute,
     with a real signature, so that scikit-learn's ``get_params`` and ``clone`` see the parameters.
@@ -181,9 +218,7 @@ class SequenceRegressor(Persistent, RegressorMixin, BaseEstimator):
         if y is None:
             raise VsynthError(f"{type(self).__name__} requires y to be passed, but the target y is None: fit(X, y) "
                               f"takes the utterances' AAM tracks")
-        X, y = list(X), list(y)
-        if len(X) != len(y) or not X:
-            raise VsynthError(f"need one track per utterance: {len(X)} inputs, {len(y)} tracks")
+        X, y = paired(X, y)
         tracks, dims = [], set()
         for k, (x, t) in enumerate(zip(X, y)):
             name = self._name(x, k)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import VsynthError
+from .estimator import paired
 from .visemes import DynamicVisemes, phones_spanned
 
 
@@ -19,8 +20,8 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
     inventory : DynamicVisemes
         Fitted (else ``NotFittedError``).
     utterances, tracks : lists of Utterance and of arrays ``(n_frames_i, n_dims)``
-        At least one pair, in the same order (``zip`` stops at the shorter list). The first utterance's ``fps``
-        turns all gesture lengths into ms; each utterance's own ``fps`` turns its phones' lengths into ms.
+        At least one pair, in the same order, each track as long as its utterance. Each utterance's own
+        ``fps`` turns its gestures' and its phones' lengths into ms.
 
     Returns
     -------
@@ -37,23 +38,20 @@ def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
     >>> s["gestures"], round(s["mean_dv_ms"]), s["classes_used"], bool(s["phones_per_dv"] > 1)
     (98, 159, 4, True)
     """
-    utterances, tracks = list(utterances), list(tracks)
-    if len(utterances) != len(tracks) or not utterances:
-        raise VsynthError(f"need one track per utterance, got {len(utterances)} utterances and {len(tracks)} tracks")
+    utterances, tracks = paired(utterances, tracks, "utterances")
     for utt, tr in zip(utterances, tracks):
         if len(tr) != utt.n_frames:
             raise VsynthError(f"utterance {utt.id}: its track has {len(tr)} frames, the utterance {utt.n_frames}")
-    n_seg, dv_frames, spans, phone_ms, usage = 0, [], [], [], np.zeros(inventory.n_classes, int)
-    fps = utterances[0].fps
+    n_seg, dv_ms, spans, phone_ms, usage = 0, [], [], [], np.zeros(inventory.n_classes, int)
     for utt, tr in zip(utterances, tracks):
         b, labels = inventory.classify(tr)
         n_seg += len(labels)
-        dv_frames += list(np.diff(b))
+        dv_ms += list(np.diff(b) / utt.fps * 1000)
         usage += np.bincount(labels, minlength=inventory.n_classes)
         spans += list(phones_spanned(utt, b[:-1], b[1:]))
         phone_ms += [p.n_frames / utt.fps * 1000 for p in utt.phones if p.label not in ("sil", "sp")]
     share = np.sort(usage)[::-1].cumsum() / max(usage.sum(), 1)
-    return {"gestures": n_seg, "mean_dv_ms": float(np.mean(dv_frames) / fps * 1000),
+    return {"gestures": n_seg, "mean_dv_ms": float(np.mean(dv_ms)),
             "mean_phone_ms": float(np.mean(phone_ms)), "phones_per_dv": float(np.mean(spans)),
             "classes_for_90pct": int(np.searchsorted(share, 0.9) + 1), "classes_used": int((usage > 0).sum())}
 

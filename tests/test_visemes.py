@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -78,8 +80,14 @@ def test_label_gives_a_dv_tier(small_corpus, small_aam):
     utts = [small_corpus.utterance(u) for u in ids]
     st = stats(dv, utts, tracks)
     assert st["gestures"] >= len(ids) and 0 < st["classes_used"] <= 12 and st["mean_dv_ms"] > 0
-    with pytest.raises(VsynthError, match="one track per utterance, got 2 utterances and 1 tracks"):
+    with pytest.raises(VsynthError, match="one track per utterance: 2 utterances, 1 tracks"):
         stats(dv, utts[:2], tracks[:1])
+    # each utterance's gestures in ms at its own frame rate: the same frames at twice the rate last half as long
+    fast = dataclasses.replace(utts[1], fps=2 * utts[1].fps)
+    one, two = stats(dv, utts[:1], tracks[:1]), stats(dv, utts[1:2], tracks[1:2])
+    mixed = stats(dv, [utts[0], fast], tracks[:2])
+    n0, n1 = one["gestures"], two["gestures"]
+    assert mixed["mean_dv_ms"] == pytest.approx((n0 * one["mean_dv_ms"] + n1 * two["mean_dv_ms"] / 2) / (n0 + n1))
     with pytest.raises(VsynthError, match=f"utterance {ids[1]}: its track has 3 frames"):
         stats(dv, utts[:2], [tracks[0], tracks[1][:3]])
     with pytest.raises(VsynthError, match="at least one utterance"):
