@@ -1,4 +1,4 @@
-"""Linguistic features per frame (the paper's Table 1) as a scikit-learn transformer, and windowing.
+"""Linguistic features per frame (the paper's Table 1) as a scikit-learn transformer.
 
 For each unit type in ``units`` (``ph`` phonemes, ``sv`` static visemes, ``dv`` dynamic visemes, or
 ``ph+sv`` / ``ph+dv`` for both) every frame ``t`` gets Table 1's column of that unit type: the PH column for
@@ -56,13 +56,9 @@ from sklearn.utils.validation import check_is_fitted
 from .errors import VsynthError
 from .persist import Persistent
 from .phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
-from .visemes import phones_spanned, static_viseme_tier
+from .units import unit_inventories, unit_kinds, unit_tier
+from .visemes import phones_spanned
 
-UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
-UNIT_VERSIONS = {"ph": 1, "sv": 2, "dv": 1}
-"""What each unit type's units are, versioned: raised when a change makes models of that type stale (cached
-models are keyed by it, see :func:`reports.report.model_key`). sv 2: one static viseme per phone (1 merged
-neighbouring phones of one viseme class)."""
 GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "syllable", "word", "phrase",
           "utterance")
 SHARED = ("word", "phrase", "utterance")
@@ -109,65 +105,6 @@ class FeatureSequence:
         out[rows, self.indices.ravel()] = 1.0
         out[:, self.n_onehot:] = self.numeric
         return out
-
-
-def unit_kinds(units: str) -> tuple[str, ...]:
-    """The unit types of ``units`` (``"ph+dv"`` -> ``("ph", "dv")``), refused if it is not one of :data:`UNITS`.
-
-    Returns a tuple of str; raises :class:`VsynthError` for any other ``units``.
-
-    >>> unit_kinds("ph+dv")
-    ('ph', 'dv')
-    """
-    if units not in UNITS:
-        raise VsynthError(f"units must be one of {UNITS}, got {units!r}")
-    return tuple(units.split("+"))
-
-
-def unit_tier(utt, kind: str, viseme_map=None):
-    """The intervals of one unit type of ``utt``: its phones, its static visemes (the corpus's own tier, else
-    one per phone by ``viseme_map``) or its ``dvs`` tier.
-
-    Parameters
-    ----------
-    utt : Utterance
-    kind : {"ph", "sv", "dv"}
-        ``"dv"`` on an utterance without a ``dvs`` tier raises :class:`VsynthError`.
-    viseme_map : VisemeMap, optional
-        Used for ``"sv"`` when ``utt`` has no ``visemes`` tier (default :data:`common.phones.DEFAULT_VISEME_MAP`).
-
-    Returns
-    -------
-    tuple of Interval
-
-    Examples
-    --------
-    >>> from common.frontend import FrontEnd
-    >>> [iv.label for iv in unit_tier(FrontEnd(fps=25.0)("the cat", id="u0"), "sv")]
-    ['V_sil', 'V_thdh', 'V_aa', 'V_kg', 'V_ae', 'V_td', 'V_sil']
-    """
-    if kind == "ph":
-        return utt.phones
-    if kind == "sv":
-        return utt.visemes if utt.visemes is not None else static_viseme_tier(utt, viseme_map or DEFAULT_VISEME_MAP)
-    if utt.dvs is None:
-        raise VsynthError(f"utterance {utt.id}: has no dynamic-viseme tier; label it first (a DVLabeller step, or "
-                          f"DynamicVisemes.label(utt, track))")
-    return utt.dvs
-
-
-def unit_inventories(kinds, X, viseme_map=None) -> dict[str, tuple[str, ...]]:
-    """The label inventory of each unit type: the phone set, the viseme map's classes, or the dynamic visemes
-    that occur in the utterances ``X``.
-
-    Returns a dict of unit type -> tuple of labels (dynamic visemes sorted).
-
-    >>> {k: len(v) for k, v in unit_inventories(("ph", "sv"), []).items()}
-    {'ph': 41, 'sv': 24}
-    """
-    vmap = viseme_map or DEFAULT_VISEME_MAP
-    return {kind: tuple(PHONES) if kind == "ph" else tuple(vmap.visemes) if kind == "sv" else
-            tuple(sorted({iv.label for u in X for iv in unit_tier(u, "dv")})) for kind in kinds}
 
 
 def _tier(utt, kind: str, viseme_map):

@@ -1,7 +1,7 @@
 """Full-context items of the HSMM's units and the questions asked about them, answered from parsed fields.
 
 A *unit instance* is one unit of a training or test utterance. The unit types are those of the linguistic
-features (:data:`common.features.UNITS`): phones ``ph``, static visemes ``sv``, dynamic visemes ``dv``, and
+features (:data:`common.units.UNITS`): phones ``ph``, static visemes ``sv``, dynamic visemes ``dv``, and
 ``ph+sv`` / ``ph+dv``, phones whose context also holds the viseme around them. Its context is a dict of
 fields, laid out as a label string by a *layout* (``(field, prefix)`` pairs):
 
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.errors import VsynthError
-from common.features import unit_kinds as kinds, unit_tier
+from common.units import unit_kinds as kinds, unit_tier
 from common.labels.hts import LAYOUT, context_fields
 from common.labels.hts_questions import Question, questions
 
@@ -330,7 +330,7 @@ def default_questions(units: str, inventories: dict, phone_questions=None) -> li
     ----------
     units : {"ph", "sv", "dv", "ph+sv", "ph+dv"}
     inventories : dict
-        Unit type -> tuple of unit labels (:func:`common.features.unit_inventories`); read for the viseme type.
+        Unit type -> tuple of unit labels (:func:`common.units.unit_inventories`); read for the viseme type.
     phone_questions : list of Question or None
         Questions over HTS phone labels; None: vsynth's.
 

@@ -17,7 +17,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 
 from common.errors import VsynthError
-from common.features import unit_inventories
+from common.units import unit_inventories
 from common.labels.hts_questions import Question, read_questions
 from common.persist import Persistent
 

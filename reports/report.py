@@ -82,7 +82,7 @@ def model_key(name: str, preset: str, corpus, overrides: dict, seed: int = 0) ->
     """Hash of what a system's model depends on; ``overrides`` maps estimator class names to parameters."""
     from common.aam.model import FORMAT_VERSION as AAM_FORMAT
     from common.corpus.cache import corpus_key
-    from common.features import UNIT_VERSIONS
+    from common.units import UNIT_VERSIONS
 
     s = spec(name)
     if "stages" in s:

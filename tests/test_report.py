@@ -43,15 +43,15 @@ def test_model_keys_follow_settings_not_names(small_corpus):
     assert k("DNN_PH", {"LSTMRegressor": {"hidden": 8}}) == k("DNN_PH")
     assert model_key("DNN_PH", "paper", small_corpus, {}) != k("DNN_PH")
     # a unit type's version keys its models only: raising sv's retrains the static-viseme systems alone
-    import common.features as features
+    import common.units as units
 
     before = {n: k(n) for n in ("UNIT_DNN_SV", "UNIT_DNN_PH_SV", "DNN_PH", "DNN_DV")}
-    old = features.UNIT_VERSIONS["sv"]
+    old = units.UNIT_VERSIONS["sv"]
     try:
-        features.UNIT_VERSIONS["sv"] = old + 1
+        units.UNIT_VERSIONS["sv"] = old + 1
         after = {n: k(n) for n in before}
     finally:
-        features.UNIT_VERSIONS["sv"] = old
+        units.UNIT_VERSIONS["sv"] = old
     assert [n for n in before if before[n] != after[n]] == ["UNIT_DNN_SV", "UNIT_DNN_PH_SV"]
 
 
