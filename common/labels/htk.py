@@ -52,16 +52,27 @@ def format_htk(utt: Utterance) -> str:
 
 
 def write_htk(utt: Utterance, path) -> None:
-    """Write :func:`format_htk` of ``utt`` to ``path``, through a temporary file renamed into place.
+    """Write :func:`format_htk` of ``utt`` to ``path`` (UTF-8), through a temporary file renamed into place.
 
     Parameters
     ----------
     utt : Utterance
     path : str or Path
+        The file; its folder is made if missing.
 
     Examples
     --------
-    See :func:`load_htk`.
+    >>> import tempfile, pathlib
+    >>> from common.labels import Interval as I, Utterance
+    >>> utt = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_htk(utt, pathlib.Path(d, "lab", "u.lab"))
+    ...     print(pathlib.Path(d, "lab", "u.lab").read_text(), end="")
+    0 100000 sil
+    100000 200000 HH hi
+    200000 300000 AY1
+
+    :func:`load_htk` reads it back.
     """
     from .io import atomic_write_text
 

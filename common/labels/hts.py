@@ -54,6 +54,7 @@ from ..errors import LabelFormatError
 from ..phones import PAUSES, PHONES, is_vowel
 from .build import read_text, utterance_from_times
 from .model import Utterance
+from .pos import guess_pos
 
 UNITS_PER_SECOND = 10_000_000
 
@@ -74,31 +75,6 @@ LAYOUT = (
 )
 FIELDS = tuple(name for name, _ in LAYOUT)
 _LABEL_RE = re.compile("^" + "".join(re.escape(pre) + r"([A-Za-z0-9]+)" for _, pre in LAYOUT) + "$")
-
-_GPOS = {
-    "det": "a an the this that these those some any no every each",
-    "in": "of in on at by for with from into onto upon about above across after against along among around "
-          "before behind below beneath beside between beyond during except inside near off out outside over "
-          "since through throughout till toward towards under underneath until up within without",
-    "to": "to",
-    "md": "can could may might must shall should will would",
-    "cc": "and but or nor yet so",
-    "wp": "who whom whose what which when where why how",
-    "pps": "i me my mine you your yours he him his she her hers it its we us our ours they them their theirs",
-    "aux": "am is are was were be been being have has had do does did",
-}
-_POS_OF = {w: pos for pos, words in _GPOS.items() for w in words.split()}
-POS_CLASSES = tuple(_GPOS)
-"""The function-word classes :func:`guess_pos` gives (besides ``content``), in order."""
-
-
-def guess_pos(word: str) -> str:
-    """Festival-style guessed part of speech: a function-word class from a closed list, else ``content``.
-    >>> guess_pos("The"), guess_pos("coins")
-    ('det', 'content')
-    """
-    return _POS_OF.get(word.lower(), "content")
-
 
 def _q(value) -> str:
     return "x" if value is None else str(value)
@@ -415,6 +391,32 @@ def write_hts(utt: Utterance, path) -> None:
 def parse_hts(text: str, fps: float, id: str, where: str = "<string>", n_frames: int | None = None) -> Utterance:
     """Full-context labels -> :class:`Utterance` (words named by their phones), times snapped at ``fps``.
 
+    Parameters
+    ----------
+    text : str
+        ``start end label`` lines, times in 100 ns units; blank lines are skipped.
+    fps : float
+        The frame rate the times are snapped to.
+    id : str
+        The utterance's id.
+    where : str
+        What the error messages name (a file name).
+    n_frames : int, optional
+        The utterance's length in frames, where known (see :func:`common.labels.utterance_from_times`).
+
+    Returns
+    -------
+    Utterance
+        Phones with stress from ``b1``, words from ``p6``/``b4`` (named by their phones, joined by ``_``).
+
+    Raises
+    ------
+    LabelFormatError
+        Naming ``where`` and the line: a line that is not three fields, times that are not integers, a label
+        that does not parse, an unknown phone, a vowel without stress 0-2, a phone that starts no word.
+
+    Examples
+    --------
     >>> from common.labels import Interval as I, Utterance
     >>> u = parse_hts(format_hts(Utterance.from_alignment("u", 100, [I("i", 0, 2)], [I("ay", 0, 2, 1)])), 100, "u")
     >>> u.phones, u.words[0].label

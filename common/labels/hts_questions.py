@@ -15,7 +15,8 @@ from functools import lru_cache
 from ..errors import LabelFormatError
 from ..phones import PHONES, QUESTIONS, VOWELS
 from .build import read_text
-from .hts import FIELDS, LAYOUT, POS_CLASSES
+from .hts import FIELDS, LAYOUT
+from .pos import POS_CLASSES
 
 
 @dataclass(frozen=True)

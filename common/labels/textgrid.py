@@ -356,16 +356,26 @@ def format_textgrid(utt: Utterance) -> str:
 
 
 def write_textgrid(utt: Utterance, path) -> None:
-    """Write :func:`format_textgrid` of ``utt`` to ``path``, through a temporary file renamed into place.
+    """Write :func:`format_textgrid` of ``utt`` to ``path`` (UTF-8), through a temporary file renamed into place.
 
     Parameters
     ----------
     utt : Utterance
     path : str or Path
+        The file; its folder is made if missing.
 
     Examples
     --------
-    See :func:`load_textgrid`.
+    >>> import tempfile, pathlib
+    >>> from common.labels import Interval as I, Utterance
+    >>> utt = Utterance.from_alignment("u", 100, [I("hi", 1, 3)], [I("sil", 0, 1), I("hh", 1, 2), I("ay", 2, 3, 1)])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     write_textgrid(utt, pathlib.Path(d, "tg", "u.TextGrid"))
+    ...     tg = read_textgrid(pathlib.Path(d, "tg", "u.TextGrid"))
+    >>> [(t.name, [iv[2] for iv in t.intervals]) for t in tg.tiers]
+    [('words', ['', 'hi']), ('phones', ['sil', 'HH', 'AY1'])]
+
+    :func:`load_textgrid` reads it back as an :class:`Utterance`.
     """
     from .io import atomic_write_text
 
