@@ -109,7 +109,26 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: 
     ------
     AlignmentError
         For input that is not int16, too short or silent, a word without phones, or words that pocketsphinx
-        cannot align to the audio. (Needs pocketsphinx; see :class:`AlignmentError` for an example.)
+        cannot align to the audio (see :class:`AlignmentError` for an example).
+
+    Examples
+    --------
+    espeak-ng's speech, roughly resampled to 16 kHz, aligned to its words; times vary a little with the
+    synthesis, so the example checks the second word's start against espeak's own:
+
+    >>> from common.espeak import synthesise
+    >>> s, rate, events = synthesise("hello world")
+    >>> x = np.interp(np.arange(len(s) * RATE // rate) / RATE, np.arange(len(s)) / rate, s).astype(np.int16)
+    >>> words = force_align(x, [("hello", ["hh", "ah", "l", "ow"]), ("world", ["w", "er", "l", "d"])], "hello")
+    >>> [w.word for w in words], [p.phone for p in words[1].phones]
+    (['hello', 'world'], ['w', 'er', 'l', 'd'])
+    >>> bool(abs(words[1].start - next(t for kind, t, w in events if w == "world")) < 0.05)
+    True
+    >>> try:
+    ...     force_align(x, [("cat", ["k", "ae", "t"])] * 30, where="hello")
+    ... except AlignmentError as exc:
+    ...     print(exc)
+    hello: pocketsphinx could not align the words (...); does the transcript match the audio?
     """
     x = np.asarray(samples)
     if x.dtype != np.int16:

@@ -70,6 +70,14 @@ class EspeakError(VsynthError):
     ----------
     message : str
         What went wrong (the voice, the text, where the library was looked for).
+
+    Examples
+    --------
+    >>> try:
+    ...     synthesise("hello", voice="no-such-voice")
+    ... except EspeakError as exc:
+    ...     print(exc)
+    espeak-ng has no voice 'no-such-voice'
     """
 
 
@@ -79,6 +87,11 @@ def available() -> bool:
     Returns
     -------
     bool
+
+    Examples
+    --------
+    >>> available()
+    True
     """
     try:
         _load()
@@ -166,9 +179,17 @@ def synthesise(text: str, voice: str = "en-us"):
     EspeakError
         If espeak-ng is missing, has no such voice, or cannot synthesise the text.
 
-    Notes
-    -----
-    No example: it needs libespeak-ng.
+    Examples
+    --------
+    The mnemonics and times depend on espeak-ng's version (and can vary a little from run to run); the words
+    do not:
+
+    >>> samples, rate, events = synthesise("hello world")
+    >>> samples.dtype, rate, [payload for kind, _, payload in events if kind == "word"]
+    (dtype('int16'), 22050, ['hello', 'world'])
+    >>> times = [t for _, t, _ in events]
+    >>> sorted({kind for kind, _, _ in events}), bool(times == sorted(times))
+    (['phoneme', 'word'], True)
     """
     lib = _load()
     raw = text.encode("utf-8")
@@ -222,9 +243,18 @@ def utterance(text: str, fps: float, id: str = "say", voice: str = "en-us"):
     samples : array ``(n_samples,)``, int16
         The speech, resampled to 16 kHz.
 
-    Notes
-    -----
-    No example: it needs libespeak-ng.
+    Raises
+    ------
+    EspeakError
+        As :func:`synthesise` and :func:`from_events`.
+
+    Examples
+    --------
+    >>> utt, samples = utterance("hello world", fps=25)
+    >>> [w.label for w in utt.words], utt.n_frames == int(np.ceil(len(samples) / 16000 * 25))
+    (['hello', 'world'], True)
+    >>> utt.phones[0].start, utt.phones[-1].end == utt.n_frames
+    (0, True)
     """
     samples, rate, events = synthesise(text, voice)
     return from_events(text, samples, rate, events, fps, id)
@@ -244,8 +274,8 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
     events : list of (kind, seconds, payload)
         As from :func:`synthesise`. Each phoneme lasts until the next (the last until the end); pauses
         become ``sp`` (``sil`` at either end, one added where speech starts after half a frame or ends
-        before the end); marks that are not sounds extend the phone before; each speech phone joins the
-        last word that started at or before it.
+        before the end; a final pause shorter than a frame joins the phone before); marks that are not
+        sounds extend the phone before; each speech phone joins the last word that started at or before it.
     fps : float
         The utterance's frame rate; it has ``ceil(duration * fps)`` frames.
     id : str
@@ -262,9 +292,16 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
     EspeakError
         If there are no samples or no speech phonemes.
 
-    Notes
-    -----
-    No example: importing ``scipy.signal`` alone takes most of a second.
+    Examples
+    --------
+    Made-up events for half a second of sound: the 10 ms before the first phoneme, under half a frame, go to
+    it, and ``;`` lengthens the vowel before it.
+
+    >>> events = [("word", 0.0, "hi"), ("phoneme", 0.01, "h"), ("phoneme", 0.1, "aI"), ("phoneme", 0.15, ";"),
+    ...           ("phoneme", 0.4, "_")]
+    >>> utt, audio = from_events("hi", np.ones(11025, np.int16), 22050, events, fps=25)
+    >>> len(audio), [(p.label, p.start, p.end) for p in utt.phones], [(w.label, w.start, w.end) for w in utt.words]
+    (8000, [('hh', 0, 2), ('ay', 2, 10), ('sil', 10, 13)], [('hi', 0, 10)])
     """
     from scipy.signal import resample_poly
 

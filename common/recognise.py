@@ -83,7 +83,21 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
     ------
     RecognitionError
         For input that is not int16 or is too short; :class:`NoSpeechRecognised` where it is silent or no
-        phone is recognised. (Needs pocketsphinx beyond these checks: no example of a recognition here.)
+        phone is recognised.
+
+    Examples
+    --------
+    espeak-ng's "hello world", roughly resampled to 16 kHz; which phones are heard varies with the synthesis,
+    so the example prints what does not:
+
+    >>> from common.espeak import synthesise
+    >>> s, rate, _ = synthesise("hello world")
+    >>> x = np.interp(np.arange(len(s) * RATE // rate) / RATE, np.arange(len(s)) / rate, s).astype(np.int16)
+    >>> segments = recognise_phones(x, where="hello")
+    >>> segments[0][1], segments[-1][2] == len(x) / RATE, all(a[2] == b[1] for a, b in zip(segments, segments[1:]))
+    (0.0, True, True)
+    >>> sum(p != "sil" for p, _, _ in segments) >= 3
+    True
     """
     from pocketsphinx import Decoder
 

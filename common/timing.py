@@ -34,9 +34,24 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     how : str
         ``"forced alignment"``.
 
-    Notes
-    -----
-    No example: it needs pocketsphinx and a recording of speech.
+    Raises
+    ------
+    AlignmentError
+        As :func:`common.align.force_align`.
+
+    Examples
+    --------
+    espeak-ng's speech stands in for a recording (roughly resampled to 16 kHz); the front end's lexicon takes
+    about a second to load on first use:
+
+    >>> from common.espeak import synthesise
+    >>> s, rate, _ = synthesise("hello world")
+    >>> x = np.interp(np.arange(len(s) * 16000 // rate) / 16000, np.arange(len(s)) / rate, s).astype(np.int16)
+    >>> utt, how = utterance_from_audio(x, "hello world", fps=25, id="hello")
+    >>> how, [w.label for w in utt.words], [p.label for p in utt.phones if p.label != "sil"]
+    ('forced alignment', ['hello', 'world'], ['hh', 'ah', 'l', 'ow', 'w', 'er', 'l', 'd'])
+    >>> utt.n_frames == int(np.ceil(len(x) / 16000 * 25)), [p.stress for p in utt.phones if p.label == "ow"]
+    (True, [1])
     """
     from .align import RATE, force_align
     from .frontend import FrontEnd

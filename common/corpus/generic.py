@@ -138,7 +138,15 @@ def track_mediapipe(frames: np.ndarray, where: str = "video") -> tuple[np.ndarra
     CorpusError
         If MediaPipe, or its ``mp.solutions.face_mesh``, is not installed (``pip install 'vsynth[track]'``).
 
-    No example: MediaPipe is an optional extra.
+    Examples
+    --------
+    MediaPipe is an optional extra, so the tracking is not run here; blank frames have no face:
+
+    >>> len(MEDIAPIPE_67), MEDIAPIPE_GROUPS["outer_lip"]
+    (67, [0, 20])
+    >>> lm, depth = track_mediapipe(np.zeros((2, 64, 64), np.uint8))      # doctest: +SKIP
+    >>> lm.shape, depth.shape, bool(np.isnan(lm).all())                    # doctest: +SKIP
+    ((2, 67, 2), (2, 67), True)
     """
     try:
         import mediapipe as mp

@@ -138,7 +138,16 @@ def import_clip(src: Path, uid: str, landmarks: np.ndarray, lexicon, max_gap: in
         than the video, labels that end after it, or a landmark gap longer than ``max_gap``; or an error
         reading the labels or the video.
 
-    No example: it reads a GRID clip's video and runs the aligner.
+    Examples
+    --------
+    It reads a GRID clip's video and runs the aligner, so it is not run here (``grid_s1/`` stands for a GRID
+    folder):
+
+    >>> from common.lexicon import Lexicon
+    >>> lms = np.load("grid_s1/landmarks.npz")                                         # doctest: +SKIP
+    >>> utt, lm, text, log = import_clip(Path("grid_s1/"), "bbaf2n", lms["bbaf2n"], Lexicon())  # doctest: +SKIP
+    >>> utt.fps, utt.n_frames, lm.shape, text, sorted(log)                              # doctest: +SKIP
+    (25.0, 75, (75, 67, 2), 'bin blue at f two now', ['aligner_words', 'grid_words', 'id'])
     """
     from ..align import AlignmentError, force_align
     from ..durations import KLATT_TABLE
@@ -262,7 +271,22 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
     CorpusError
         If ``src`` lacks one of the files above; with ``skip_bad=False``, a clip's :class:`VsynthError`.
 
-    No example: it needs GRID's videos and runs the aligner.
+    Examples
+    --------
+    A folder that is not GRID's is refused before anything is written; an import needs GRID's videos, so it
+    is not run here (``grid_s1/`` stands for a GRID folder):
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     try:
+    ...         import_grid(d, Path(d, "corpus"))
+    ...     except CorpusError as exc:
+    ...         print(str(exc).replace(d, "SRC"))
+    SRC: not a GRID folder (utterances.txt is missing); see shared/data/grid_s1/README.md
+    >>> with tempfile.TemporaryDirectory() as d:                                            # doctest: +SKIP
+    ...     corpus, report = import_grid("grid_s1/", Path(d, "corpus"), jobs=1, limit=2)
+    ...     len(corpus), report["imported"], report["excluded"], sorted(corpus.info.landmark_groups)
+    (2, 2, 0, ['inner_lip', 'jaw', 'outer_lip', 'reference'])
     """
     src = Path(src)
     for need in ("utterances.txt", "align", "video", "landmarks.npz", "landmarks.json"):
