@@ -88,7 +88,8 @@ class AlignedWordPhones:
     phones: tuple[AlignedPhone, ...]
 
 
-def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]], where: str = "audio") -> list[AlignedWordPhones]:
+def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]],
+                where: str = "audio") -> list[AlignedWordPhones]:
     """Align 16 kHz mono int16 ``samples`` to ``words``.
 
     Parameters

@@ -77,7 +77,8 @@ def mel_filterbank(n_mels: int, n_fft: int, rate: int = RATE, fmin: float = 60.0
 
 
 def log_mel(samples: np.ndarray, n_mels: int = 40, fmin: float = 60.0, fmax: float = 7600.0,
-            win_ms: float = 25.0, hop_ms: float = 10.0, filters: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+            win_ms: float = 25.0, hop_ms: float = 10.0,
+            filters: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(log-mel frames (n, n_mels), their centre times in seconds (n,))`` of 16 kHz samples; ``filters``
     the transposed float32 filterbank (:func:`mel_filterbank`), when the caller keeps one.
 

@@ -165,6 +165,15 @@ def test_generic_import_bad_input(tmp_path, samples):
         import_folder(src, tmp_path / "out4")
 
 
+@pytest.mark.parametrize("jobs", [0, -1, 1.5, True])
+def test_grid_import_refuses_a_bad_worker_count_before_anything_is_written(tmp_path, jobs):
+    from common.corpus.grid import import_grid
+
+    with pytest.raises(CorpusError, match=f"jobs must be .*; got {jobs!r}"):
+        import_grid(tmp_path, tmp_path / "out", jobs=jobs)
+    assert not (tmp_path / "out").exists()
+
+
 def test_grid_import(tmp_path, grid_dir):
     from common.corpus.grid import import_grid
     from common.labels import read_grid_align

@@ -13,8 +13,8 @@ neighbouring vowels.
 
 How the model produces the facts of visual speech:
 
-- /p b m/ dominate lip aperture with ``alpha = 40`` (Gaussian, 35 ms) and a target of 0, so the lips close in every token,
-  whatever the neighbours (checked by ``tests/test_corpus_builtin.py``);
+- /p b m/ dominate lip aperture with ``alpha = 40`` (Gaussian, 35 ms) and a target of 0, so the lips close in
+  every token, whatever the neighbours (checked by ``tests/test_corpus_builtin.py``);
 - /f v/ dominate labiodental contact (target 1, ``alpha = 20``, Gaussian): the lower lip meets the upper teeth;
 - consonants barely constrain rounding (``alpha = 0.05``) while rounded vowels and /w/ spread their rounding
   dominance far ahead (``theta`` before the centre 3.5 /s, about 290 ms to 1/e), so rounding is anticipated

@@ -221,7 +221,8 @@ def render(points: np.ndarray, params: np.ndarray, supersample: int = 2) -> np.n
     left, right = inner[0][0], inner[4][0]
     tooth_h = (2.0 + 3.0 * teeth) * s
     if teeth > 0.05:
-        md.rectangle([left, up_y - s, right, up_y + tooth_h], fill=int(_CAVITY + (_TEETH - _CAVITY) * min(1, teeth * 1.3)))
+        md.rectangle([left, up_y - s, right, up_y + tooth_h],
+                     fill=int(_CAVITY + (_TEETH - _CAVITY) * min(1, teeth * 1.3)))
         lower_vis = teeth * float(params[0])
         if lower_vis > 0.05:
             md.rectangle([left, lo_y - (1.5 + 2.5 * lower_vis) * s, right, lo_y + s],

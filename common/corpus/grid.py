@@ -211,7 +211,7 @@ def _work(args):
 
     src, lexicon = Path(src), Lexicon()
     lms = np.load(src / "landmarks.npz")
-    writer = CorpusWriter(out, _info(src, 0))
+    writer = CorpusWriter(out, _info(src))
     logs, excluded = [], []
     for uid in ids:
         try:
@@ -227,7 +227,7 @@ def _work(args):
     return logs, excluded
 
 
-def _info(src: Path, n: int) -> CorpusInfo:
+def _info(src: Path) -> CorpusInfo:
     return CorpusInfo(
         name="grid_s1", fps=25.0, n_points=67, landmark_groups=_groups(src), image_size=(360, 288), channels=3,
         audio="video",
@@ -269,7 +269,8 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
     Raises
     ------
     CorpusError
-        If ``src`` lacks one of the files above; with ``skip_bad=False``, a clip's :class:`VsynthError`.
+        If ``jobs`` is under 1 or ``src`` lacks one of the files above; with ``skip_bad=False``, a clip's
+        :class:`VsynthError`.
 
     Examples
     --------
@@ -289,6 +290,8 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
     (2, 2, 0, ['inner_lip', 'jaw', 'outer_lip', 'reference'])
     """
     src = Path(src)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise CorpusError(f"jobs must be a whole number of worker processes, 1 or more; got {jobs!r}")
     for need in ("utterances.txt", "align", "video", "landmarks.npz", "landmarks.json"):
         if not (src / need).exists():
             raise CorpusError(f"{src}: not a GRID folder ({need} is missing); see shared/data/grid_s1/README.md")
@@ -296,7 +299,7 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
     all_ids = ids or [l.strip() for l in (src / "utterances.txt").read_text().split() if l.strip()]
     if limit:
         all_ids = all_ids[:limit]
-    CorpusWriter(out, _info(src, len(all_ids)))
+    CorpusWriter(out, _info(src))
     chunks = [(str(src), str(out), all_ids[j::jobs], max_gap, skip_bad) for j in range(jobs)]
     logs, excluded = [], []
     if jobs == 1:
@@ -308,7 +311,7 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
         logs += lg
         excluded += ex
     ok = {lg["id"] for lg in logs}
-    info = _info(src, len(all_ids))
+    info = _info(src)
     from .store import assign_splits
 
     corpus = CorpusWriter(out, info).finish(assign_splits(sorted(ok)))
