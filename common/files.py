@@ -312,12 +312,26 @@ def staging_dir(dest):
     Parameters
     ----------
     dest : path
-        The folder the files are for; its parent is made if missing.
+        The folder the files are for; its parent is made if missing, ``dest`` itself is not.
 
     Yields
     ------
     Path
-        The empty temporary folder (see :func:`replace_files` for an example).
+        The empty temporary folder, ``.{dest name}.<random>.tmp`` in ``dest``'s parent (see
+        :func:`replace_files` for its use).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     dest = Path(d) / "out" / "cues"
+    ...     with staging_dir(dest) as st:
+    ...         _ = (st / "a.tsv").write_text("0.00 X")
+    ...         print(st.parent == dest.parent, st.name.startswith(".cues."), st.suffix)
+    ...     print(st.exists(), dest.exists(), dest.parent.exists())
+    True True .tmp
+    False False True
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)

@@ -285,12 +285,32 @@ def load(path):
     Returns
     -------
     estimator or sklearn Pipeline
-        As saved, fitted or not (see :func:`save` for an example).
+        As saved, fitted or not.
 
     Raises
     ------
     ModelFileError
         If the file is missing, damaged, of another format, or names a class that is not vsynth's.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from sklearn.pipeline import Pipeline
+    >>> from common.framewise import FramewiseRidge
+    >>> X = [np.eye(6, 3, dtype=np.float32)]
+    >>> model = Pipeline([("model", FramewiseRidge(alpha=0.5).fit(X, [X[0] @ np.ones((3, 5))]))])
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     save(model, Path(d) / "p.npz")
+    ...     back = load(Path(d) / "p.npz")
+    ...     try:
+    ...         load(Path(d) / "missing.npz")
+    ...     except ValueError as exc:                            # a ModelFileError
+    ...         print(str(exc).split(": ", 1)[1])
+    model file not found; train or build it again
+    >>> back.named_steps["model"].alpha, bool(np.allclose(back.predict(X)[0], model.predict(X)[0]))
+    (0.5, True)
     """
     path = Path(path)
     cfg, arrays = load_checked(path, "model", "train or build it again")

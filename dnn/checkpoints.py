@@ -34,6 +34,28 @@ class Checkpoints:
     ----------
     loss_curve_, validation_curve_ : list of float
         The host's, saved with a checkpoint and set from one when it is resumed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from common.features import FeatureSequence
+    >>> from dnn import DNNRegressor
+    >>> rng = np.random.default_rng(0)
+    >>> X = [FeatureSequence(rng.integers(0, 4, (20, 1), dtype=np.int32),
+    ...                      rng.normal(size=(20, 2)).astype(np.float32), 4) for _ in range(3)]   # 3 x 20 frames
+    >>> y = [rng.normal(size=(20, 3)) for _ in range(3)]
+    >>> d = tempfile.TemporaryDirectory()
+    >>> kw = dict(hidden=8, n_layers=1, max_epochs=2, checkpoint_every=1, checkpoint_dir=d.name,
+    ...           keep_checkpoints=True, device="cpu", precision="fp32")
+    >>> first = DNNRegressor(**kw).fit(X, y)
+    >>> [(p.name[:11], len(p.stem)) for p in Path(d.name).iterdir()]      # checkpoint-{24 hex digits}.pt
+    [('checkpoint-', 35)]
+    >>> again = DNNRegressor(**kw, resume=True).fit(X, y)       # the same fit, resumed after its last epoch
+    >>> again.loss_curve_ == first.loss_curve_, again.n_epochs_
+    (True, 2)
+    >>> d.cleanup()
     """
 
     def _config_key(self, X, y, h, Xv=(), yv=()) -> str:

@@ -41,6 +41,21 @@ def resolve_device(device, fallback: bool = False) -> torch.device:
     ------
     VsynthError
         If ``device`` names no device torch knows, or (without ``fallback``) one that is not available here.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> resolve_device("cpu")
+    device(type='cpu')
+    >>> resolve_device("meta")                                   # a torch device, but not one to train on
+    Traceback (most recent call last):
+    ...
+    common.errors.VsynthError: device must be 'auto', 'cpu', 'cuda', 'cuda:N' or 'mps', got 'meta'
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     dev = resolve_device("meta", fallback=True)
+    >>> dev, caught[0].category.__name__
+    (device(type='cpu'), 'VsynthWarning')
     """
     d = "auto" if device is None else str(device)
     if d == "auto":
@@ -128,6 +143,13 @@ def to_cpu(obj):
     -------
     object
         The same structure (new dicts and lists), each tensor detached and on the CPU.
+
+    Examples
+    --------
+    >>> state = {"w": torch.ones(2, requires_grad=True), "steps": [torch.zeros(1), 3], "lr": 0.1}
+    >>> out = to_cpu(state)
+    >>> out["w"].device.type, out["w"].requires_grad, out["steps"][1], out["lr"], out is state
+    ('cpu', False, 3, 0.1, False)
     """
     if isinstance(obj, torch.Tensor):
         return obj.detach().cpu()
@@ -159,6 +181,17 @@ class Batches:
         :attr:`MAX_DEVICE_BYTES`).
     tensors : tuple of Tensor
         The examples, on ``device`` or in pinned host memory.
+
+    Examples
+    --------
+    >>> data = Batches([torch.arange(10.0).reshape(5, 2), torch.arange(5)], torch.device("cpu"))
+    >>> data.n, data.on_device, [b.tolist() for b in data.ordered(2)]
+    (5, True, [[0, 1], [2, 3], [4]])
+    >>> x, t = data.batch(torch.tensor([4, 0]))
+    >>> x.tolist(), t.tolist()
+    ([[8.0, 9.0], [0.0, 1.0]], [4, 0])
+    >>> [len(b) for b in data.shuffled(2)], sorted(torch.cat(data.shuffled(2, subsample=2, epoch=1)).tolist())
+    ([2, 2, 1], [1, 3])
     """
 
     MAX_DEVICE_BYTES = 2 << 30

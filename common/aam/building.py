@@ -83,7 +83,48 @@ class _TrainingFrames:
 class Building:
     """:meth:`fit` and its steps (see the module docstring).
 
-    A mixin: its parameters and fitted attributes are those of :class:`common.aam.AAM`.
+    A mixin: its parameters and fitted attributes are those of :class:`common.aam.AAM`. It has no parameters
+    of its own (hence no Parameters section): :meth:`fit` reads the host's ``variance``, ``template_width``,
+    ``head_pose``, ``pose_components``, ``pose_smoothing``, ``template_shape``, ``face_region``,
+    ``appearance_sigma``, ``photometric`` and ``light_smoothing``.
+
+    Attributes
+    ----------
+    head_pose_, photometric_ : str
+        The pose removal and the light normalisation used (``"auto"`` resolved).
+    n_points_ : int
+        Landmarks per frame.
+    corpus_name_ : str
+        As given to :meth:`fit`.
+    landmark_groups_ : dict of str to list of int
+        As given to :meth:`fit` (default: one group ``all`` of every point); the modelled points are those of
+        every group but ``reference``.
+    image_size_ : tuple ``(width, height)``
+        Of the training frames; ``channels_`` (int) is 1 for gray frames, 3 for colour.
+    align_mean_ : array ``(n_modelled, 2)``
+        The Procrustes mean of the modelled points (centred, unit norm); ``ref_mean_`` that of the
+        ``reference`` points, where there are any.
+    template_ : Template
+        The shape the frames are warped to, in template pixels.
+    shape_mean_, shape_components_, shape_var_ : arrays ``(2 n_modelled,)``, ``(n_shape, 2 n_modelled)``, ``(n_shape,)``
+        The shape PCA (x and y of each point in turn, template pixels).
+    app_ : dict
+        ``mouth`` and ``jaw``: each region's appearance PCA ``(mean, components, var)``.
+    shape_weight_ : float
+        ``r``, the weight of the shape parameters in the combined model.
+    comb_mean_, comb_components_, comb_var_ : arrays
+        The combined PCA; ``n_components_``, ``dims_`` and ``explained_`` as :class:`common.aam.AAM` has them.
+    decoder_ : float32 array ``(n_inputs, n_pix * channels_)``
+        The appearance decoder's coefficients: rows for 1, the AAM vector, the pose regression's terms and the
+        light's two features (the last two where used), columns for the ``template_.n_pixels`` pixel values
+        of each channel.
+    plate_ : uint8 array ``(height, width)`` or ``(height, width, 3)``
+        The training frame rendered tracks are drawn onto, with its ``plate_pose_`` and ``plate_light_``.
+    pose_model_, pose_shape_, pose_app_
+        The pose regression and its effect on the shape and on the appearance (``head_pose_ == "regression"``).
+    light_model_, skin_
+        The :class:`~common.aam.light.LightModel` and the template pixels it measures
+        (``photometric_ == "cootes"``).
 
     Examples
     --------

@@ -38,6 +38,19 @@ def load_format1(cls, path, cfg, arrays):
     ------
     ModelFileError
         If ``cfg["format_version"]`` is not 1.
+
+    Examples
+    --------
+    :meth:`common.aam.AAM.load` calls it for a file whose ``format`` is ``vsynth-aam``; no file of format 1
+    is made here (this vsynth writes none), so the load is not run:
+
+    >>> from common.aam import AAM
+    >>> aam = AAM.load("lips-v1.npz")                         # doctest: +SKIP
+    >>> try:
+    ...     load_format1(AAM, "lips-v2.npz", {"format": "vsynth-aam", "format_version": 2}, {})
+    ... except ValueError as exc:                                # a ModelFileError
+    ...     print(exc)
+    lips-v2.npz: AAM format vsynth-aam v2; this vsynth reads v1 and its own; rebuild it with 'vsynth aam build'
     """
     if cfg.get("format_version") != 1:
         raise ModelFileError(f"{path}: AAM format vsynth-aam v{cfg.get('format_version')}; this vsynth reads "

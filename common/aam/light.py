@@ -45,7 +45,24 @@ MIN_GAIN = 0.2           # a fitted gain below this (or negative: an inverted im
 class LightWarning(VsynthWarning):
     """Frames of a clip whose lighting could not be measured and was taken from their neighbours.
 
-    Issued by :meth:`LightModel.measure`.
+    Issued by :meth:`LightModel.measure`, so when an AAM with photometric normalisation projects a clip or
+    measures its light. Its message as :class:`~common.errors.VsynthWarning`'s.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import numpy as np
+    >>> face = np.random.default_rng(0).uniform(50, 200, 40)           # 40 skin pixels
+    >>> skin = np.linspace(0.9, 1.1, 6)[:, None] * face                # six frames, the light rising
+    >>> model = LightModel(smoothing=0).fit(skin, [(0, 6, "u0")], fps=25)
+    >>> skin[2] = 0                                                     # a black frame
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("error", LightWarning)                  # refuse such clips instead
+    ...     try:
+    ...         model.measure(skin, "u0")
+    ...     except LightWarning as w:
+    ...         print(w)
+    u0: frame(s) 2 have a uniform face (black, or landmarks outside the image): ...
     """
 
 

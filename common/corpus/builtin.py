@@ -159,7 +159,15 @@ def generate(out, n: int = DEFAULT_N, seed: int = 0, jobs: int | None = None, pr
     Corpus
         With its diphone coverage and generation time in ``info.stats``.
 
-    No example: two utterances already take about a second (rendering and video encoding).
+    Examples
+    --------
+    Two utterances take about a second (rendering, and the diphone statistics of ``info.stats``):
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     corpus = generate(d + "/vs", n=2, jobs=1)
+    ...     corpus.split("train"), corpus.frames("vs0001").shape[1:], corpus.info.stats["n_utterances"]
+    (['vs0000', 'vs0001'], (112, 128), 2)
     """
     from .sentences import diphone_coverage, generate as sentences
 
@@ -203,7 +211,20 @@ def load_builtin(n: int = DEFAULT_N, seed: int = 0, cache=None) -> Corpus:
         The one at :func:`default_path` if its ``corpus.json`` is there, else :func:`generate`'s (which resumes
         an interrupted generation).
 
-    No example: the first call generates the corpus (about a minute for the default 600 utterances).
+    Examples
+    --------
+    The first call generates the corpus (about a minute for the default 600 utterances), so it is not run
+    here; a corpus already at :func:`default_path` (here a stand-in, :func:`common.examples.toy_corpus`) is
+    loaded as it is:
+
+    >>> corpus = load_builtin()                                  # doctest: +SKIP
+    >>> import tempfile
+    >>> from common.examples import toy_corpus
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = toy_corpus(default_path(cache=d))
+    ...     corpus = load_builtin(cache=d)
+    ...     corpus.info.name, corpus.root == default_path(cache=d)
+    ('toy', True)
     """
     path = default_path(n, seed, cache)
     if (path / "corpus.json").is_file():

@@ -10,8 +10,8 @@ every estimator takes. (Building the AAM of a corpus takes minutes the first tim
 Cache keys are what the cached thing is made from: a corpus by its content manifest (``corpus.json``,
 ``splits.json`` and every utterance file's name, size and modification time:
 :meth:`common.corpus.store.Corpus.manifest`), so a corpus changed in place at the same path builds anew; an
-AAM by the corpus's key and the AAM's parameters; tracks by the corpus's key and a digest of the AAM's
-parameters and fitted components.
+AAM (always of the default parameters) by the corpus's key and the AAM file format version; tracks by the
+corpus's key and a digest of the AAM's parameters and fitted components.
 """
 
 from __future__ import annotations
@@ -92,8 +92,7 @@ def corpus_aam(corpus, log=print, cache=None):
     ``cache`` (:class:`common.files.Cache`); returns ``(aam, path)``.
 
     A cached file that cannot be loaded (:class:`~common.errors.ModelFileError`) is deleted and the model
-    built again. No example: building an AAM with the default parameters takes more than a second even on a
-    few frames.
+    built again.
 
     Parameters
     ----------
@@ -108,6 +107,26 @@ def corpus_aam(corpus, log=print, cache=None):
     aam : AAM
     path : Path
         Its file, named by the corpus name, :func:`corpus_key` and the AAM file format version.
+
+    Examples
+    --------
+    A build with the default parameters takes seconds even on a few frames, so it is not run here; a model
+    already at its path (here a stand-in, :func:`common.examples.toy_aam`'s, saved there) is loaded, not built:
+
+    >>> import tempfile
+    >>> from common.aam.model import FORMAT_VERSION
+    >>> from common.examples import toy_aam, toy_corpus
+    >>> from common.files import Cache
+    >>> d = tempfile.TemporaryDirectory()
+    >>> corpus, cache = toy_corpus(d.name + "/toy"), Cache(d.name + "/cache")
+    >>> aam, path = corpus_aam(corpus, cache=cache)             # doctest: +SKIP
+    building the AAM of toy (1 training utterances) ...
+    >>> kept = cache / "aam" / f"toy-{corpus_key(corpus)}-v{FORMAT_VERSION}.npz"
+    >>> toy_aam(6)[0].save(kept)
+    >>> aam, path = corpus_aam(corpus, cache=cache)             # found: nothing built, nothing printed
+    >>> path == kept, aam.template_width
+    (True, 40)
+    >>> d.cleanup()
     """
     from ..aam import AAM, corpus_clips
     from ..aam.model import FORMAT_VERSION
