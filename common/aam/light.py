@@ -21,8 +21,9 @@ Over time
     mouth opens, averages out, a change of light within a clip is still followed).
 Frames without a measurable light
     A frame whose skin is (nearly) uniform, a black frame or one whose landmarks lie outside the image, has
-    no gain to measure. Building a model refuses it, naming the utterance and frame; projecting a clip takes
-    its light from the nearest measurable frames and warns (:class:`LightWarning`), so a track is never NaN.
+    no gain to measure. Building a model refuses it, naming the utterance and frame; projecting a clip
+    interpolates its light between the nearest measurable frames (held at the clip's ends) and warns
+    (:class:`LightWarning`), so a track is never NaN.
 Rendering
     :meth:`Light.apply` puts a light back on normalised luminance: the clip's own (from :meth:`AAM.light
     <common.aam.AAM.light>`), the plate's, or the neutral one (``Light.neutral``).
@@ -310,7 +311,8 @@ class LightModel:
             frames = np.flatnonzero(bad)
             shown = ", ".join(str(int(f)) for f in frames[:5]) + (" ..." if len(frames) > 5 else "")
             warnings.warn(f"{where}: frame(s) {shown} have a uniform face (black, or landmarks outside the image): "
-                          f"their light is taken from the nearest measurable frames", LightWarning, stacklevel=3)
+                          f"their light is interpolated between the nearest measurable frames (held at the clip's "
+                          f"ends)", LightWarning, stacklevel=3)
             good = np.flatnonzero(~bad)
             gain = np.interp(np.arange(len(gain)), good, gain[good])
             offset = np.interp(np.arange(len(offset)), good, offset[good])
