@@ -482,3 +482,15 @@ def test_models_saved_before_light_normalisation_still_load(lit, tmp_path):
     assert old.photometric_ == "none"
     assert np.array_equal(old.project(frames, lm), aam.project(frames, lm))
     assert old.render_frames(old.project(frames[:2], lm[:2])).shape == (2, 160, 160)
+
+
+def test_the_aam_defaults_are_pinned_to_its_format_version():
+    """A corpus's cached AAM is built with the defaults and keyed by FORMAT_VERSION (as are its tracks and the
+    report's models): changing a default without raising FORMAT_VERSION would reuse stale models. Raise it and
+    update this pin together (docs/contributing.md, the version constants)."""
+    from common.aam.model import FORMAT_VERSION
+
+    assert (FORMAT_VERSION, AAM().get_params()) == (4, {
+        "appearance_sigma": "auto", "face_region": "auto", "head_pose": "auto", "light_smoothing": 1.0,
+        "photometric": "auto", "pose_components": 2, "pose_smoothing": 0.1, "template_shape": "mean",
+        "template_width": 80, "variance": 0.98})
