@@ -61,7 +61,8 @@ class Checkpoints:
     def _config_key(self, X, y, h, Xv=(), yv=()) -> str:
         """A digest of everything a fit depends on: the parameters (but ``resume`` and where checkpoints go),
         the preset's values, and every input and target value of the training and validation utterances."""
-        params = {k: v for k, v in self.get_params().items() if k not in ("resume", "checkpoint_dir", "keep_checkpoints")}
+        params = {k: v for k, v in self.get_params().items()
+                  if k not in ("resume", "checkpoint_dir", "keep_checkpoints")}
         hsh = hashlib.sha256(json.dumps({"params": params, "h": h}, sort_keys=True, default=str).encode())
         for part, (xs, ys) in (("train", (X, y)), ("validation", (Xv, yv))):
             hsh.update(part.encode())

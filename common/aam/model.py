@@ -83,6 +83,16 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
         Out-of-plane pose features read from the reference points.
     pose_smoothing : float
         Gaussian smoothing of the pose features over time, seconds.
+    template_shape : {"mean", "open"}
+        The template: the mean aligned shape, or the mean of the most open quarter of the training frames
+        (needs ``outer_lip`` and ``inner_lip`` groups), so that the inside of the mouth keeps its pixels.
+    face_region : {"auto", "hull", "lower"}
+        The appearance region: the hull of the landmarks, or (``lower``) only below the nose, from 60% of the
+        way from the nose tip to the upper lip (needs ``reference`` and ``outer_lip``); ``auto`` picks
+        ``lower`` where there are reference points.
+    appearance_sigma : "auto" or float >= 0
+        Gaussian smoothing of the warped appearance, template pixels; ``auto``: 2 where the pose regression
+        is used (tracked video), 0 otherwise.
     photometric : {"auto", "cootes", "none"}
         Normalisation of each frame's global lighting (:mod:`common.aam.light`): ``cootes``, a gain and offset
         per frame measured on the skin; ``auto`` picks it for real video (where the pose regression is used)
