@@ -121,11 +121,30 @@ def pause_threshold(low: float, high: float) -> float:
     return max(min(low + PAUSE_SHARE * (high - low), high - PAUSE_BELOW_DB), 20.0)
 
 
+PAUSE_PEAK_DB = 3.0
+"""A run of loud 10 ms frames is speech only if it peaks at least this far above the pause threshold: a
+breath, a lip smack or a click in a pause rises just over it (on GRID s1's training clips, the loud runs
+that hold no speech peak a median 1.7 dB above it, those that hold speech 16 dB). Chosen on the training
+clips: 3 dB put 95.9% of the frames of pauses of 0.2 s or more in a pause (91.3% without the rule) and
+13.2% of the speech frames (11.2%: mostly stop closures and quiet fricatives); 6 dB 97.6% and 14.8%."""
+
+
+def _faint_runs(energy: np.ndarray, quiet: np.ndarray, peak: float) -> np.ndarray:
+    """The frames of the runs of loud (not ``quiet``) frames whose ``energy`` never reaches ``peak``."""
+    out = np.zeros(len(quiet), bool)
+    edges = np.flatnonzero(np.diff(quiet.astype(np.int8))) + 1
+    for a, b in zip(np.r_[0, edges], np.r_[edges, len(quiet)]):
+        if not quiet[a] and energy[a:b].max() < peak:
+            out[a:b] = True
+    return out
+
+
 def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     """An utterance that only places the pauses of a recording, from its energy: runs of 10 ms frames
-    :data:`PAUSE_SHARE` quiet, lasting at least :data:`common.lipsync.REST_PAUSE` are ``sil``, the
-    rest one speech span each (labelled ``ah``, no phones: for the systems on the sound itself, whose
-    features are the recording, not the labels)."""
+    :data:`PAUSE_SHARE` quiet (with the loud runs between them that never rise :data:`PAUSE_PEAK_DB` above
+    the threshold), lasting at least :data:`common.lipsync.REST_PAUSE`, are ``sil``, the rest one speech
+    span each (labelled ``ah``, no phones: for the systems on the sound itself, whose features are the
+    recording, not the labels)."""
     from common.lipsync import REST_PAUSE
     from common.recognise import utterance_from_phones
 
@@ -138,7 +157,9 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     if high - low < PAUSE_RANGE_DB and high > 20.0:
         quiet = np.zeros(n, bool)        # no floor well below the speech (a line trimmed to its speech): no pauses
     else:
-        quiet = energy < pause_threshold(low, high)
+        threshold = pause_threshold(low, high)
+        quiet = energy < threshold
+        quiet |= _faint_runs(energy, quiet, threshold + PAUSE_PEAK_DB)
     segs, k = [], 0
     while k < n:
         j = k

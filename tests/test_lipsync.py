@@ -433,3 +433,17 @@ def test_by_default_a_transcript_picks_the_shipped_model_that_reads_it(has_espea
     assert "the transcript does not fit the recording" in line and "the sound alone times it" in line
     assert f"{SHIPPED[SHIPPED_DIR.name]}, timing from the sound itself" in line
     assert (tmp_path / "one.tsv").read_text().startswith("0.00\t")
+
+
+@pytest.mark.parametrize("click, splits", [(120, False), (1000, True)])
+def test_a_faint_click_in_a_pause_leaves_it_a_pause(click, splits):
+    """A 50 ms click in a 0.6 s pause, rising less than PAUSE_PEAK_DB over the pause threshold (a breath, a
+    lip smack), is not speech; a loud one is, and cuts the pause in two."""
+    from reports.lipsync import PAUSE_PEAK_DB, pauses_from_energy
+
+    assert PAUSE_PEAK_DB > 0
+    rng = np.random.default_rng(1)
+    parts = [(0.3, 3), (0.8, 3000), (0.3, 3), (0.05, click), (0.3, 3), (0.8, 3000), (0.3, 3)]
+    x = np.concatenate([rng.normal(0, a, int(d * 16000)) for d, a in parts]).astype(np.int16)
+    labels = [p.label for p in pauses_from_energy(x, 25.0, "click.wav").phones]
+    assert labels == (["sil", "ah", "sil", "ah", "sil", "ah", "sil"] if splits else ["sil", "ah", "sil", "ah", "sil"])
