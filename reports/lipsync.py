@@ -129,23 +129,13 @@ clips: 3 dB put 95.9% of the frames of pauses of 0.2 s or more in a pause (91.3%
 13.2% of the speech frames (11.2%: mostly stop closures and quiet fricatives); 6 dB 97.6% and 14.8%."""
 
 
-def _faint_runs(energy: np.ndarray, quiet: np.ndarray, peak: float) -> np.ndarray:
-    """The frames of the runs of loud (not ``quiet``) frames whose ``energy`` never reaches ``peak``."""
-    out = np.zeros(len(quiet), bool)
-    edges = np.flatnonzero(np.diff(quiet.astype(np.int8))) + 1
-    for a, b in zip(np.r_[0, edges], np.r_[edges, len(quiet)]):
-        if not quiet[a] and energy[a:b].max() < peak:
-            out[a:b] = True
-    return out
-
-
 def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     """An utterance that only places the pauses of a recording, from its energy: runs of 10 ms frames
     :data:`PAUSE_SHARE` quiet (with the loud runs between them that never rise :data:`PAUSE_PEAK_DB` above
     the threshold), lasting at least :data:`common.lipsync.REST_PAUSE`, are ``sil``, the rest one speech
     span each (labelled ``ah``, no phones: for the systems on the sound itself, whose features are the
     recording, not the labels)."""
-    from common.lipsync import REST_PAUSE
+    from common.lipsync import REST_PAUSE, _runs
     from common.recognise import utterance_from_phones
 
     x = np.asarray(samples, dtype=np.float64)
@@ -159,18 +149,16 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     else:
         threshold = pause_threshold(low, high)
         quiet = energy < threshold
-        quiet |= _faint_runs(energy, quiet, threshold + PAUSE_PEAK_DB)
-    segs, k = [], 0
-    while k < n:
-        j = k
-        while j < n and quiet[j] == quiet[k]:
-            j += 1
-        label = "sil" if quiet[k] and (j - k) * hop / 16000 >= REST_PAUSE else "ah"
+        for loud, a, b in _runs(list(~quiet)):      # a loud run that stays faint is no speech (PAUSE_PEAK_DB)
+            if loud and energy[a:b].max() < threshold + PAUSE_PEAK_DB:
+                quiet[a:b] = True
+    segs = []
+    for is_quiet, k, j in _runs(list(quiet)):
+        label = "sil" if is_quiet and (j - k) * hop / 16000 >= REST_PAUSE else "ah"
         if segs and segs[-1][0] == label:
             segs[-1] = (label, segs[-1][1], j * hop / 16000)
         else:
             segs.append((label, k * hop / 16000, j * hop / 16000))
-        k = j
     segs[-1] = (segs[-1][0], segs[-1][1], len(x) / 16000)
     if all(lab == "sil" for lab, _, _ in segs):
         raise NoSpeech(f"{where}: no speech found in the recording")
