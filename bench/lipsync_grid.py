@@ -9,7 +9,8 @@ mapped to an AAM track. The predicted lip aperture (inner-lip gap over mouth wid
 correlated (Pearson r per clip, then averaged) with the aperture of the clip's tracked landmarks: the measure
 of issue #18, on which Rhubarb Lip Sync 1.14 scores 0.64 with the transcript and 0.57 without. Mouth shapes:
 the share of frames whose Rhubarb shape (:func:`common.lipsync.frame_shapes`) from the predicted geometry
-equals the one from the tracked geometry; rest: the share of frames inside the corpus's pauses of 0.2 s or
+(with the model folder's lip-shape classifier where it has one, :mod:`common.lip_shapes`, as the cues take
+it) equals the one from the tracked geometry; rest: the share of frames inside the corpus's pauses of 0.2 s or
 more (its alignment's silences) that the cues make X, as ``vsynth lipsync`` writes them, and the share of
 frames inside its speech (no pause phone) that they make X (a rest where the speaker talks). Blendshapes (as
 ``vsynth lipsync --format csv`` writes them, against the rest pose of :func:`reports.lipsync.rest_shape`):
@@ -104,10 +105,12 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             if np.std(pred_ap[:m]) > 0 and np.std(real_ap[:m]) > 0:
                 r["r"].append(np.corrcoef(pred_ap[:m], real_ap[:m])[0, 1])
                 r["r_by_clip"][uid] = r["r"][-1]
-            pred_shape = ls.frame_shapes(ls.geometry(shapes, groups, rest))
+            pred_g = ls.geometry(shapes, groups, rest)
+            lips = system.lip_shapes(track, pred_g)       # the folder's classifier where it has one, as the cues
+            pred_shape = ls.frame_shapes(pred_g, lips=lips)
             r["agree"].append(np.mean(np.array(pred_shape[:m]) == np.array(real_shape[:m])))
-            cue_shapes = ls.frame_shapes(ls.geometry(shapes, groups, rest), [utt.phones[i].label for i in
-                                                                             utt.phone_at_frame], fps=system.fps)
+            cue_shapes = ls.frame_shapes(pred_g, [utt.phones[i].label for i in utt.phone_at_frame], fps=system.fps,
+                                         lips=lips)
             pause = np.zeros(len(cue_shapes), bool)          # the corpus's own pauses of 0.2 s or more
             real_pause = pause_frames(corpus.utterance(uid), 0.2)
             pause[: len(real_pause)] = real_pause[: len(pause)]

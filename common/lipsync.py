@@ -31,6 +31,7 @@ B      slightly open, clenched teeth (most consonants, EE)          otherwise
 ====== =========================================================== =============================
 
 H and X need the tongue and the pauses, which geometry does not show: they come from the utterance's phones.
+A lip-sync system fitted with one (:mod:`common.lip_shapes`) decides A-G by a classifier learnt from a real face.
 A pause of at least :data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's mouth drifts in
 silence; a character's should be at rest), a shorter one only with the lips not apart (opening < 0.075). Hold rule:
 a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer to it in openness,
@@ -86,26 +87,18 @@ def _measures(lm: np.ndarray, groups: dict) -> dict:
     band_i, _ = _band(inner, left, right)
     above_o, above_i = outer[..., 1] < mid[:, None, 1], inner[..., 1] < mid[:, None, 1]
 
-    def top(pts, mask):        # the highest (least y) point of the mask; NaN where the mask is empty
-        y = np.where(mask, pts[..., 1], np.inf).min(1)
-        return np.where(np.isfinite(y), y, np.nan)
-
-    def bottom(pts, mask):
-        y = np.where(mask, pts[..., 1], -np.inf).max(1)
+    def top(pts, mask, sign=1):   # the highest (least y) point of the mask (sign -1: the lowest); NaN if empty
+        y = sign * np.where(mask, sign * pts[..., 1], np.inf).min(1)
         return np.where(np.isfinite(y), y, np.nan)
 
     m = {"width": np.linalg.norm(right - left, axis=1), "mid_y": mid[:, 1], "right_corner": left,
          "left_corner": right, "upper_outer": top(outer, band_o & above_o),
-         "lower_outer": bottom(outer, band_o & ~above_o),
-         "upper_inner": top(inner, band_i & above_i), "lower_inner": bottom(inner, band_i & ~above_i)}
+         "lower_outer": top(outer, band_o & ~above_o, -1),
+         "upper_inner": top(inner, band_i & above_i), "lower_inner": top(inner, band_i & ~above_i, -1)}
     for side, sel in (("right", along_o < 0.4), ("left", along_o > 0.6)):
         m[f"upper_{side}"] = top(outer, sel & above_o)
-        m[f"lower_{side}"] = bottom(outer, sel & ~above_o)
-    if "jaw" in groups:
-        j0, j1 = groups["jaw"]
-        m["chin"] = lm[:, j0:j1, 1].max(1)
-    else:
-        m["chin"] = m["lower_outer"]
+        m[f"lower_{side}"] = top(outer, sel & ~above_o, -1)
+    m["chin"] = lm[:, slice(*groups["jaw"]), 1].max(1) if "jaw" in groups else m["lower_outer"]
     for k, v in m.items():
         if v.ndim == 1:
             m[k] = np.where(np.isfinite(v), v, m["mid_y"])
@@ -170,7 +163,7 @@ def geometry(landmarks: np.ndarray, groups: dict, rest: np.ndarray) -> dict:
 # --- mouth shapes ------------------------------------------------------------------------------------------
 
 def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | None = None,
-                 fps: float | None = None) -> list[str]:
+                 fps: float | None = None, lips=None) -> list[str]:
     """The Rhubarb shape of every frame (see the module docstring and :func:`shape_of`).
 
     Parameters
@@ -179,6 +172,7 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     phones : list of str, optional, each frame's phone for X (:data:`PAUSES`) and H (runs of ``l``); None: neither
     thresholds : dict, optional, values that replace those of :data:`THRESHOLDS`
     fps : float, optional; with it (and ``phones``) a pause of :data:`REST_PAUSE` or more is X whatever the lips do
+    lips : sequence of str, optional, each frame's lip shape from :mod:`common.lip_shapes` (``shape_of``'s ``lip``)
 
     Returns
     -------
@@ -196,11 +190,11 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     pause_run = _pause_runs(phones) if phones is not None else np.zeros(n, int)
     long_pause = pause_run >= (REST_PAUSE * fps - 1e-9) if fps else np.zeros(n, bool)
     return [shape_of(g["opening"][k], g["width"][k], g["lower_thick"][k], bool(long_pause[k]), pause_run[k] > 0,
-                     int(l_run[k]), t) for k in range(n)]
+                     int(l_run[k]), t, None if lips is None else str(lips[k])) for k in range(n)]
 
 
 def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool = False, pause: bool = False,
-             l_run: int = 0, thresholds: dict | None = None) -> str:
+             l_run: int = 0, thresholds: dict | None = None, lip: str | None = None) -> str:
     """One frame's Rhubarb shape (the table of the module docstring).
 
     Parameters
@@ -210,6 +204,8 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
         Whether it is in a pause of at least :data:`REST_PAUSE` (X), of any length (X if opening < ``open``).
     l_run : int, the length of the /l/ run it is in (0 outside one); 2 or more can make it H
     thresholds : dict, optional, all six keys of :data:`THRESHOLDS` (the default), not merged with it
+    lip : str, optional, the lips' shape (A-G) decided elsewhere (:mod:`common.lip_shapes`), in place of the
+        thresholds' decision; X and H are still the rules'
 
     Returns
     -------
@@ -219,10 +215,14 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
     --------
     >>> [shape_of(o, 1.0, 1.0) for o in (0.0, 0.05, 0.1, 0.2)], shape_of(0.1, 0.8, 1.0), shape_of(0.0, 1.0, 0.5)
     (['A', 'B', 'C', 'D'], 'F', 'G')
+    >>> shape_of(0.05, 1.0, 1.0, lip="A"), shape_of(0.05, 1.0, 1.0, l_run=3, lip="C")
+    ('A', 'H')
     """
     t = thresholds if thresholds is not None else THRESHOLDS
     if long_pause or (pause and opening < t["open"]):
         return "X"
+    if lip is not None:
+        return "H" if lip in "BC" and l_run >= 2 else lip
     if opening < t["closed"]:
         return "G" if lower_thick < t["tucked"] else "A"
     if width < t["pucker"]:

@@ -323,7 +323,8 @@ def mouth_cues(system, track, utt, opts: Options, sound_seconds: float | None = 
     shapes = aam.inverse_transform([track])[0]
     g = ls.geometry(shapes, modelled_groups(aam), aam.shape_mean_.reshape(-1, 2))
     phones = [utt.phones[i].label for i in utt.phone_at_frame]
-    cue_list = ls.cues(ls.frame_shapes(g, phones, fps=system.fps), system.fps, opts.min_cue)
+    lips = system.lip_shapes(track, g)
+    cue_list = ls.cues(ls.frame_shapes(g, phones, fps=system.fps, lips=lips), system.fps, opts.min_cue)
     return ls.clip_cues(cue_list, utt.duration if sound_seconds is None else sound_seconds)
 
 

@@ -335,7 +335,12 @@ class LiveLipSync:
         shape = aam.inverse_transform([track[None]])[0][0].reshape(-1, 2)
         pause, long_pause = self._long_pause(k)
         g = ls.geometry(shape[None], self._groups, self._rest)
-        raw = ls.shape_of(float(g["opening"][0]), float(g["width"][0]), float(g["lower_thick"][0]), long_pause, pause)
+        lip = None
+        if self.system.info.get("lip_shapes"):     # its classifier reads the geometry against the AAM's mean, as fitted
+            lip = self.system.lip_shapes(track[None], ls.geometry(shape[None], self._groups,
+                                                                  aam.shape_mean_.reshape(-1, 2)))[0]
+        raw = ls.shape_of(float(g["opening"][0]), float(g["width"][0]), float(g["lower_thick"][0]), long_pause, pause,
+                          lip=lip)
         if raw == self._shape or self._shape is None or raw in "AG" or self._held >= self._min_hold:
             if raw != self._shape:
                 self._shape, self._held = raw, 0

@@ -208,6 +208,7 @@ class TrainedSystem:
 
     def __init__(self, info: dict, model, aam, path: Path | None = None):
         self.info, self.model, self.aam, self.path = info, model, aam, path
+        self._lips = None                         # the lip-shape classifier, read from info when first used
 
     @classmethod
     def load(cls, path) -> "TrainedSystem":
@@ -266,6 +267,20 @@ class TrainedSystem:
             return track
         mean, ratio = np.asarray(ms["mean"], np.float32), np.asarray(ms["ratio"], np.float32)
         return (mean + (np.asarray(track, np.float32) - mean) * ratio).astype(np.float32)
+
+    def lip_shapes(self, track: np.ndarray, g: dict):
+        """Each frame's lip shape (A-G) from the folder's classifier (``system.json``'s ``lip_shapes``,
+        :mod:`common.lip_shapes`, fitted by :func:`reports.shipped.fit_lip_shapes`) for a track as
+        :meth:`for_animation` shows it and its geometry ``g``; None where the folder has none (the thresholds
+        of :func:`common.lipsync.shape_of` decide)."""
+        state = self.info.get("lip_shapes")
+        if not state:
+            return None
+        from common.lip_shapes import LipShapes, lip_features
+
+        if self._lips is None:
+            self._lips = LipShapes.from_dict(state)
+        return self._lips.predict([lip_features(track, g)])[0]
 
     def animate(self, utt) -> np.ndarray:
         """The track the lip-sync outputs show for one timed utterance: :meth:`predict`, then

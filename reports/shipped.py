@@ -20,8 +20,9 @@ GRID folder::
 which imports the clips (``vsynth corpus import-grid``, into ``--work``, default a folder in the cache;
 ``--imported`` names a corpus imported before), trains each system of :data:`SHIPPED` at the fast preset
 with seed 0 (their AAM the corpus's, built once), and writes each folder: ``model.npz``, the shape-only
-``aam.npz``, ``system.json`` (their checksums, the corpus and its licence, and the motion scale measured on
-the corpus's validation split: :func:`reports.lipsync.motion_scale`) and ``README.md`` (the credit).
+``aam.npz``, ``system.json`` (their checksums, the corpus and its licence, the motion scale measured on
+the corpus's validation split: :func:`reports.lipsync.motion_scale`, and the lip-shape classifier fitted on
+its training split: :func:`fit_lip_shapes`) and ``README.md`` (the credit).
 The folders together must stay under :data:`MAX_BYTES`.
 """
 
@@ -29,7 +30,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from common.errors import VsynthError
 
@@ -70,6 +74,50 @@ def shipped_model(folder: Path = SHIPPED_DIR) -> Path | None:
     return folder if (folder / "system.json").is_file() else None
 
 
+def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
+    """The lip-shape classifier of a lip-sync system (:class:`common.lip_shapes.LipShapes`, state as
+    :meth:`~common.lip_shapes.LipShapes.to_dict` gives it, with what it was fitted on), fitted on ``split`` of
+    its corpus: each recording timed as lip-sync times it (:func:`reports.lipsync.time_sound`, with its
+    transcript for a system that reads phones), predicted and shown as the outputs show it
+    (:meth:`~reports.model_folder.TrainedSystem.animate`: the motion scale must be in ``system.info`` first), its
+    shapes named against what :func:`common.lipsync.frame_shapes` gives the recording's tracked lips. A
+    recording the timing refuses is left out and counted."""
+    from common import lipsync as ls
+    from common.lip_shapes import LipShapes, lip_features
+
+    from .lipsync import TranscriptMismatch, modelled_groups, time_sound
+
+    ids = corpus.split(split)
+    if not ids:
+        raise VsynthError(f"{corpus.info.name}: no {split} split to fit the lip shapes on")
+    aam = system.aam
+    groups, rest = modelled_groups(aam), aam.shape_mean_.reshape(-1, 2)
+    lip_groups = {k: v for k, v in corpus.info.landmark_groups.items() if k in groups}
+    rest_real = np.mean([corpus.landmarks(uid).mean(0) for uid in ids], 0)  # tracked points: image coordinates
+    X, y, refused = [], [], []
+    log(f"fitting the lip shapes on {len(ids)} {split} recordings of {corpus.info.name} ...")
+    for uid in ids:
+        text = corpus.utterance(uid).text if system.needs_phones else None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")       # a recording's notes (e.g. its alignment's) are not the fit's
+                utt, _ = time_sound(corpus.audio(uid), system, text, uid)
+        except TranscriptMismatch:
+            refused.append(uid)
+            continue
+        track = system.animate(utt)
+        g = ls.geometry(aam.inverse_transform([track])[0], groups, rest)
+        real = ls.frame_shapes(ls.geometry(corpus.landmarks(uid), lip_groups, rest_real))
+        m = min(len(track), len(real))
+        X.append(lip_features(track[:m], {k: v[:m] for k, v in g.items()}))
+        y.append(np.array(real[:m]))
+    clf = LipShapes().fit(X, y)
+    log(f"  {100 * clf.train_agreement_:.1f}% of the training frames get the tracked lips' shape "
+        f"({len(refused)} recordings refused by the timing)")
+    return {**clf.to_dict(), "split": split, "utterances": len(X), "refused": refused,
+            "frames": int(sum(len(a) for a in y))}
+
+
 def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None) -> Path:
     """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
     part of its AAM, ``system.json`` with new checksums, the corpus's credit and the motion scale measured
@@ -86,6 +134,7 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
     info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
                                                           "credit": CREDIT, "aam": "shape part only"},
             "motion_scale": motion_scale(system, corpus, log=log, cache=cache)}
+    info["lip_shapes"] = fit_lip_shapes(TrainedSystem(info, system.model, system.aam), corpus, log=log)
     model = system.model                # where it checkpointed while training is no one else's business
     model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
 

@@ -102,3 +102,25 @@ def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():
         assert np.allclose(system.for_animation(mean[None]), mean[None], atol=1e-4)    # the mean stays put
     bare = TrainedSystem({"system": "X", "fps": 25.0}, None, None)
     assert bare.for_animation(y) is y                                            # no scale: the track itself
+
+
+def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_training_split():
+    """Each shipped folder carries the lip-shape classifier (common.lip_shapes) fitted on GRID's 633 training
+    clips as lip-sync predicts them (never the test split), and its cues come from it."""
+    from common import lipsync as ls
+    from common.lip_shapes import GEOMETRY, LipShapes
+    from reports.lipsync import modelled_groups
+    from reports.model_folder import TrainedSystem
+
+    for folder in (SHIPPED_DIR, TEXT_DIR):
+        system = TrainedSystem.load(folder)
+        state = system.info["lip_shapes"]
+        assert state["split"] == "train" and state["utterances"] == 633 and not state["refused"]
+        clf = LipShapes.from_dict(state)
+        assert set(clf.classes_) <= set("ABCDEFG") and {"A", "B", "C", "D"} <= set(clf.classes_)
+        assert clf.n_features_in_ == system.aam.n_components_ + len(GEOMETRY) and 0.7 < clf.train_agreement_ < 0.9
+        mean = np.array(system.info["motion_scale"]["mean"], np.float32)
+        track = np.repeat(mean[None], 4, axis=0)
+        g = ls.geometry(system.aam.inverse_transform([track])[0], modelled_groups(system.aam),
+                        system.aam.shape_mean_.reshape(-1, 2))
+        assert len(system.lip_shapes(track, g)) == 4 and set(system.lip_shapes(track, g)) <= set("AB")

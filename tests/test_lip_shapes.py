@@ -1,0 +1,106 @@
+"""The lip-shape classifier (common.lip_shapes): a decision learnt from tracked lips in place of the
+thresholds', its state through system.json, and the cues that use it."""
+
+import json
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+
+from common import lipsync as ls
+from common.errors import VsynthError
+from common.lip_shapes import LipShapes, lip_features
+
+
+def _opening_data(seed=0, n=400, line=0.05):
+    """Frames whose only feature is the opening; the 'tracked' shape is A below ``line`` and B above (the
+    thresholds put the line at THRESHOLDS['closed'], 0.035), D above 0.13."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 0.2, size=n)
+    y = np.where(x < line, "A", np.where(x < 0.13, "B", "D"))
+    return [x[: n // 2, None], x[n // 2:, None]], [y[: n // 2], y[n // 2:]]
+
+
+def test_it_learns_a_line_the_thresholds_do_not_draw():
+    X, y = _opening_data()
+    clf = LipShapes().fit(X, y)
+    assert clf.classes_.tolist() == ["A", "B", "D"] and clf.n_features_in_ == 1
+    probe = np.array([[0.01], [0.04], [0.045], [0.08], [0.18]])
+    assert clf.predict([probe])[0].tolist() == ["A", "A", "A", "B", "D"]
+    assert [ls.shape_of(o, 1.0, 1.0) for o in probe[:, 0]] == ["A", "B", "B", "C", "D"]   # the thresholds
+    assert clf.train_agreement_ > 0.97
+    held_X, held_y = _opening_data(seed=1)
+    assert np.mean(np.concatenate(clf.predict(held_X)) == np.concatenate(held_y)) > 0.97
+
+
+def test_its_state_goes_through_json_and_predicts_the_same():
+    X, y = _opening_data()
+    clf = LipShapes(C=0.5).fit(X, y)
+    back = LipShapes.from_dict(json.loads(json.dumps(clf.to_dict())))
+    probe = [np.linspace(0, 0.2, 101)[:, None]]
+    assert back.C == 0.5 and np.array_equal(back.predict(probe)[0], clf.predict(probe)[0])
+    two = LipShapes().fit([np.array([[0.0], [0.01], [0.1], [0.12]])], [np.array(["A", "A", "C", "C"])])
+    assert two.coef_.shape == (2, 1)                     # two classes keep a row each
+    assert LipShapes.from_dict(two.to_dict()).predict([np.array([[0.005], [0.11]])])[0].tolist() == ["A", "C"]
+
+
+def test_bad_input_and_state_are_refused_by_name():
+    with pytest.raises(NotFittedError):
+        LipShapes().predict([np.zeros((2, 1))])
+    with pytest.raises(VsynthError, match="one array of shapes per utterance: 2 inputs, 1 shape arrays"):
+        LipShapes().fit([np.zeros((2, 1)), np.zeros((2, 1))], [np.array(["A", "B"])])
+    with pytest.raises(VsynthError, match="utterance 1: features of shape \\(3, 1\\) for 2 shapes"):
+        LipShapes().fit([np.zeros((2, 1)), np.zeros((3, 1))], [np.array(["A", "B"]), np.array(["A", "B"])])
+    with pytest.raises(VsynthError, match="one shape only \\(B\\)"):
+        LipShapes().fit([np.zeros((2, 1))], [np.array(["B", "B"])])
+    with pytest.raises(VsynthError, match="NaN or infinite"):
+        LipShapes().fit([np.array([[0.0], [np.nan]])], [np.array(["A", "B"])])
+    clf = LipShapes().fit(*_opening_data())
+    with pytest.raises(VsynthError, match="utterance 0: features of shape \\(2, 3\\); expected \\(n_frames, 1\\)"):
+        clf.predict([np.zeros((2, 3))])
+    state = clf.to_dict()
+    with pytest.raises(VsynthError, match="malformed: 3 classes, 1 features, coefficients of shape \\(2, 1\\)"):
+        LipShapes.from_dict({**state, "coef": state["coef"][:2]})
+    with pytest.raises(VsynthError, match="malformed \\('intercept'\\)"):
+        LipShapes.from_dict({k: v for k, v in state.items() if k != "intercept"})
+
+
+def test_features_are_the_track_and_its_geometry():
+    track = np.arange(6, dtype=np.float32).reshape(3, 2)
+    g = {"opening": [0.1, 0.2, 0.3, 0.4], "width": [1.0, 0.9, 0.8, 0.7], "lower_thick": [1.0] * 4, "jaw": [0] * 4}
+    f = lip_features(track, g)
+    assert f.shape == (3, 5) and f.dtype == np.float64
+    assert np.array_equal(f[:, :2], track) and f[:, 2].tolist() == [0.1, 0.2, 0.3]
+
+
+def test_rest_and_l_stay_the_rules_when_the_lips_are_learnt():
+    g = {"opening": [0.01, 0.01, 0.1, 0.1, 0.1, 0.01], "width": [1.0] * 6, "lower_thick": [1.0] * 6}
+    phones = ["sil", "sil", "sil", "l", "l", "aa"]
+    lips = ["E", "E", "C", "B", "E", "F"]
+    assert ls.frame_shapes(g, lips=lips) == lips
+    # a pause with the lips together is X, a long one X whatever; an /l/ of 2+ frames is H for B and C only
+    assert ls.frame_shapes(g, phones, lips=lips) == ["X", "X", "C", "H", "E", "F"]
+    assert ls.frame_shapes(g, phones, fps=25, lips=lips) == ["X", "X", "X", "H", "E", "F"]
+    assert ls.frame_shapes(g, phones) == ["X", "X", "C", "H", "H", "A"]          # the thresholds
+
+
+def test_cues_follow_the_folders_classifier(small_corpus, small_aam):
+    """A model folder whose system.json holds a lip-shape classifier gets its cues from it: here one that
+    says E wherever it is asked (its intercept), so every cue outside the long pauses is E."""
+    from reports.lipsync import Options, modelled_groups, mouth_cues
+    from reports.model_folder import TrainedSystem
+
+    uid = small_corpus.split("test")[0]
+    utt = small_corpus.utterance(uid)
+    n = small_aam.n_components_ + 3
+    always_e = {"classes": ["B", "E"], "mean": [0.0] * n, "scale": [1.0] * n, "coef": [[0.0] * n, [0.0] * n],
+                "intercept": [0.0, 1.0]}
+    track = np.random.default_rng(0).normal(size=(utt.n_frames, small_aam.n_components_)).astype(np.float32)
+    plain = TrainedSystem({"system": "DNN_PH", "fps": utt.fps}, None, small_aam)
+    learnt = TrainedSystem({"system": "DNN_PH", "fps": utt.fps, "lip_shapes": always_e}, None, small_aam)
+    g = ls.geometry(small_aam.inverse_transform([track])[0], modelled_groups(small_aam),
+                    small_aam.shape_mean_.reshape(-1, 2))
+    assert plain.lip_shapes(track, g) is None and set(learnt.lip_shapes(track, g)) == {"E"}
+    cues = mouth_cues(learnt, track, utt, Options())
+    assert {s for _, _, s in cues} <= {"E", "X"} and any(s == "E" for _, _, s in cues)
+    assert len({s for _, _, s in mouth_cues(plain, track, utt, Options())} - {"E", "X"}) > 0
