@@ -15,6 +15,8 @@ The fitted state is a few hundred numbers, kept in a model folder's ``system.jso
 
 from __future__ import annotations
 
+import numbers
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
@@ -45,6 +47,10 @@ def lip_features(track: np.ndarray, g: dict) -> np.ndarray:
     """
     track = np.asarray(track, np.float64)
     cols = [np.asarray(g[k], np.float64)[: len(track)] for k in GEOMETRY]
+    short = [k for k, c in zip(GEOMETRY, cols) if len(c) < len(track)]
+    if short:
+        raise VsynthError(f"the geometry's {short[0]} covers {len(cols[GEOMETRY.index(short[0])])} frames, the "
+                          f"track {len(track)}: give the geometry of the track's own shapes")
     return np.column_stack([track, *cols])
 
 
@@ -86,6 +92,10 @@ class LipShapes(ClassifierMixin, BaseEstimator):
         array ``(n_frames, n_features)`` per utterance, :func:`lip_features`); returns ``self``."""
         from sklearn.linear_model import LogisticRegression
 
+        if isinstance(self.C, bool) or not (isinstance(self.C, numbers.Real) and self.C > 0):
+            raise VsynthError(f"LipShapes: C must be a positive number, not {self.C!r}")
+        if isinstance(self.max_iter, bool) or not (isinstance(self.max_iter, numbers.Integral) and self.max_iter >= 1):
+            raise VsynthError(f"LipShapes: max_iter must be a positive integer, not {self.max_iter!r}")
         X, y = list(X), list(y)
         if not X or len(X) != len(y):
             raise VsynthError(f"need one array of shapes per utterance: {len(X)} inputs, {len(y)} shape arrays")
@@ -93,22 +103,30 @@ class LipShapes(ClassifierMixin, BaseEstimator):
             if np.ndim(a) != 2 or len(a) != len(b):
                 raise VsynthError(f"utterance {i}: features of shape {np.shape(a)} for {len(b)} shapes; expected "
                                   f"(n_frames, n_features) with one shape per frame")
+            bad = np.flatnonzero(~np.isfinite(np.asarray(a, np.float64)).all(1))
+            if bad.size:
+                raise VsynthError(f"utterance {i}, frame {bad[0]}: the features hold NaN or infinite values")
         Xa, ya = np.vstack(X).astype(np.float64), np.concatenate([np.asarray(b, str) for b in y])
-        if not np.isfinite(Xa).all():
-            raise VsynthError("the features hold NaN or infinite values")
-        self.mean_ = Xa.mean(0)
-        self.scale_ = np.where(Xa.std(0) > 0, Xa.std(0), 1.0)
         if len(set(ya)) < 2:
             raise VsynthError(f"the training frames hold one shape only ({ya[0]}); nothing to learn")
-        lr = LogisticRegression(C=self.C, max_iter=self.max_iter).fit((Xa - self.mean_) / self.scale_, ya)
-        self.classes_ = lr.classes_.astype(str)
+        mean, scale = Xa.mean(0), np.where(Xa.std(0) > 0, Xa.std(0), 1.0)     # set only once all is learnt
+        lr = LogisticRegression(C=self.C, max_iter=self.max_iter).fit((Xa - mean) / scale, ya)
         coef, icpt = lr.coef_, lr.intercept_
-        if len(self.classes_) == 2:            # scikit-learn keeps one row for two classes: the second's score
+        if len(lr.classes_) == 2:              # scikit-learn keeps one row for two classes: the second's score
             coef, icpt = np.vstack([-coef / 2, coef / 2]), np.array([-icpt[0] / 2, icpt[0] / 2])
+        self.mean_, self.scale_, self.classes_ = mean, scale, lr.classes_.astype(str)
         self.coef_, self.intercept_ = coef, icpt
         self.n_features_in_ = Xa.shape[1]
         self.train_agreement_ = float(np.mean(self._decide(Xa) == ya))
         return self
+
+    def score(self, X, y, sample_weight=None) -> float:
+        """The share of frames (over all utterances) whose shape it predicts; ``sample_weight`` one per frame."""
+        pred = np.concatenate(self.predict(X))
+        true = np.concatenate([np.asarray(b, str) for b in y])
+        if len(pred) != len(true):
+            raise VsynthError(f"{len(pred)} frames of features for {len(true)} shapes")
+        return float(np.average(pred == true, weights=sample_weight))
 
     def _decide(self, Xa: np.ndarray) -> np.ndarray:
         scores = ((Xa - self.mean_) / self.scale_) @ self.coef_.T + self.intercept_

@@ -208,7 +208,7 @@ class TrainedSystem:
 
     def __init__(self, info: dict, model, aam, path: Path | None = None):
         self.info, self.model, self.aam, self.path = info, model, aam, path
-        self._lips = None                         # the lip-shape classifier, read from info when first used
+        self._lips = None                     # (info's lip_shapes, its classifier), read when first used
 
     @classmethod
     def load(cls, path) -> "TrainedSystem":
@@ -278,9 +278,13 @@ class TrainedSystem:
             return None
         from common.lip_shapes import LipShapes, lip_features
 
-        if self._lips is None:
-            self._lips = LipShapes.from_dict(state)
-        return self._lips.predict([lip_features(track, g)])[0]
+        if self._lips is None or self._lips[0] is not state:          # read again if info was given another
+            try:
+                self._lips = (state, LipShapes.from_dict(state))
+            except VsynthError as exc:
+                raise ModelFileError(f"{self.path or self.name}/system.json: its lip_shapes: {exc}; rebuild the "
+                                     f"folder (python -m reports.shipped --from-model)") from None
+        return self._lips[1].predict([lip_features(track, g)])[0]
 
     def animate(self, utt) -> np.ndarray:
         """The track the lip-sync outputs show for one timed utterance: :meth:`predict`, then

@@ -111,6 +111,9 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
         m = min(len(track), len(real))
         X.append(lip_features(track[:m], {k: v[:m] for k, v in g.items()}))
         y.append(np.array(real[:m]))
+    if not X:
+        raise VsynthError(f"{corpus.info.name}: the timing refused all {len(ids)} {split} recordings; no lip shapes "
+                          f"to fit (first: {refused[0]})")
     clf = LipShapes().fit(X, y)
     log(f"  {100 * clf.train_agreement_:.1f}% of the training frames get the tracked lips' shape "
         f"({len(refused)} recordings refused by the timing)")

@@ -53,8 +53,13 @@ def test_bad_input_and_state_are_refused_by_name():
         LipShapes().fit([np.zeros((2, 1)), np.zeros((3, 1))], [np.array(["A", "B"]), np.array(["A", "B"])])
     with pytest.raises(VsynthError, match="one shape only \\(B\\)"):
         LipShapes().fit([np.zeros((2, 1))], [np.array(["B", "B"])])
-    with pytest.raises(VsynthError, match="NaN or infinite"):
+    with pytest.raises(VsynthError, match="utterance 0, frame 1: the features hold NaN or infinite values"):
         LipShapes().fit([np.array([[0.0], [np.nan]])], [np.array(["A", "B"])])
+    for bad in ({"C": 0}, {"C": "1"}, {"max_iter": 0}, {"max_iter": 2.5}):
+        with pytest.raises(VsynthError, match=f"LipShapes: {next(iter(bad))} must be a positive"):
+            LipShapes(**bad).fit(*_opening_data())
+    with pytest.raises(VsynthError, match="the geometry's opening covers 1 frames, the track 2"):
+        lip_features(np.zeros((2, 2)), {"opening": [0.1], "width": [1.0, 1.0], "lower_thick": [1.0, 1.0]})
     clf = LipShapes().fit(*_opening_data())
     with pytest.raises(VsynthError, match="utterance 0: features of shape \\(2, 3\\); expected \\(n_frames, 1\\)"):
         clf.predict([np.zeros((2, 3))])
@@ -104,3 +109,22 @@ def test_cues_follow_the_folders_classifier(small_corpus, small_aam):
     cues = mouth_cues(learnt, track, utt, Options())
     assert {s for _, _, s in cues} <= {"E", "X"} and any(s == "E" for _, _, s in cues)
     assert len({s for _, _, s in mouth_cues(plain, track, utt, Options())} - {"E", "X"}) > 0
+
+
+def test_a_failed_refit_leaves_the_fitted_state_whole_and_score_counts_frames():
+    from sklearn.base import clone
+    from sklearn.utils.estimator_checks import check_no_attributes_set_in_init
+
+    check_no_attributes_set_in_init("LipShapes", LipShapes())
+    X, y = _opening_data()
+    clf = LipShapes(C=2.0).fit(X, y)
+    assert clone(clf).get_params() == {"C": 2.0, "max_iter": 3000} and not hasattr(clone(clf), "coef_")
+    before = {k: getattr(clf, k).copy() for k in ("mean_", "scale_", "coef_", "intercept_")}
+    with pytest.raises(VsynthError, match="one shape only"):
+        clf.fit([np.full((3, 1), 5.0)], [np.array(["B"] * 3)])
+    assert all(np.array_equal(getattr(clf, k), v) for k, v in before.items())
+    held_X, held_y = _opening_data(seed=1)
+    share = np.mean(np.concatenate(clf.predict(held_X)) == np.concatenate(held_y))
+    assert clf.score(held_X, held_y) == pytest.approx(share) and share > 0.97
+    w = np.concatenate([np.ones(len(b)) for b in held_y])
+    assert clf.score(held_X, held_y, sample_weight=w) == pytest.approx(share)

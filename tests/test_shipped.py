@@ -124,3 +124,13 @@ def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_tr
         g = ls.geometry(system.aam.inverse_transform([track])[0], modelled_groups(system.aam),
                         system.aam.shape_mean_.reshape(-1, 2))
         assert len(system.lip_shapes(track, g)) == 4 and set(system.lip_shapes(track, g)) <= set("AB")
+
+
+def test_a_malformed_lip_shape_state_names_the_folder(tmp_path):
+    from common.errors import ModelFileError
+    from reports.model_folder import TrainedSystem
+
+    system = TrainedSystem({"system": "X", "fps": 25.0, "lip_shapes": {"classes": ["A"]}}, None, None, tmp_path)
+    g = {"opening": [0.0], "width": [1.0], "lower_thick": [1.0]}
+    with pytest.raises(ModelFileError, match=f"{tmp_path}/system.json: its lip_shapes: .*malformed.*rebuild"):
+        system.lip_shapes(np.zeros((1, 2)), g)
