@@ -49,7 +49,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     from common.lips import lip_aperture
     from common.corpus.cache import corpus_tracks
     from common.video import write_wav
-    from reports.lipsync import modelled_groups, pause_frames, read_speech, rest_shape, time_sound
+    from reports.lipsync import modelled_groups, pause_frames, read_speech, rest_shape, time_sound, tracked_shapes
     from reports.model_folder import TrainedSystem
     from common.files import Cache
 
@@ -59,8 +59,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     groups = modelled_groups(system.aam)
     rest = system.aam.shape_mean_.reshape(-1, 2)
     real_groups = corpus.info.landmark_groups
-    rest_real = np.mean([corpus.landmarks(uid).mean(0) for uid in ids], 0)   # tracked points: image coordinates
-    lip_groups = {k: v for k, v in real_groups.items() if k in groups}
+    tracked = tracked_shapes(corpus, ids, system.aam)           # the tracked lips' shapes
     real_tracks = corpus_tracks(corpus, system.aam, ids, log=lambda *a: None, cache=Cache.from_env())
     tracked_jaw = []
     res = {how: {"r": [], "r_by_clip": {}, "agree": [], "rest": [], "false_rest": [], "jaw": [], "pause_w": [], "time": 0.0,
@@ -79,7 +78,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
         speech += len(samples) / 16000
         real = corpus.landmarks(uid)
         real_ap = lip_aperture(real, real_groups)
-        real_shape = ls.frame_shapes(ls.geometry(real, lip_groups, rest_real))
+        real_shape = tracked[uid]
         real_shapes = system.aam.inverse_transform([real_tracks[uid]])[0]
         cu = corpus.utterance(uid)
         tracked_jaw.append(ls.blendshapes(ls.geometry(real_shapes, groups, rest_shape(system, real_shapes, cu)))

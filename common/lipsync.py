@@ -204,8 +204,7 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
         Whether it is in a pause of at least :data:`REST_PAUSE` (X), of any length (X if opening < ``open``).
     l_run : int, the length of the /l/ run it is in (0 outside one); 2 or more can make it H
     thresholds : dict, optional, all six keys of :data:`THRESHOLDS` (the default), not merged with it
-    lip : str, optional, the lips' shape (A-G) decided elsewhere (:mod:`common.lip_shapes`), in place of the
-        thresholds' decision; X and H are still the rules'
+    lip : str, optional, the lips' shape (A-G) from :mod:`common.lip_shapes`, not the thresholds' (X, H the rules')
 
     Returns
     -------
@@ -221,8 +220,13 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
     t = thresholds if thresholds is not None else THRESHOLDS
     if long_pause or (pause and opening < t["open"]):
         return "X"
-    if lip is not None:
-        return "H" if lip in "BC" and l_run >= 2 else lip
+    if lip is None:
+        lip = _lips_of(opening, width, lower_thick, t)
+    return "H" if lip in "BC" and l_run >= 2 else lip        # an /l/ with the lips apart, not rounded or wide
+
+
+def _lips_of(opening: float, width: float, lower_thick: float, t: dict) -> str:
+    """The thresholds' A-G decision (the module docstring's table without X and H)."""
     if opening < t["closed"]:
         return "G" if lower_thick < t["tucked"] else "A"
     if width < t["pucker"]:
@@ -231,11 +235,7 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
         return "E"
     if opening >= t["wide"]:
         return "D"
-    if l_run >= 2:
-        return "H"
-    if opening >= t["open"]:
-        return "C"
-    return "B"
+    return "C" if opening >= t["open"] else "B"
 
 
 PAUSES = ("sil", "sp")

@@ -276,6 +276,20 @@ def modelled_groups(aam) -> dict:
             if k in ("outer_lip", "inner_lip", "jaw") and a in pos}
 
 
+def tracked_shapes(corpus, ids, aam) -> dict:
+    """``{id: each frame's Rhubarb shape}`` of recordings' tracked lips (:func:`common.lipsync.frame_shapes` of
+    their landmarks' geometry, in ``aam``'s lip and jaw groups, against the mean of those recordings' points,
+    which are in image coordinates): what lip-sync's shapes are fitted to (:func:`reports.shipped.fit_lip_shapes`)
+    and measured against (``bench/lipsync_grid.py``)."""
+    from common import lipsync as ls
+
+    groups = modelled_groups(aam)
+    lip_groups = {k: v for k, v in corpus.info.landmark_groups.items() if k in groups}
+    points = {uid: corpus.landmarks(uid) for uid in ids}
+    rest = np.mean([lm.mean(0) for lm in points.values()], 0)
+    return {uid: ls.frame_shapes(ls.geometry(lm, lip_groups, rest)) for uid, lm in points.items()}
+
+
 def rest_pose(system) -> np.ndarray:
     """A trained system's rest pose ``(n_points, 2)`` in its AAM's shape frame: what it predicts in the middle
     of a second of silence (a pause for the systems on phones, a silent recording for those on sound),

@@ -85,15 +85,14 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
     from common import lipsync as ls
     from common.lip_shapes import LipShapes, lip_features
 
-    from .lipsync import TranscriptMismatch, modelled_groups, time_sound
+    from .lipsync import TranscriptMismatch, modelled_groups, time_sound, tracked_shapes
 
     ids = corpus.split(split)
     if not ids:
         raise VsynthError(f"{corpus.info.name}: no {split} split to fit the lip shapes on")
     aam = system.aam
     groups, rest = modelled_groups(aam), aam.shape_mean_.reshape(-1, 2)
-    lip_groups = {k: v for k, v in corpus.info.landmark_groups.items() if k in groups}
-    rest_real = np.mean([corpus.landmarks(uid).mean(0) for uid in ids], 0)  # tracked points: image coordinates
+    tracked = tracked_shapes(corpus, ids, aam)
     X, y, refused = [], [], []
     log(f"fitting the lip shapes on {len(ids)} {split} recordings of {corpus.info.name} ...")
     for uid in ids:
@@ -107,9 +106,9 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
             continue
         track = system.animate(utt)
         g = ls.geometry(aam.inverse_transform([track])[0], groups, rest)
-        real = ls.frame_shapes(ls.geometry(corpus.landmarks(uid), lip_groups, rest_real))
+        real = tracked[uid]
         m = min(len(track), len(real))
-        X.append(lip_features(track[:m], {k: v[:m] for k, v in g.items()}))
+        X.append(lip_features(track[:m], g))
         y.append(np.array(real[:m]))
     if not X:
         raise VsynthError(f"{corpus.info.name}: the timing refused all {len(ids)} {split} recordings; no lip shapes "
