@@ -219,7 +219,17 @@ def test_a_participant_in_headless_chromium(study, chromium):
 
     server = create_server(create_app(study.root), host="127.0.0.1", port=0, threads=4)
     port = server.effective_port
-    threading.Thread(target=server.run, daemon=True).start()
+    closing = threading.Event()
+
+    def serve():      # closing the server from this thread can leave its poll on a closed socket: that is the end
+        try:
+            server.run()
+        except OSError:
+            if not closing.is_set():
+                raise
+
+    serving = threading.Thread(target=serve, daemon=True)
+    serving.start()
     opts = webdriver.ChromeOptions()
     opts.binary_location = browser
     for a in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--autoplay-policy=no-user-gesture-required",
@@ -243,7 +253,9 @@ def test_a_participant_in_headless_chromium(study, chromium):
         wait.until(EC.visibility_of_element_located((By.ID, "done")))
     finally:
         drv.quit()
+        closing.set()
         server.close()
+        serving.join(timeout=5)
     with sqlite3.connect(study.root / "responses.sqlite") as db:
         rows = db.execute("SELECT idx, chosen_side FROM judgments ORDER BY idx").fetchall()
         n_participants = db.execute("SELECT COUNT(*) FROM participants").fetchone()[0]
