@@ -135,6 +135,30 @@ class StackedLSTM(nn.Module):
         return x
 
 
+class _GatherSum(torch.autograd.Function):
+    """``embedding_bag(indices, weight, mode="sum")`` whose weight gradient is one ``index_add_`` per block
+    (column of ``indices``) instead of the dense one-hot's matmul: on the CPU at the LSTMs' sizes (5888 rows
+    of 22 blocks, width 1262, 32 outputs) a tenth of the dense path's time to train, and deterministic. The
+    blocks' columns are disjoint (:class:`IndexedLinear`), so a row never picks a column twice."""
+
+    @staticmethod
+    def forward(ctx, indices, weight):
+        ctx.save_for_backward(indices)
+        ctx.weight_shape, ctx.weight_dtype = weight.shape, weight.dtype
+        return nn.functional.embedding_bag(indices, weight, mode="sum")
+
+    @staticmethod
+    def backward(ctx, grad):
+        if not ctx.needs_input_grad[1]:
+            return None, None
+        (indices,) = ctx.saved_tensors
+        grad = grad.to(ctx.weight_dtype).contiguous()
+        out = torch.zeros(ctx.weight_shape, dtype=ctx.weight_dtype, device=grad.device)
+        for b in range(indices.shape[1]):
+            out.index_add_(0, indices[:, b], grad)
+        return None, out
+
+
 class IndexedLinear(nn.Module):
     """``Linear`` on ``[one_hot(indices), numeric]`` without building the one-hot part.
 
@@ -185,8 +209,11 @@ class IndexedLinear(nn.Module):
             nn.init.uniform_(self.numeric.bias, -bound, bound)
 
     DENSE_BELOW = 2048
-    """Below this one-hot width a scatter into a dense one-hot and one matmul is faster on the CPU than a
-    gather-sum (measured by ``bench/mapper_speed.py``); both compute the same function."""
+    """Below this one-hot width the one-hot part is not read through the ``EmbeddingBag`` module: on a GPU a
+    scatter into a dense one-hot and one matmul computes it, on the CPU :class:`_GatherSum` (the same
+    gather-sum forward, a backward of one ``index_add_`` per block), which ``bench/input_layer.py`` measured
+    3-10x faster than the dense matmul to train at the LSTMs' and the narrow DNNs' sizes. At this width and
+    above the module's own ``embedding_bag`` backward is kept. All three compute the same function."""
 
     def forward(self, indices: torch.Tensor, numeric: torch.Tensor) -> torch.Tensor:
         """The layer's output.
@@ -204,6 +231,8 @@ class IndexedLinear(nn.Module):
         lead = indices.shape[:-1]
         if not indices.shape[-1]:           # no one-hot blocks (audio features): the numeric part alone
             out = 0
+        elif self.n_onehot < self.DENSE_BELOW and indices.device.type == "cpu":
+            out = _GatherSum.apply(indices.reshape(-1, indices.shape[-1]), self.table.weight).reshape(*lead, -1)
         elif self.n_onehot < self.DENSE_BELOW:
             flat = indices.reshape(-1, indices.shape[-1])
             onehot = torch.zeros(flat.shape[0], self.n_onehot, dtype=self.table.weight.dtype, device=flat.device)

@@ -35,6 +35,32 @@ def test_indexed_linear_equals_dense_linear():
         assert torch.allclose(lin(idx, num), expect, atol=1e-5)
 
 
+def test_indexed_linear_gradients_equal_the_dense_linears():
+    """The CPU's gather-sum input layer (below DENSE_BELOW: a backward of one index_add_ per block) and the
+    EmbeddingBag one (at and above it) train as the dense linear layer does: the same outputs and weight
+    gradients on window-shaped (batch, K, blocks) inputs, and the same again on a second run."""
+    for n_onehot in (30, 3000):
+        torch.manual_seed(1)
+        lin = IndexedLinear(n_onehot, 4, 5)
+        third = n_onehot // 3
+        idx = torch.stack([torch.randint(0, third, (6, 7)), torch.randint(third, 2 * third, (6, 7)),
+                           torch.randint(2 * third, n_onehot, (6, 7))], -1)           # 6 windows of 7 frames
+        num, g = torch.randn(6, 7, 4), torch.randn(6, 7, 5)
+        grads = []
+        for _ in range(2):
+            lin.zero_grad()
+            (lin(idx, num) * g).sum().backward()
+            grads.append(lin.table.weight.grad.clone())
+        dense = torch.nn.functional.one_hot(idx, n_onehot).sum(-2).float()
+        w = lin.table.weight.detach()[:n_onehot].clone().requires_grad_(True)
+        expect = dense @ w + lin.numeric(num)
+        (expect * g).sum().backward()
+        assert torch.allclose(lin(idx, num), expect, atol=1e-5)
+        assert torch.allclose(grads[0][:n_onehot], w.grad, atol=1e-5)
+        assert torch.equal(grads[0], grads[1])
+        assert lin.numeric.weight.grad is not None
+
+
 def test_dnn_fits_and_predicts(data):
     X, y = data
     pipe = Pipeline([("features", LinguisticFeatures(context=5)), ("model", DNNRegressor(**TINY))])
