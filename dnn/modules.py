@@ -233,6 +233,8 @@ class IndexedLinear(nn.Module):
             out = 0
         elif self.n_onehot < self.DENSE_BELOW and indices.device.type == "cpu":
             out = _GatherSum.apply(indices.reshape(-1, indices.shape[-1]), self.table.weight).reshape(*lead, -1)
+            if torch.is_autocast_enabled("cpu"):      # the dtype the dense path's matmul gave under autocast
+                out = out.to(torch.get_autocast_dtype("cpu"))
         elif self.n_onehot < self.DENSE_BELOW:
             flat = indices.reshape(-1, indices.shape[-1])
             onehot = torch.zeros(flat.shape[0], self.n_onehot, dtype=self.table.weight.dtype, device=flat.device)

@@ -189,10 +189,16 @@ def test_sklearn_contract(data):
 
 
 def test_bf16_autocast_runs(data):
+    """bf16 autocast trains the DNN and both LSTMs (the paper preset's precision on a CPU with bf16 units) on a
+    one-hot part narrower than DENSE_BELOW, where the CPU's input layer is the gather-sum."""
     X, y = data
     F = LinguisticFeatures(context=3).fit(X).transform(X)
+    assert F[0].n_onehot < IndexedLinear.DENSE_BELOW
     m = DNNRegressor(precision="bf16", **TINY).fit(F, y)
     assert np.isfinite(m.predict(F[:1])[0]).all()
+    for arch in ("encoder_decoder", "many_to_one"):
+        lstm = LSTMRegressor(architecture=arch, window=5, context=8, precision="bf16", **TINY).fit(F, y)
+        assert np.isfinite(lstm.predict(F[:1])[0]).all() and np.isfinite(lstm.loss_curve_).all()
 
 
 def test_device_choice_and_errors(data):
