@@ -135,6 +135,15 @@ class StackedLSTM(nn.Module):
         return x
 
 
+def _cpu_autocast_dtype():
+    """The CPU's autocast dtype where autocast is on there, else None (torch >= 2.4 takes the device type;
+    2.3, which pyproject allows, has the CPU's own functions)."""
+    try:
+        return torch.get_autocast_dtype("cpu") if torch.is_autocast_enabled("cpu") else None
+    except (TypeError, AttributeError):
+        return torch.get_autocast_cpu_dtype() if torch.is_autocast_cpu_enabled() else None
+
+
 class _GatherSum(torch.autograd.Function):
     """``embedding_bag(indices, weight, mode="sum")`` whose weight gradient is one ``index_add_`` per block
     (column of ``indices``) instead of the dense one-hot's matmul: on the CPU at the LSTMs' sizes (5888 rows
@@ -233,8 +242,9 @@ class IndexedLinear(nn.Module):
             out = 0
         elif self.n_onehot < self.DENSE_BELOW and indices.device.type == "cpu":
             out = _GatherSum.apply(indices.reshape(-1, indices.shape[-1]), self.table.weight).reshape(*lead, -1)
-            if torch.is_autocast_enabled("cpu"):      # the dtype the dense path's matmul gave under autocast
-                out = out.to(torch.get_autocast_dtype("cpu"))
+            dtype = _cpu_autocast_dtype()
+            if dtype is not None:           # the dtype the dense path's matmul gave under autocast
+                out = out.to(dtype)
         elif self.n_onehot < self.DENSE_BELOW:
             flat = indices.reshape(-1, indices.shape[-1])
             onehot = torch.zeros(flat.shape[0], self.n_onehot, dtype=self.table.weight.dtype, device=flat.device)
