@@ -147,7 +147,7 @@ def _cpu_autocast_dtype():
 class _GatherSum(torch.autograd.Function):
     """``embedding_bag(indices, weight, mode="sum")`` whose weight gradient is one ``index_add_`` per block
     (column of ``indices``) instead of the dense one-hot's matmul: on the CPU at the LSTMs' sizes (5888 rows
-    of 22 blocks, width 1262, 32 outputs) a tenth of the dense path's time to train, and deterministic. The
+    of 22 blocks, width 1262, 32 outputs) about a tenth of the dense path's time to train, and deterministic. The
     blocks' columns are disjoint (:class:`IndexedLinear`), so a row never picks a column twice."""
 
     @staticmethod
@@ -221,7 +221,7 @@ class IndexedLinear(nn.Module):
     """Below this one-hot width the one-hot part is not read through the ``EmbeddingBag`` module: on a GPU a
     scatter into a dense one-hot and one matmul computes it, on the CPU :class:`_GatherSum` (the same
     gather-sum forward, a backward of one ``index_add_`` per block), which ``bench/input_layer.py`` measured
-    3-10x faster than the dense matmul to train at the LSTMs' and the narrow DNNs' sizes. At this width and
+    3-11x faster than the dense matmul to train at the LSTMs' and the narrow DNNs' sizes. At this width and
     above the module's own ``embedding_bag`` backward is kept. All three compute the same function."""
 
     def forward(self, indices: torch.Tensor, numeric: torch.Tensor) -> torch.Tensor:
