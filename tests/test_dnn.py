@@ -189,13 +189,19 @@ def test_sklearn_contract(data):
 
 
 def test_bf16_autocast_runs(data):
-    """bf16 autocast trains the DNN and both LSTMs (the paper preset's precision on a CPU with bf16 units) on a
-    one-hot part narrower than DENSE_BELOW, where the CPU's input layer is the gather-sum."""
+    X, y = data
+    F = LinguisticFeatures(context=3).fit(X).transform(X)
+    m = DNNRegressor(precision="bf16", **TINY).fit(F, y)
+    assert np.isfinite(m.predict(F[:1])[0]).all()
+
+
+def test_bf16_autocast_trains_both_lstms(data):
+    """bf16 autocast (asked for, or the paper preset's precision on a CPU with bf16 units) trains both LSTMs on
+    a one-hot part narrower than DENSE_BELOW, where the CPU's input layer is the gather-sum (which must hand
+    the LSTM the autocast dtype, as the dense matmul did)."""
     X, y = data
     F = LinguisticFeatures(context=3).fit(X).transform(X)
     assert F[0].n_onehot < IndexedLinear.DENSE_BELOW
-    m = DNNRegressor(precision="bf16", **TINY).fit(F, y)
-    assert np.isfinite(m.predict(F[:1])[0]).all()
     for arch in ("encoder_decoder", "many_to_one"):
         lstm = LSTMRegressor(architecture=arch, window=5, context=8, precision="bf16", **TINY).fit(F, y)
         assert np.isfinite(lstm.predict(F[:1])[0]).all() and np.isfinite(lstm.loss_curve_).all()
