@@ -18,8 +18,9 @@ scikit-learn requires. A fit that ends removes its checkpoint (unless ``keep_che
 Fitted mappers are saved with :mod:`common.persist` (weights as float32 arrays, no pickle).
 Device and precision: ``device="auto"`` trains on CUDA, then MPS, then the CPU; every tensor and module
 lives there and the training examples are moved there once (:class:`dnn.device.Batches`). ``precision="auto"`` runs
-the forward pass under bf16 autocast where the device has bf16 units (this CPU does: about twice as fast to
-train, ``bench/train_speed.py``), fp16 with gradient scaling on GPUs without, else fp32; ``"fp32"`` is exact.
+the forward pass under bf16 autocast where the device has bf16 units (a CPU with AVX512-BF16 or AMX: about
+twice as fast to train, ``bench/train_speed.py``), fp16 with gradient scaling on GPUs without, else fp32;
+``"fp32"`` is exact.
 ``random_state`` seeds a forked torch RNG inside ``fit``, so the same seed gives the same weights on the same
 device, and the global RNG is left as it was.
 

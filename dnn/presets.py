@@ -44,7 +44,8 @@ _MAPPER_DOC = """preset : {"fast", "paper"}
         not available is an error.
     precision : {"auto", "fp32", "bf16", "fp16"}
         Autocast dtype: ``auto`` is the preset's (``fast``: fp32; ``paper``: the device's, bf16 where it
-        computes it natively (this CPU does), fp16 with gradient scaling on GPUs without bf16, else fp32).
+        computes it natively (CPUs with AVX512-BF16 or AMX), fp16 with gradient scaling on GPUs without bf16,
+        else fp32).
     checkpoint_dir : str or None
         Where training checkpoints go (a killed fit resumes from one); None: none are written.
     checkpoint_every : int
