@@ -32,6 +32,30 @@ def test_registry_estimators():
         estimator("DNN_XX")
 
 
+def test_the_presets_are_pinned_to_the_report_model_format():
+    """A report model's key holds its preset's name, not the preset's values (reports.report.model_key), so
+    changing a value in dnn.presets.PRESETS or reports.systems.HSMM_PRESETS without raising reports.report.FORMAT
+    would reuse cached models trained with the old one. Raise FORMAT and update this pin together
+    (docs/contributing.md, the version constants)."""
+    from dnn.presets import PRESETS
+    from reports.report import FORMAT
+    from reports.systems import HSMM_PRESETS
+
+    lstm_fast = dict(hidden=32, n_layers=2, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
+                     batch_size=256, max_epochs=40, patience=4, init="torch", precision="fp32", subsample=2)
+    lstm_paper = dict(hidden=256, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=3e-5, momentum=0.9,
+                      batch_size=128, max_epochs=150, patience=10, init="keras", precision="auto", subsample=1)
+    assert (FORMAT, PRESETS, HSMM_PRESETS) == (4, {
+        "dnn": {"paper": dict(hidden=3000, n_layers=3, dropout=0.5, optimizer="sgd", learning_rate=0.3, momentum=0.9,
+                              batch_size=128, max_epochs=150, patience=10, init="keras", precision="auto",
+                              subsample=1),
+                "fast": dict(hidden=375, n_layers=2, dropout=0.2, optimizer="adam", learning_rate=1e-3, momentum=0.9,
+                             batch_size=256, max_epochs=40, patience=4, init="torch", precision="fp32", subsample=2)},
+        "many_to_one": {"paper": lstm_paper, "fast": lstm_fast},
+        "encoder_decoder": {"paper": {**lstm_paper, "context": 768}, "fast": {**lstm_fast, "context": 96}},
+    }, {"fast": {"n_mono_iter": 3, "n_tied_iter": 2}, "paper": {"n_mono_iter": 5, "n_tied_iter": 4}})
+
+
 def test_model_keys_follow_settings_not_names(small_corpus):
     k = lambda n, ov=None: model_key(n, "fast", small_corpus, ov or {})  # noqa: E731
     assert k("UNIT_DNN_PH") == k("DNN_PH") == k("FEAT_G")
