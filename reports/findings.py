@@ -4,8 +4,13 @@ Every claim the text makes about Tables 3, 4, 5 and 7, Figures 4 and 5, and the 
 AAM and dynamic visemes, is one :class:`Finding`: where the paper says it, what it says, and the tests that
 decide it. A finding is made of one or more *components* (``A`` beats ``B`` on a metric; ``A`` and ``B``
 are similar; a metric rises along K; ...), each a paired test over the test utterances
-(:mod:`common.stats`) on per-utterance values averaged over the training seeds. All components of all
-findings form one family, corrected by Holm-Bonferroni at :data:`ALPHA`; then
+(:mod:`common.stats`). With one training seed, or with ``seed_test="averaged"``, it takes each utterance's
+value averaged over the seeds (a Wilcoxon signed-rank test over utterances); with two seeds or more the
+default, ``seed_test="crossed"``, takes every seed's per-utterance values and counts the seeds as a second
+sample crossed with the utterances (a t-test on the random-intercepts model, :func:`common.stats.crossed_mean`),
+so that an effect which moves from one training run to the next is not decided by the seeds that happened
+to be drawn. All components of all findings form one family, corrected by Holm-Bonferroni at
+:data:`ALPHA`; then
 
 - a component *holds* when it is significant in the paper's direction, is *contradicted* when significant
   the other way, and is *inconclusive* otherwise (its confidence interval is printed);
@@ -14,7 +19,8 @@ findings form one family, corrected by Holm-Bonferroni at :data:`ALPHA`; then
 
 How we read the paper's words (its text gives no numbers for them):
 
-- "A beats B": a Wilcoxon signed-rank test of the paired differences, no minimum effect.
+- "A beats B": a one-sided test of the paired differences (Wilcoxon, or the crossed t with seeds), no
+  minimum effect.
 - "clearly", "substantially": the effect must exceed a minimum, tested against the shifted null (``d <= delta``):
   :data:`SUBSTANTIAL` = Corr 0.005, NRMSE 2% and GV 3% of B's mean. The smallest effects the paper calls so
   are Corr 0.01, NRMSE 4.9% and GV 10% (HMM_DV against DNN_DV, "substantially worse ... across all
@@ -24,7 +30,7 @@ How we read the paper's words (its text gives no numbers for them):
   NRMSE 5% of the pair's mean, on both Corr and NRMSE ("similar performance in terms of correlation and
   NRMSE"); the paper's own similar pairs differ by at most 0.01 Corr and 3% NRMSE.
 - "reduces / improves as K increases": each utterance's Spearman rho between the setting and the metric,
-  Wilcoxon-tested against 0 over utterances (:func:`common.stats.trend`).
+  (per seed, with seeds) tested against 0 (:func:`common.stats.trend`).
 - "DVs are more effective than phonemes", "dynamic visemes outperform": NRMSE (in the paper's own Tables 5
   and 7 the DNN's DV Corr is 0.01 below its phoneme Corr while its NRMSE is lower).
 - "GV is effected less" by predicted DVs: the relative worsening of GV from reference to predicted DVs is
@@ -32,7 +38,8 @@ How we read the paper's words (its text gives no numbers for them):
 - Measured properties: "the first five coefficients represent 80% of the variance" holds when the 95%
   bootstrap interval of the test tracks' share lies within 0.75-0.85 (about 80%), is contradicted when it
   lies wholly outside; "dynamic viseme segments are longer" (183 against 84 ms) is a paired test of each test
-  utterance's mean DV and mean phone duration. These two describe the corpus and its AAM, not the systems.
+  utterance's mean DV and mean phone duration. These two describe the corpus and its AAM, not the systems,
+  and have no seeds.
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common import stats
+from common.errors import VsynthError
 
 from .systems import SWEEP_K, SWEEP_L, SWEEPS
 
@@ -49,6 +57,7 @@ ALPHA = 0.05
 SUBSTANTIAL = {"corr": ("abs", 0.005), "nrmse": ("rel", 0.02), "gv": ("rel", 0.03)}
 SIMILAR = {"corr": ("abs", 0.02), "nrmse": ("rel", 0.05)}
 HIGHER = {"corr": True, "nrmse": False, "gv": True}
+SEED_TESTS = ("crossed", "averaged")
 LABEL = {"corr": "Corr", "nrmse": "NRMSE", "gv": "GV"}
 
 
@@ -96,14 +105,19 @@ def _name(s) -> str:
     return str(s)
 
 
-def _values(results, s, metric) -> np.ndarray:
+def _values(results, s, metric, per_seed: bool = False) -> np.ndarray:
+    """System ``s``'s per-utterance ``metric``: averaged over seeds ``(n_utterances,)``, or with ``per_seed``
+    every seed's ``(n_seeds, n_utterances)`` (``{metric}_per_seed``; results without it, of one seed, give
+    one row)."""
     if isinstance(s, tuple):
-        return np.mean([_values(results, x, metric) for x in s], 0)
-    return np.asarray(results[s][metric], dtype=np.float64)
-
-
-def _mean(results, s, metric) -> float:
-    return float(_values(results, s, metric).mean())
+        return np.mean([_values(results, x, metric, per_seed) for x in s], 0)
+    r = results[s]
+    if per_seed:
+        if f"{metric}_per_seed" not in r and r.get("n_seeds", 1) > 1:
+            raise VsynthError(f"{s}: results of {r['n_seeds']} seeds without each seed's values ({metric}_per_seed); "
+                              f"re-run the report, or check with seed_test='averaged'")
+        return np.atleast_2d(np.asarray(r.get(f"{metric}_per_seed", r[metric]), dtype=np.float64))
+    return np.asarray(r[metric], dtype=np.float64)
 
 
 def _threshold(table, metric, base: float) -> float:
@@ -111,11 +125,26 @@ def _threshold(table, metric, base: float) -> float:
     return v if how == "abs" else v * abs(base)
 
 
-def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int = stats.BOOTSTRAP) -> dict:
-    """The test of one component: ``{"p", "direction", "effect", "ci", "text"}`` (``p`` None for the
-    measured-share ``band`` components, which are decided by their interval)."""
+def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int = stats.BOOTSTRAP,
+                  seed_test: str = "crossed") -> dict:
+    """The test of one component: ``{"p", "direction", "effect", "ci", "text", "test"}`` (``p`` None for the
+    measured-share ``band`` components, which are decided by their interval). ``seed_test``: see the module
+    docstring."""
+    if seed_test not in SEED_TESTS:
+        raise ValueError(f"seed_test must be one of {SEED_TESTS}, got {seed_test!r}")
+    per_seed = seed_test == "crossed"
+    shapes = {}
+
+    def values(s, metric):              # every system of a component on the same seeds and utterances
+        for x in (s if isinstance(s, tuple) else (s,)):
+            shapes[x] = _values(results, x, metric, per_seed).shape
+        if len(set(shapes.values())) > 1:
+            raise VsynthError(f"the systems of one test were evaluated on different seeds or utterances: "
+                              f"{', '.join(f'{n} {sh}' for n, sh in shapes.items())}")
+        return _values(results, s, metric, per_seed)
+
     if c.kind in ("better", "similar"):
-        a, b = _values(results, c.a, c.metric), _values(results, c.b, c.metric)
+        a, b = values(c.a, c.metric), values(c.b, c.metric)
         label = LABEL[c.metric]
         ma, mb = a.mean(), b.mean()
         if c.kind == "better":
@@ -129,16 +158,16 @@ def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int =
             r["text"] = f"{label} {_name(c.a)} {ma:.4g} vs {_name(c.b)} {mb:.4g}, similar within {margin:.3g}"
         return r
     if c.kind == "trend":
-        v = np.stack([_values(results, n, c.metric) for n in c.a], 1)
+        v = np.stack([values(n, c.metric) for n in c.a], -1)
         r = stats.trend(v, c.x, increasing=c.sign > 0, what=f"{c.metric} along {c.x}", n_boot=n_boot)
-        means = " / ".join(f"{m:.4g}" for m in v.mean(0))
+        means = " / ".join(f"{m:.4g}" for m in v.reshape(-1, len(c.a)).mean(0))
         r["text"] = (f"{LABEL[c.metric]} {'rises' if c.sign > 0 else 'falls'} with {c.x[0]}..{c.x[-1]}: means {means}; "
                      f"per-utterance Spearman rho")
         r.pop("rho", None)
         return r
     if c.kind == "less_affected":
         def worse(metric):
-            ref, pred = _values(results, c.a, metric), _values(results, c.b, metric)
+            ref, pred = values(c.a, metric), values(c.b, metric)
             d = (ref - pred) if HIGHER[metric] else (pred - ref)
             return d / np.maximum(np.abs(ref), 1e-12)
         w_gv, w_other = worse("gv"), worse(c.metric)
@@ -164,12 +193,14 @@ def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int =
 
 
 def check(results: dict, corpus_facts: dict | None = None, alpha: float = ALPHA,
-          n_boot: int = stats.BOOTSTRAP) -> list[dict]:
+          n_boot: int = stats.BOOTSTRAP, seed_test: str = "crossed") -> list[dict]:
     """Every finding against ``results`` (per system: per-utterance ``corr``, ``nrmse``, ``gv`` averaged over
-    seeds) and ``corpus_facts`` (``first5_share``, ``first5_ci``, ``dv_ms``, ``phone_ms``): per finding
-    ``{"finding", "verdict" ("holds" | "contradicted" | "inconclusive" | "not run"), "components": [...]}``,
-    each component with its effect, CI (``n_boot`` bootstrap resamples), raw and Holm-adjusted p and
-    verdict."""
+    seeds, and each seed's as ``corr_per_seed``, ... ``(n_seeds, n_utterances)``, as
+    :func:`reports.report.aggregate` gives them) and ``corpus_facts`` (``first5_share``, ``first5_ci``,
+    ``dv_ms``, ``phone_ms``): per finding ``{"finding", "verdict" ("holds" | "contradicted" | "inconclusive" |
+    "not run"), "components": [...]}``, each component with its effect, CI (``n_boot`` bootstrap resamples
+    without seeds), raw and Holm-adjusted p and verdict. ``seed_test``: ``"crossed"`` (seeds counted, the
+    default) or ``"averaged"`` (per-utterance values averaged over the seeds); the same with one seed."""
     corpus_facts = corpus_facts or {}
     out, family = [], []
     for f in FINDINGS:
@@ -178,7 +209,7 @@ def check(results: dict, corpus_facts: dict | None = None, alpha: float = ALPHA,
         if missing or (needs_facts and not corpus_facts):
             out.append({"finding": f, "verdict": "not run", "components": []})
             continue
-        comps = [run_component(c, results, corpus_facts, n_boot) for c in f.components]
+        comps = [run_component(c, results, corpus_facts, n_boot, seed_test) for c in f.components]
         family += [r for r in comps if r["p"] is not None]
         out.append({"finding": f, "verdict": None, "components": comps})
     adjusted = stats.holm_adjusted([r["p"] for r in family]) if family else []

@@ -121,12 +121,24 @@ def findings_table(checked, alpha: float | None = None) -> str:
     counts = {v: sum(row["verdict"] == v for row in checked) for v in ("holds", "contradicted", "inconclusive",
                                                                         "not run")}
     n_comp = sum(len(row["components"]) for row in checked)
+    crossed = [c["n_seeds"] for row in checked for c in row["components"] if c.get("test") == "crossed-t"]
+    lengths = any(c.get("test") == "wilcoxon" for row in checked for c in row["components"])
+    if crossed:
+        how = (f"every seed's per-utterance values, the {max(crossed)} seeds a second sample crossed with the "
+               f"utterances: a t-test of the mean on the random-intercepts model, Satterthwaite's degrees of "
+               f"freedom; TOST for 'similar', per-utterance Spearman per seed for trends"
+               + ("; the corpus's own DV lengths by Wilcoxon, having no seeds" if lengths else "")
+               + "; reports/findings.py")
+        ci = "95% t interval" + (" (bootstrap for the DV lengths)" if lengths else "")
+    else:
+        how = ("per-utterance values averaged over seeds; Wilcoxon signed-rank, TOST for 'similar', per-utterance "
+               "Spearman for trends; reports/findings.py")
+        ci = "95% paired bootstrap"
     lines = [f"Of {len(checked)} findings: {counts['holds']} hold, {counts['contradicted']} are contradicted, "
              f"{counts['inconclusive']} are inconclusive, {counts['not run']} not run. Each is decided by paired "
-             f"tests over the test utterances (per-utterance values averaged over seeds; Wilcoxon signed-rank, TOST "
-             f"for 'similar', per-utterance Spearman for trends; reports/findings.py), Holm-Bonferroni over all "
+             f"tests over the test utterances ({how}), Holm-Bonferroni over all "
              f"{n_comp} tests at alpha = {alpha}. Effect: the mean paired difference (first minus second), or the "
-             f"mean Spearman rho of a trend; CI: 95% paired bootstrap.", "",
+             f"mean Spearman rho of a trend; CI: {ci}.", "",
              "| | Where | The paper's finding | Test | Effect [95% CI] | p | p (Holm) | Verdict |",
              "|---|---|---|---|---|---|---|---|"]
     for row in checked:
@@ -156,6 +168,8 @@ def readme(summary: dict, results: dict, tables, written, checked, paper) -> str
         seed_arg = f" --seeds {len(seeds)}"
     else:                               # a list, never read as a count
         seed_arg = f" --seeds {','.join(str(s) for s in seeds)}" + ("," if len(seeds) == 1 else "")
+    if summary.get("seed_test", "averaged") != "crossed" and len(seeds) > 1:
+        seed_arg += f" --seed-test {summary.get('seed_test', 'averaged')}"
     if list(summary.get("tables", TABLES_RUN)) != list(TABLES_RUN):
         seed_arg += " --tables " + (",".join(t.removeprefix("table") for t in summary["tables"]) or '""')
     figs = list(summary.get("figures", FIGURES))

@@ -135,11 +135,12 @@ class Report:
     preset's. ``seeds``: every system is trained once per seed; ``n_jobs``, ``backend`` and ``scheduler``:
     where the (system, seed) jobs run (:mod:`reports.parallel`: worker processes here, or a dask cluster
     whose workers share this cache folder and see the corpus at the same path); ``cache``
-    (:class:`common.files.Cache`) is where models, results and fitted steps are kept."""
+    (:class:`common.files.Cache`) is where models, results and fitted steps are kept; ``seed_test``: how the
+    findings count the seeds (:mod:`reports.findings`: ``"crossed"``, the default, or ``"averaged"``)."""
 
     def __init__(self, corpus, preset: str = "fast", out=None, overrides: dict | None = None, log=print,
                  progress: bool = True, device: str | None = None, seeds=(0,), n_jobs: int = 1,
-                 backend: str = "loky", scheduler: str | None = None, cache=None):
+                 backend: str = "loky", scheduler: str | None = None, cache=None, seed_test: str = "crossed"):
         from common.files import as_cache
 
         from . import parallel
@@ -156,6 +157,11 @@ class Report:
         self.progress = progress
         self.device = device          # where the deep mappers train; not part of a model's cache key
         self.seeds = _seeds(seeds)
+        from .findings import SEED_TESTS
+
+        if seed_test not in SEED_TESTS:
+            raise VsynthError(f"seed_test must be one of {', '.join(SEED_TESTS)}, got {seed_test!r}")
+        self.seed_test = seed_test
         parallel.check(backend, n_jobs)
         self.n_jobs, self.backend, self.scheduler = n_jobs, backend, scheduler
         self.systems: dict[tuple[str, int], object] = {}
@@ -310,7 +316,7 @@ class Report:
         if figures:
             written += self._figures(figures, results)
         facts = corpus_facts(self.corpus, aam, cache=self.cache)
-        checked = fnd.check(results, facts)
+        checked = fnd.check(results, facts, seed_test=self.seed_test)
         atomic_write_text(self.out / "findings.md", findings_table(checked))
         written.append("findings.md")
         seconds = time.perf_counter() - t0
@@ -322,7 +328,8 @@ class Report:
         summary = {"format": REPORT_FORMAT, "model_train_seconds": sum(models.values()), "n_models": len(models),
                    "corpus": self.corpus.info.name, "corpus_path": _corpus_arg(self.corpus, self.cache),
                    "preset": self.preset,
-                   "overrides": self.overrides, "seeds": self.seeds, "tables": list(tables), "figures": figures,
+                   "overrides": self.overrides, "seeds": self.seeds, "seed_test": self.seed_test,
+                   "tables": list(tables), "figures": figures,
                    "seconds": seconds, "jobs": self.n_jobs, "backend": self.backend,
                    "test_utterances": len(self.corpus.split("test")), "timing": timing, "corpus_facts": facts,
                    "findings": {row["finding"].key: _finding_json(row) for row in checked},
@@ -398,7 +405,9 @@ def aggregate(per_seed: dict) -> dict:
     """One system's results over seeds (``{seed: result of common.metrics.evaluate}``): per-utterance values
     averaged over seeds (``corr``, ``nrmse``, ``gv``: what the findings' paired tests take), ``*_mean`` (the mean
     over seeds), ``*_sd`` (the sd over utterances, the mean of each seed's, as the paper prints it),
-    ``*_seed_sd`` (the sd over seeds of the mean; 0 with one seed) and ``nrmse_pooled``."""
+    ``*_seed_sd`` (the sd over seeds of the mean; 0 with one seed), ``*_by_seed`` (each seed's mean),
+    ``*_per_seed`` (each seed's per-utterance values, ``n_seeds`` lists: what the seed-counting tests take) and
+    ``nrmse_pooled``."""
     runs = [per_seed[s] for s in sorted(per_seed)]
     ids = runs[0]["ids"]
     if any(r["ids"] != ids for r in runs):
@@ -412,6 +421,7 @@ def aggregate(per_seed: dict) -> dict:
         out[f"{k}_sd"] = float(np.mean([r[f"{k}_sd"] for r in runs]))
         out[f"{k}_seed_sd"] = float(means.std(ddof=1)) if len(runs) > 1 else 0.0
         out[f"{k}_by_seed"] = [float(m) for m in means]
+        out[f"{k}_per_seed"] = per_utt.tolist()
     if all("nrmse_pooled" in r for r in runs):
         out["nrmse_pooled"] = float(np.mean([r["nrmse_pooled"] for r in runs]))
     return out

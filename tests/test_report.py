@@ -191,6 +191,32 @@ def test_findings_are_inconclusive_on_noise_and_holm_counts_the_family():
     assert all(c["p_holm"] >= c["p"] for c in comps)
 
 
+def test_findings_count_the_seeds_unless_asked_to_average_them():
+    """Each system's every seed: a GV gain that the seed-averaged values show clearly but that swings from
+    +7 to -2 times its size between training runs is decided (holds) by the averaged test and left
+    inconclusive by the crossed one; with no spread over seeds the two agree."""
+    from reports.findings import check
+
+    base = per_utterance(paper_means())
+    seeded = {n: {**r, **{f"{k}_per_seed": np.tile(r[k], (3, 1)) for k in ("corr", "nrmse", "gv")}}
+              for n, r in base.items()}
+    effect = base["LSTM_PH"]["gv"].mean() - base["DNN_PH"]["gv"].mean()
+    assert effect > 0
+    swing = 3 * effect * np.array([2.0, -1.0, -1.0])[:, None]           # sums to 0: the average is unchanged
+    seeded["LSTM_PH"]["gv_per_seed"] = base["LSTM_PH"]["gv"] + swing
+
+    def verdict(results, key, **kw):
+        rows = {row["finding"].key: row for row in check(results, FACTS, n_boot=100, **kw)}
+        return rows[key]["verdict"], rows[key]["components"][0]["test"]
+
+    assert verdict(seeded, "t7-gv-ph", seed_test="averaged") == ("holds", "wilcoxon")
+    assert verdict(seeded, "t7-gv-ph") == ("inconclusive", "crossed-t")
+    assert verdict(seeded, "t7-gv-dv") == ("holds", "crossed-t")        # no spread over seeds: decided
+    assert verdict(base, "t7-gv-ph") == ("holds", "wilcoxon")            # results of one seed
+    with pytest.raises(ValueError, match="seed_test"):
+        check(base, FACTS, seed_test="pooled")
+
+
 def test_table_has_the_papers_cells():
     res = {n: {f"{k}_{s}": v[i] for k, v in cells.items() for i, s in enumerate(("mean", "sd"))}
            for n, cells in paper_means().items()}
@@ -257,6 +283,15 @@ def test_report_over_seeds_in_parallel(small_corpus, isolated_cache, tmp_path):
         assert res["n_seeds"] == 2 and res["corr_by_seed"][0] != res["corr_by_seed"][1], name
         assert tm["0"]["model"] != tm["1"]["model"] and res["corr_seed_sd"] > 0, name
     assert "±" in (tmp_path / "seeds" / "table4.md").read_text()
+    # the findings' tests took every seed's per-utterance values (kept in results.json for a re-check)
+    res = summary["results"]["WIN_DNN_WIDE"]
+    assert np.allclose(np.mean(res["corr_per_seed"], 0), res["corr"]) and len(res["corr_per_seed"]) == 2
+    assert summary["seed_test"] == "crossed"
+    comps = summary["findings"]["t4-m2m"]["components"]
+    assert comps and all(c["test"] == "crossed-t" and c["n_seeds"] == 2 for c in comps)
+    assert "the 2 seeds a second sample" in (tmp_path / "seeds" / "findings.md").read_text()
+    with pytest.raises(VsynthError, match="seed_test must be one of"):
+        Report(small_corpus, seed_test="pooled")
     keys = {s: model_key("HMM_PH", "fast", small_corpus, TINY, seed=s) for s in (0, 1)}
     assert keys[0] == keys[1]                        # no random element: one model serves every seed
     assert model_key("DNN_PH", "fast", small_corpus, TINY, seed=0) != model_key("DNN_PH", "fast", small_corpus,

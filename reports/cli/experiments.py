@@ -37,7 +37,7 @@ def cmd_report(args) -> int:
     seeds = parse_seeds(args.seeds)
     out = Report(load_corpus(args.corpus, args.cache), args.preset, args.out, progress=not args.no_progress,
                  device=device, seeds=seeds, n_jobs=args.jobs, backend=args.backend,
-                 scheduler=args.scheduler, cache=args.cache).run(tables, figures=figures)
+                 scheduler=args.scheduler, cache=args.cache, seed_test=args.seed_test).run(tables, figures=figures)
     print(f"report: {out / 'README.md'}")
     return 0
 
@@ -102,6 +102,10 @@ def add_parsers(sub) -> None:
                     "mps (models are cached whatever the device)")
     rp.add_argument("--seeds", default="1", help="train every system with N seeds (0..N-1), or the seeds listed "
                     "(3,4,5) or in a range (3-5); default 1 (seed 0)")
+    rp.add_argument("--seed-test", default="crossed", choices=["crossed", "averaged"],
+                    help="how the findings' tests count the seeds: crossed (default; every seed's per-utterance "
+                    "values, the seeds a second sample crossed with the utterances) or averaged (each "
+                    "utterance's value averaged over the seeds); the same with one seed")
     rp.add_argument("--jobs", type=int, default=1, help="(system, seed) jobs at a time (default 1; -1: one per core)")
     rp.add_argument("--backend", default="loky", choices=["loky", "dask"],
                     help="loky: worker processes here; dask: a dask.distributed cluster (--scheduler)")
