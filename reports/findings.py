@@ -4,12 +4,15 @@ Every claim the text makes about Tables 3, 4, 5 and 7, Figures 4 and 5, and the 
 AAM and dynamic visemes, is one :class:`Finding`: where the paper says it, what it says, and the tests that
 decide it. A finding is made of one or more *components* (``A`` beats ``B`` on a metric; ``A`` and ``B``
 are similar; a metric rises along K; ...), each a paired test over the test utterances
-(:mod:`common.stats`). With one training seed, or with ``seed_test="averaged"``, it takes each utterance's
-value averaged over the seeds (a Wilcoxon signed-rank test over utterances); with two seeds or more the
-default, ``seed_test="crossed"``, takes every seed's per-utterance values and counts the seeds as a second
-sample crossed with the utterances (a t-test on the random-intercepts model, :func:`common.stats.crossed_mean`),
-so that an effect which moves from one training run to the next is not decided by the seeds that happened
-to be drawn. All components of all findings form one family, corrected by Holm-Bonferroni at
+(:mod:`common.stats`). By default (``seed_test="averaged"``, #23's rule) it takes each utterance's value
+averaged over the training seeds, a Wilcoxon signed-rank test over the utterances: an inference about the
+trained systems, averaged over their seeds. ``seed_test="crossed"`` (two seeds or more) takes every seed's
+per-utterance values and counts the seeds as a second sample crossed with the utterances (a t-test on the
+random-intercepts model, :func:`common.stats.crossed_mean`): an inference about training the systems again
+with new seeds, which keeps its level when an effect moves from one run to the next, but which with 3
+seeds has the seed variance from two degrees of freedom: on GRID s1 it decided 22 of 44 findings against
+32.5 and reproduced its verdicts less often over disjoint seed sets (docs/guide.md, "Verdicts that count
+the seeds"). All components of all findings form one family, corrected by Holm-Bonferroni at
 :data:`ALPHA`; then
 
 - a component *holds* when it is significant in the paper's direction, is *contradicted* when significant
@@ -57,7 +60,7 @@ ALPHA = 0.05
 SUBSTANTIAL = {"corr": ("abs", 0.005), "nrmse": ("rel", 0.02), "gv": ("rel", 0.03)}
 SIMILAR = {"corr": ("abs", 0.02), "nrmse": ("rel", 0.05)}
 HIGHER = {"corr": True, "nrmse": False, "gv": True}
-SEED_TESTS = ("crossed", "averaged")
+SEED_TESTS = ("averaged", "crossed")
 LABEL = {"corr": "Corr", "nrmse": "NRMSE", "gv": "GV"}
 
 
@@ -125,17 +128,12 @@ def _threshold(table, metric, base: float) -> float:
     return v if how == "abs" else v * abs(base)
 
 
-def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int = stats.BOOTSTRAP,
-                  seed_test: str = "crossed") -> dict:
-    """The test of one component: ``{"p", "direction", "effect", "ci", "text", "test"}`` (``p`` None for the
-    measured-share ``band`` components, which are decided by their interval). ``seed_test``: see the module
-    docstring."""
-    if seed_test not in SEED_TESTS:
-        raise ValueError(f"seed_test must be one of {SEED_TESTS}, got {seed_test!r}")
-    per_seed = seed_test == "crossed"
+def _getter(results: dict, per_seed: bool):
+    """``values(system, metric)`` for one component: :func:`_values`, refusing systems of one test evaluated
+    on different seeds or utterances (results of mixed runs)."""
     shapes = {}
 
-    def values(s, metric):              # every system of a component on the same seeds and utterances
+    def values(s, metric):
         for x in (s if isinstance(s, tuple) else (s,)):
             shapes[x] = _values(results, x, metric, per_seed).shape
         if len(set(shapes.values())) > 1:
@@ -143,6 +141,34 @@ def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int =
                               f"{', '.join(f'{n} {sh}' for n, sh in shapes.items())}")
         return _values(results, s, metric, per_seed)
 
+    return values
+
+
+def _fact_component(c: Component, corpus_facts: dict, n_boot: int) -> dict:
+    """The two components that describe the corpus and its AAM (``band``, ``longer``): no systems, no seeds."""
+    if c.kind == "band":
+        share = np.asarray(corpus_facts["first5_share"], dtype=np.float64)
+        lo, hi = corpus_facts["first5_ci"]
+        inside = c.band[0] <= lo and hi <= c.band[1]
+        outside = hi < c.band[0] or lo > c.band[1]
+        return {"p": None, "direction": 1 if inside else -1 if outside else 0, "effect": float(share),
+                "ci": (lo, hi), "text": f"first 5 coefficients hold {float(share):.1%} of the AAM's variance on its training tracks "
+                                        f"(about 80%: {c.band[0]:.0%}-{c.band[1]:.0%})"}
+    dv, ph = (np.asarray(corpus_facts[k], dtype=np.float64) for k in ("dv_ms", "phone_ms"))
+    r = stats.directional(dv, ph, True, 0.0, what="DV vs phone duration", n_boot=n_boot)
+    r["text"] = (f"mean DV segment {dv.mean():.0f} ms vs phone {ph.mean():.0f} ms (ratio {dv.mean() / ph.mean():.2f};"
+                 f" paper 183 / 84 ms, 2.18)")
+    return r
+
+
+def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int = stats.BOOTSTRAP,
+                  seed_test: str = "averaged") -> dict:
+    """The test of one component: ``{"p", "direction", "effect", "ci", "text", "test"}`` (``p`` None for the
+    measured-share ``band`` components, which are decided by their interval). ``seed_test``: see the module
+    docstring."""
+    if seed_test not in SEED_TESTS:
+        raise ValueError(f"seed_test must be one of {SEED_TESTS}, got {seed_test!r}")
+    values = _getter(results, seed_test == "crossed")
     if c.kind in ("better", "similar"):
         a, b = values(c.a, c.metric), values(c.b, c.metric)
         label = LABEL[c.metric]
@@ -175,32 +201,20 @@ def run_component(c: Component, results: dict, corpus_facts: dict, n_boot: int =
         r["text"] = (f"relative worsening from {c.a} to {c.b}: GV {w_gv.mean():+.3f} vs {LABEL[c.metric]} "
                      f"{w_other.mean():+.3f}")
         return r
-    if c.kind == "band":
-        share = np.asarray(corpus_facts["first5_share"], dtype=np.float64)
-        lo, hi = corpus_facts["first5_ci"]
-        inside = c.band[0] <= lo and hi <= c.band[1]
-        outside = hi < c.band[0] or lo > c.band[1]
-        return {"p": None, "direction": 1 if inside else -1 if outside else 0, "effect": float(share),
-                "ci": (lo, hi), "text": f"first 5 coefficients hold {float(share):.1%} of the AAM's variance on its training tracks "
-                                        f"(about 80%: {c.band[0]:.0%}-{c.band[1]:.0%})"}
-    if c.kind == "longer":
-        dv, ph = (np.asarray(corpus_facts[k], dtype=np.float64) for k in ("dv_ms", "phone_ms"))
-        r = stats.directional(dv, ph, True, 0.0, what="DV vs phone duration", n_boot=n_boot)
-        r["text"] = (f"mean DV segment {dv.mean():.0f} ms vs phone {ph.mean():.0f} ms (ratio {dv.mean() / ph.mean():.2f};"
-                     f" paper 183 / 84 ms, 2.18)")
-        return r
+    if c.kind in ("band", "longer"):
+        return _fact_component(c, corpus_facts, n_boot)
     raise ValueError(f"unknown component kind {c.kind!r}")
 
 
 def check(results: dict, corpus_facts: dict | None = None, alpha: float = ALPHA,
-          n_boot: int = stats.BOOTSTRAP, seed_test: str = "crossed") -> list[dict]:
+          n_boot: int = stats.BOOTSTRAP, seed_test: str = "averaged") -> list[dict]:
     """Every finding against ``results`` (per system: per-utterance ``corr``, ``nrmse``, ``gv`` averaged over
     seeds, and each seed's as ``corr_per_seed``, ... ``(n_seeds, n_utterances)``, as
     :func:`reports.report.aggregate` gives them) and ``corpus_facts`` (``first5_share``, ``first5_ci``,
     ``dv_ms``, ``phone_ms``): per finding ``{"finding", "verdict" ("holds" | "contradicted" | "inconclusive" |
     "not run"), "components": [...]}``, each component with its effect, CI (``n_boot`` bootstrap resamples
-    without seeds), raw and Holm-adjusted p and verdict. ``seed_test``: ``"crossed"`` (seeds counted, the
-    default) or ``"averaged"`` (per-utterance values averaged over the seeds); the same with one seed."""
+    without seeds), raw and Holm-adjusted p and verdict. ``seed_test``: ``"averaged"`` (per-utterance values
+    averaged over the seeds, the default) or ``"crossed"`` (the seeds counted); the same with one seed."""
     corpus_facts = corpus_facts or {}
     out, family = [], []
     for f in FINDINGS:

@@ -168,8 +168,8 @@ def readme(summary: dict, results: dict, tables, written, checked, paper) -> str
         seed_arg = f" --seeds {len(seeds)}"
     else:                               # a list, never read as a count
         seed_arg = f" --seeds {','.join(str(s) for s in seeds)}" + ("," if len(seeds) == 1 else "")
-    if summary.get("seed_test", "averaged") != "crossed" and len(seeds) > 1:
-        seed_arg += f" --seed-test {summary.get('seed_test', 'averaged')}"
+    if summary.get("seed_test", "averaged") != "averaged" and len(seeds) > 1:
+        seed_arg += f" --seed-test {summary['seed_test']}"
     if list(summary.get("tables", TABLES_RUN)) != list(TABLES_RUN):
         seed_arg += " --tables " + (",".join(t.removeprefix("table") for t in summary["tables"]) or '""')
     figs = list(summary.get("figures", FIGURES))

@@ -136,11 +136,11 @@ class Report:
     where the (system, seed) jobs run (:mod:`reports.parallel`: worker processes here, or a dask cluster
     whose workers share this cache folder and see the corpus at the same path); ``cache``
     (:class:`common.files.Cache`) is where models, results and fitted steps are kept; ``seed_test``: how the
-    findings count the seeds (:mod:`reports.findings`: ``"crossed"``, the default, or ``"averaged"``)."""
+    findings count the seeds (:mod:`reports.findings`: ``"averaged"``, the default, or ``"crossed"``)."""
 
     def __init__(self, corpus, preset: str = "fast", out=None, overrides: dict | None = None, log=print,
                  progress: bool = True, device: str | None = None, seeds=(0,), n_jobs: int = 1,
-                 backend: str = "loky", scheduler: str | None = None, cache=None, seed_test: str = "crossed"):
+                 backend: str = "loky", scheduler: str | None = None, cache=None, seed_test: str = "averaged"):
         from common.files import as_cache
 
         from . import parallel

@@ -209,10 +209,10 @@ def test_findings_count_the_seeds_unless_asked_to_average_them():
         rows = {row["finding"].key: row for row in check(results, FACTS, n_boot=100, **kw)}
         return rows[key]["verdict"], rows[key]["components"][0]["test"]
 
-    assert verdict(seeded, "t7-gv-ph", seed_test="averaged") == ("holds", "wilcoxon")
-    assert verdict(seeded, "t7-gv-ph") == ("inconclusive", "crossed-t")
-    assert verdict(seeded, "t7-gv-dv") == ("holds", "crossed-t")        # no spread over seeds: decided
-    assert verdict(base, "t7-gv-ph") == ("holds", "wilcoxon")            # results of one seed
+    assert verdict(seeded, "t7-gv-ph") == ("holds", "wilcoxon")                       # the default: averaged
+    assert verdict(seeded, "t7-gv-ph", seed_test="crossed") == ("inconclusive", "crossed-t")
+    assert verdict(seeded, "t7-gv-dv", seed_test="crossed") == ("holds", "crossed-t")  # no spread: decided
+    assert verdict(base, "t7-gv-ph", seed_test="crossed") == ("holds", "wilcoxon")    # results of one seed
     with pytest.raises(ValueError, match="seed_test"):
         check(base, FACTS, seed_test="pooled")
 
@@ -286,10 +286,18 @@ def test_report_over_seeds_in_parallel(small_corpus, isolated_cache, tmp_path):
     # the findings' tests took every seed's per-utterance values (kept in results.json for a re-check)
     res = summary["results"]["WIN_DNN_WIDE"]
     assert np.allclose(np.mean(res["corr_per_seed"], 0), res["corr"]) and len(res["corr_per_seed"]) == 2
-    assert summary["seed_test"] == "crossed"
-    comps = summary["findings"]["t4-m2m"]["components"]
+    assert summary["seed_test"] == "averaged"
+    assert all(c["test"] == "wilcoxon" for c in summary["findings"]["t4-m2m"]["components"])
+    assert "averaged over seeds" in (tmp_path / "seeds" / "findings.md").read_text()
+    # asked to count the seeds, the same run's cached results are re-checked on every seed's values
+    Report(small_corpus, "fast", tmp_path / "crossed", overrides=TINY, log=lambda *a: None, progress=False,
+           seeds=(0, 1), seed_test="crossed").run(["table4"], figures=[])
+    crossed = json.loads((tmp_path / "crossed" / "results.json").read_text())
+    comps = crossed["findings"]["t4-m2m"]["components"]
     assert comps and all(c["test"] == "crossed-t" and c["n_seeds"] == 2 for c in comps)
-    assert "the 2 seeds a second sample" in (tmp_path / "seeds" / "findings.md").read_text()
+    assert crossed["results"]["WIN_DNN_WIDE"]["corr"] == res["corr"]
+    assert "the 2 seeds a second sample" in (tmp_path / "crossed" / "findings.md").read_text()
+    assert "--seed-test crossed" in (tmp_path / "crossed" / "README.md").read_text()
     with pytest.raises(VsynthError, match="seed_test must be one of"):
         Report(small_corpus, seed_test="pooled")
     keys = {s: model_key("HMM_PH", "fast", small_corpus, TINY, seed=s) for s in (0, 1)}

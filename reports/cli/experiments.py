@@ -102,10 +102,11 @@ def add_parsers(sub) -> None:
                     "mps (models are cached whatever the device)")
     rp.add_argument("--seeds", default="1", help="train every system with N seeds (0..N-1), or the seeds listed "
                     "(3,4,5) or in a range (3-5); default 1 (seed 0)")
-    rp.add_argument("--seed-test", default="crossed", choices=["crossed", "averaged"],
-                    help="how the findings' tests count the seeds: crossed (default; every seed's per-utterance "
-                    "values, the seeds a second sample crossed with the utterances) or averaged (each "
-                    "utterance's value averaged over the seeds); the same with one seed")
+    rp.add_argument("--seed-test", default="averaged", choices=["averaged", "crossed"],
+                    help="how the findings' tests take the seeds: averaged (default; each utterance's value "
+                    "averaged over the seeds, Wilcoxon) or crossed (every seed's per-utterance values, the seeds "
+                    "a second sample crossed with the utterances: a test of training again with new seeds; needs "
+                    "more seeds for the same power); the same with one seed")
     rp.add_argument("--jobs", type=int, default=1, help="(system, seed) jobs at a time (default 1; -1: one per core)")
     rp.add_argument("--backend", default="loky", choices=["loky", "dask"],
                     help="loky: worker processes here; dask: a dask.distributed cluster (--scheduler)")
