@@ -212,8 +212,8 @@ def check(results: dict, corpus_facts: dict | None = None, alpha: float = ALPHA,
     seeds, and each seed's as ``corr_per_seed``, ... ``(n_seeds, n_utterances)``, as
     :func:`reports.report.aggregate` gives them) and ``corpus_facts`` (``first5_share``, ``first5_ci``,
     ``dv_ms``, ``phone_ms``): per finding ``{"finding", "verdict" ("holds" | "contradicted" | "inconclusive" |
-    "not run"), "components": [...]}``, each component with its effect, CI (``n_boot`` bootstrap resamples
-    without seeds), raw and Holm-adjusted p and verdict. ``seed_test``: ``"averaged"`` (per-utterance values
+    "not run"), "components": [...]}``, each component with its effect, CI (``n_boot`` bootstrap resamples;
+    the t interval under ``crossed``), raw and Holm-adjusted p and verdict. ``seed_test``: ``"averaged"`` (per-utterance values
     averaged over the seeds, the default) or ``"crossed"`` (the seeds counted); the same with one seed."""
     corpus_facts = corpus_facts or {}
     out, family = [], []

@@ -191,7 +191,7 @@ def test_findings_are_inconclusive_on_noise_and_holm_counts_the_family():
     assert all(c["p_holm"] >= c["p"] for c in comps)
 
 
-def test_findings_count_the_seeds_unless_asked_to_average_them():
+def test_findings_count_the_seeds_when_asked():
     """Each system's every seed: a GV gain that the seed-averaged values show clearly but that swings from
     +7 to -2 times its size between training runs is decided (holds) by the averaged test and left
     inconclusive by the crossed one; with no spread over seeds the two agree."""
