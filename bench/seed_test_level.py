@@ -2,8 +2,8 @@
 
 Simulated paired differences ``d[s, u] = effect + seed_s + utterance_u + residual`` (3 seeds x 60
 utterances, normal effects with the sds of each case), tested one-sided at 5% by
-:func:`common.stats.directional`: on every seed's values (``crossed``, the findings' default) and on the
-values averaged over the seeds (``averaged``, Wilcoxon). A test whose level is far above 5% decides by which
+:func:`common.stats.directional`: on every seed's values (``crossed``) and on the values averaged over
+the seeds (``averaged``, Wilcoxon, the findings' default). A test whose level is far above 5% decides by which
 seeds happened to be drawn. Run: ``python bench/seed_test_level.py [TABLES]`` (default 2000 a case).
 """
 
