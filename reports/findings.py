@@ -134,12 +134,13 @@ def _getter(results: dict, per_seed: bool):
     shapes = {}
 
     def values(s, metric):
-        for x in (s if isinstance(s, tuple) else (s,)):
-            shapes[x] = _values(results, x, metric, per_seed).shape
+        names = s if isinstance(s, tuple) else (s,)
+        parts = [_values(results, x, metric, per_seed) for x in names]
+        shapes.update((x, v.shape) for x, v in zip(names, parts))
         if len(set(shapes.values())) > 1:
             raise VsynthError(f"the systems of one test were evaluated on different seeds or utterances: "
                               f"{', '.join(f'{n} {sh}' for n, sh in shapes.items())}")
-        return _values(results, s, metric, per_seed)
+        return np.mean(parts, 0) if isinstance(s, tuple) else parts[0]
 
     return values
 
