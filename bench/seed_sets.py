@@ -9,7 +9,8 @@ two disjoint sets of SET_SIZE (default 3), the findings are re-checked on each s
 tests (``averaged``, the default, and ``crossed``). It prints, per test: the share of findings (of those
 tested) with the same verdict in both sets for the first split and the mean, min and max over all splits;
 the mean number decided (holds or contradicted) per set; how often a decided verdict is the same in the other
-set; and how many verdicts reverse (holds <-> contradicted). Without arguments (``make bench``) it says what it
+set; how many verdicts reverse (holds <-> contradicted); the findings that flip on the first split, with their
+two verdicts; and, for every finding that flips on some split, on how many. Without arguments (``make bench``) it says what it
 needs and returns.
 """
 
@@ -61,9 +62,13 @@ def main(report_dir=None, size="3"):
             rows = check(_subset(summary, sel), summary["corpus_facts"], n_boot=2000, seed_test=rule)
             verdicts[sel] = {r["finding"].key: r["verdict"] for r in rows if r["verdict"] != "not run"}
         same, decided, kept, reversed_ = [], [], [], 0
+        flips = {}
         for a, b in splits:
             va, vb = verdicts[a], verdicts[b]
             same.append(np.mean([va[k] == vb[k] for k in va]))
+            for k in va:
+                if va[k] != vb[k]:
+                    flips[k] = flips.get(k, 0) + 1
             for x, y in ((va, vb), (vb, va)):
                 d = [k for k in x if x[k] != "inconclusive"]
                 decided.append(len(d))
@@ -75,6 +80,11 @@ def main(report_dir=None, size="3"):
               f"all splits mean {np.mean(same):.1%} (min {np.min(same):.1%}, max {np.max(same):.1%}); "
               f"decided per set {np.mean(decided):.1f}; a decided verdict the same in the other set "
               f"{np.nanmean(kept):.1%}; reversed {reversed_}")
+        va, vb = verdicts[first[0]], verdicts[first[1]]
+        named = [f"{k} ({va[k]} -> {vb[k]})" for k in va if va[k] != vb[k]]
+        print(f"{'':>9}  flips on seeds {first[0]} vs {first[1]}: {', '.join(named) or 'none'}")
+        every = [f"{k} {n}" for k, n in sorted(flips.items(), key=lambda kv: (-kv[1], kv[0]))]
+        print(f"{'':>9}  splits (of {len(splits)}) on which a finding flips: {', '.join(every) or 'none'}")
 
 
 if __name__ == "__main__":
