@@ -9,8 +9,8 @@ two disjoint sets of SET_SIZE (default 3), the findings are re-checked on each s
 tests (``averaged``, the default, and ``crossed``). It prints, per test: the share of findings (of those
 tested) with the same verdict in both sets for the first split and the mean, min and max over all splits;
 the mean number decided (holds or contradicted) per set; how often a decided verdict is the same in the other
-set; how many verdicts reverse (holds <-> contradicted); the findings that flip on the first split, with their
-two verdicts; and, for every finding that flips on some split, on how many. Without arguments (``make bench``) it says what it
+set; how many verdicts reverse (holds <-> contradicted); the findings that flip on the first split, with
+their two verdicts; and, for every finding that flips on some split, on how many. Without arguments (``make bench``) it says what it
 needs and returns.
 """
 
