@@ -10,8 +10,8 @@ tests (``averaged``, the default, and ``crossed``). It prints, per test: the sha
 tested) with the same verdict in both sets for the first split and the mean, min and max over all splits;
 the mean number decided (holds or contradicted) per set; how often a decided verdict is the same in the other
 set; how many verdicts reverse (holds <-> contradicted); the findings that flip on the first split, with
-their two verdicts; and, for every finding that flips on some split, on how many. Without arguments (``make bench``) it says what it
-needs and returns.
+their two verdicts; and, for every finding that flips on some split, on how many. Without arguments (``make
+bench``) it says what it needs and returns.
 """
 
 import itertools
