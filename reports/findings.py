@@ -111,9 +111,7 @@ def _name(s) -> str:
 def _values(results, s, metric, per_seed: bool = False) -> np.ndarray:
     """System ``s``'s per-utterance ``metric``: averaged over seeds ``(n_utterances,)``, or with ``per_seed``
     every seed's ``(n_seeds, n_utterances)`` (``{metric}_per_seed``; results without it, of one seed, give
-    one row)."""
-    if isinstance(s, tuple):
-        return np.mean([_values(results, x, metric, per_seed) for x in s], 0)
+    one row). A tuple of systems is averaged by :func:`_getter`, which checks their shapes first."""
     r = results[s]
     if per_seed:
         if f"{metric}_per_seed" not in r and r.get("n_seeds", 1) > 1:
