@@ -20,7 +20,7 @@ def main(aam_path=None, corpus_dir=None, smoothing="0", every="5"):
 
     from common.aam import AAM
     from common.corpus import load_corpus
-    from common.lips import lip_aperture
+    from common.lipsync.geometry import lip_aperture
 
     aam = AAM.load(aam_path)
     if aam.photometric_ != "cootes":

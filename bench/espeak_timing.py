@@ -1,4 +1,4 @@
-"""Text-to-speech in sync: espeak-ng's own phoneme events time the mouth (:mod:`common.espeak`).
+"""Text-to-speech in sync: espeak-ng's own phoneme events time the mouth (:mod:`common.speech.espeak`).
 
     python bench/espeak_timing.py [N_SENTENCES]
 
@@ -26,8 +26,8 @@ HAND = ["Steve collects rare and novel coins.", "The quick brown fox jumps over 
 
 
 def main(n=100):
-    from common import espeak
     from common.corpus.sentences import generate
+    from common.speech import espeak
 
     if not espeak.available():
         print("espeak_timing: skipped; espeak-ng is not installed (apt-get install espeak-ng)")

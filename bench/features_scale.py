@@ -9,9 +9,9 @@ import tracemalloc
 
 import numpy as np
 
-from common.features import LinguisticFeatures
-from common.frontend import FrontEnd
+from common.features.linguistic import LinguisticFeatures
 from common.labels import Interval
+from common.text.frontend import FrontEnd
 
 TARGET_FRAMES = 700_000
 

@@ -2,9 +2,9 @@
 
 import time
 
-from common.frontend import FrontEnd
 from common.labels import format_hts, format_textgrid, parse_hts, parse_textgrid
 from common.labels.textgrid import textgrid_to_utterance
+from common.text.frontend import FrontEnd
 
 TEXT = ("On 21st March 1999, Dr. Smith paid $3.50 for seven strange birds; nobody knew why. "
         "Stretch your arms towards the bright yellow window, and smile! ")

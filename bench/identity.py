@@ -10,7 +10,10 @@ the whole run takes minutes, and prints a sha256 of each one's predictions on th
 
 Run it on the code before and after a change (``git worktree add /tmp/before REF`` and
 ``PYTHONPATH=/tmp/before python /tmp/before/bench/identity.py CORPUS``) and ``diff`` the two outputs.
-Training is seeded and single-threaded, so equal code gives equal bits.
+Training is seeded and single-threaded, so equal code gives equal bits. A saved file names its classes by
+their modules; the hash of the saved file reads each name as :data:`common.persist.MOVED` maps it (the table
+of the moves of session 12 is copied below for a checkout from before it), so a class that moved hashes the
+same before and after.
 """
 
 from __future__ import annotations
@@ -37,9 +40,23 @@ def digest(arrays) -> str:
     return h.hexdigest()[:16]
 
 
+MOVED = {"common.features": "common.features.linguistic", "common.audio_features": "common.features.audio",
+         "common.visemes": "common.visemes.dynamic", "common.dvlabels": "common.visemes.labelling"}
+
+
+def _current(name: str) -> str:
+    try:
+        from common.persist import current_name
+    except ImportError:                      # a checkout from before the alias table
+        module, sep, qual = name.partition(":")
+        return f"{MOVED.get(module, module)}{sep}{qual}"
+    return current_name(name)
+
+
 def _untimed(v):
     if isinstance(v, dict):
-        return {k: _untimed(x) for k, x in v.items() if k != "fit_seconds"}
+        return {k: (_current(x) if k in ("class", "$object") else _untimed(x)) for k, x in v.items()
+                if k != "fit_seconds"}
     return [_untimed(x) for x in v] if isinstance(v, list) else v
 
 
@@ -57,7 +74,7 @@ def saved_digest(path) -> str:
 
 def short(est):
     """The estimator with its model steps' training shortened (:data:`SHORT`)."""
-    from common.dvlabels import PredictedDVs
+    from common.visemes.labelling import PredictedDVs
 
     if isinstance(est, PredictedDVs):
         return est.set_params(first=short(est.first), second=short(est.second))
@@ -81,17 +98,16 @@ def main(argv=None) -> int:
     if a.aam:
         return aam_identity(a.corpus, a.aam, a.test)
 
-    from threadpoolctl import threadpool_limits
-
     import torch
     from sklearn.pipeline import Pipeline
+    from threadpoolctl import threadpool_limits
 
     from common import persist
-    from common.errors import VsynthError
-    from common.files import Cache
     from common.corpus import load_corpus
     from common.corpus.cache import corpus_data
-    from common.features import LinguisticFeatures
+    from common.errors import VsynthError
+    from common.features.linguistic import LinguisticFeatures
+    from common.files import Cache
     from common.framewise import FramewiseRidge
     from reports.systems import estimator
 

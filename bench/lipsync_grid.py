@@ -4,12 +4,12 @@
 
 MODEL_DIR: a system trained on the imported GRID corpus CORPUS_DIR (``vsynth train DNN_PH --corpus
 CORPUS_DIR -o MODEL_DIR``). For each of the first N clips of SPLIT (default: all of the test split) the clip's audio is timed two
-ways, by forced alignment to its transcript and by phone recognition alone (:mod:`common.recognise`), and
+ways, by forced alignment to its transcript and by phone recognition alone (:mod:`common.speech.recognise`), and
 mapped to an AAM track. The predicted lip aperture (inner-lip gap over mouth width, from the AAM shape) is
 correlated (Pearson r per clip, then averaged) with the aperture of the clip's tracked landmarks: the measure
 of issue #18, on which Rhubarb Lip Sync 1.14 scores 0.64 with the transcript and 0.57 without. Mouth shapes:
-the share of frames whose Rhubarb shape (:func:`common.lipsync.frame_shapes`) from the predicted geometry
-(with the model folder's lip-shape classifier where it has one, :mod:`common.lip_shapes`, as the cues take
+the share of frames whose Rhubarb shape (:func:`common.lipsync.shapes.frame_shapes`) from the predicted geometry
+(with the model folder's lip-shape classifier where it has one, :mod:`common.lipsync.classifier`, as the cues take
 it) equals the one from the tracked geometry; rest: the share of frames inside the corpus's pauses of 0.2 s or
 more (its alignment's silences) that the cues make X, as ``vsynth lipsync`` writes them, and the share of
 frames inside its speech (no pause phone) that they make X (a rest where the speaker talks). Blendshapes (as
@@ -44,14 +44,15 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     import torch
 
     torch.set_num_threads(1)
-    from common import lipsync as ls
     from common.corpus import load_corpus
-    from common.lips import lip_aperture
     from common.corpus.cache import corpus_tracks
+    from common.files import Cache
+    from common.lipsync.blendshapes import blendshapes
+    from common.lipsync.geometry import geometry, lip_aperture
+    from common.lipsync.shapes import frame_shapes
     from common.video import write_wav
     from reports.lipsync import modelled_groups, pause_frames, read_speech, rest_shape, time_sound, tracked_shapes
     from reports.model_folder import TrainedSystem
-    from common.files import Cache
 
     system = TrainedSystem.load(model_dir)
     corpus = load_corpus(corpus_dir)
@@ -81,7 +82,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
         real_shape = tracked[uid]
         real_shapes = system.aam.inverse_transform([real_tracks[uid]])[0]
         cu = corpus.utterance(uid)
-        tracked_jaw.append(ls.blendshapes(ls.geometry(real_shapes, groups, rest_shape(system, real_shapes, cu)))
+        tracked_jaw.append(blendshapes(geometry(real_shapes, groups, rest_shape(system, real_shapes, cu)))
                            ["jawOpen"])
         for how, text in (("transcript", corpus.utterance(uid).text), ("none", None)):
             r = res[how]
@@ -104,11 +105,11 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             if np.std(pred_ap[:m]) > 0 and np.std(real_ap[:m]) > 0:
                 r["r"].append(np.corrcoef(pred_ap[:m], real_ap[:m])[0, 1])
                 r["r_by_clip"][uid] = r["r"][-1]
-            pred_g = ls.geometry(shapes, groups, rest)
+            pred_g = geometry(shapes, groups, rest)
             lips = system.lip_shapes(track, pred_g)       # the folder's classifier where it has one, as the cues
-            pred_shape = ls.frame_shapes(pred_g, lips=lips)
+            pred_shape = frame_shapes(pred_g, lips=lips)
             r["agree"].append(np.mean(np.array(pred_shape[:m]) == np.array(real_shape[:m])))
-            cue_shapes = ls.frame_shapes(pred_g, [utt.phones[i].label for i in utt.phone_at_frame], fps=system.fps,
+            cue_shapes = frame_shapes(pred_g, [utt.phones[i].label for i in utt.phone_at_frame], fps=system.fps,
                                          lips=lips)
             pause = np.zeros(len(cue_shapes), bool)          # the corpus's own pauses of 0.2 s or more
             real_pause = pause_frames(corpus.utterance(uid), 0.2)
@@ -119,7 +120,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             talk = ~pause_frames(corpus.utterance(uid), 1e-6)
             speaking[: len(talk)] = talk[: len(speaking)]
             r["false_rest"].append((np.sum(np.array(cue_shapes)[speaking] == "X"), int(speaking.sum())))
-            w = ls.blendshapes(ls.geometry(shapes, groups, rest_shape(system, shapes, utt)))
+            w = blendshapes(geometry(shapes, groups, rest_shape(system, shapes, utt)))
             r["jaw"].append(w["jawOpen"])
             if pause.any():
                 r["pause_w"].append({k: v[pause[: len(v)]] for k, v in w.items()})

@@ -39,7 +39,7 @@ CHUNK = 320              # 20 ms at 16 kHz
 
 
 def _aperture_r(system, track, real_ap):
-    from common.lips import lip_aperture
+    from common.lipsync.geometry import lip_aperture
     from reports.lipsync import modelled_groups
 
     ap = lip_aperture(system.aam.inverse_transform([track])[0], modelled_groups(system.aam))
@@ -59,7 +59,7 @@ def _live_track(system, samples):
 
 
 def accuracy(corpus, offline, lives):
-    from common.lips import lip_aperture
+    from common.lipsync.geometry import lip_aperture
     from common.stats import directional
     from reports.lipsync import time_sound
 

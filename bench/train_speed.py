@@ -26,10 +26,10 @@ from torch import nn
 
 from common.corpus import load_corpus
 from common.corpus.cache import corpus_data
-from common.dvlabels import DVLabeller
-from common.features import LinguisticFeatures
-from common.windows import make_windows
+from common.features.linguistic import LinguisticFeatures
+from common.features.windows import make_windows
 from common.files import Cache
+from common.visemes.labelling import DVLabeller
 from dnn import DNNRegressor, LSTMRegressor
 from dnn.modules import keras_init
 

@@ -71,6 +71,18 @@ class LabelFormatError(VsynthError):
         super().__init__(where + message)
 
 
+class LipSyncError(VsynthError):
+    """Input the lip-sync outputs cannot use (an unknown shape, a layout without lips).
+
+    Its message as :class:`VsynthError`'s.
+
+    Examples
+    --------
+    >>> issubclass(LipSyncError, ValueError)
+    True
+    """
+
+
 class AAMError(VsynthError):
     """Input the AAM cannot use (bad landmarks, frames of the wrong size, a model of another corpus).
 

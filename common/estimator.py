@@ -3,7 +3,7 @@
 Every cell of the results tables is one of these, alone or at the end of a Pipeline: the HSMM
 (:class:`hsmm.HSMMRegressor`), the DNN and LSTM mappers (:class:`dnn.DNNRegressor`,
 :class:`dnn.LSTMRegressor`), the frame-wise ridge (:class:`common.framewise.FramewiseRidge`) and the
-two-stage predicted-DV system (:class:`common.dvlabels.PredictedDVs`). The base holds what they share:
+two-stage predicted-DV system (:class:`common.visemes.labelling.PredictedDVs`). The base holds what they share:
 
 - **input checks** (:meth:`SequenceRegressor._check_sequences`): X a list of per-utterance inputs, y a list of
   ``(n_frames, n_dims)`` tracks, one per utterance, of one ``n_dims``, finite, each as long as its input (the

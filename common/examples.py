@@ -11,7 +11,7 @@ SENTENCES = ("the cat sat on the mat", "a bat sat on a hat", "the man ran to the
 
 
 def toy_data(n_dims: int = 5, fps: float = 25.0, seed: int = 0):
-    """``(utterances, tracks)``: :data:`SENTENCES` twice over, timed by :class:`common.frontend.FrontEnd` at
+    """``(utterances, tracks)``: :data:`SENTENCES` twice over, timed by :class:`common.text.frontend.FrontEnd` at
     ``fps``, each with a standard-normal track ``(n_frames, n_dims)`` drawn with ``seed``.
 
     Parameters
@@ -35,7 +35,7 @@ def toy_data(n_dims: int = 5, fps: float = 25.0, seed: int = 0):
     >>> len(utts), utts[0].text, tracks[0].shape
     (8, 'the cat sat on the mat', (50, 5))
     """
-    from .frontend import FrontEnd
+    from common.text.frontend import FrontEnd
 
     fe = FrontEnd(fps=fps)
     utts = [fe(t, id=f"u{k}") for k, t in enumerate(SENTENCES * 2)]

@@ -27,7 +27,7 @@ class FramewiseRidge(SequenceRegressor):
     model_ : sklearn.linear_model.Ridge
     n_dims_ : int
 
-    ``fit(X, y)``: X a list of per-utterance feature sequences (:class:`~common.features.FeatureSequence`
+    ``fit(X, y)``: X a list of per-utterance feature sequences (:class:`~common.features.linguistic.FeatureSequence`
     or arrays ``(n_frames, n_features)``), y a list of ``(n_frames, n_dims)`` tracks. ``predict(X)`` returns
     a list of float32 tracks. ``score`` is :meth:`common.estimator.SequenceRegressor.score`.
 

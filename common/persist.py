@@ -15,6 +15,10 @@ imported from the packages of vsynth's own distribution (read from its installed
 that is not installed, the packages beside this one) or be scikit-learn's Pipeline, and must be
 :class:`Persistent`, so loading a file runs no code of the file's choosing.
 
+Classes that moved keep loading: a file names a class by the module it lived in when the file was written,
+and :data:`MOVED` maps each module path that no longer exists to where its classes live now (the shipped
+models and every cached model were written before the house moved in session 12).
+
 A class takes part by subclassing :class:`Persistent` and implementing ``_get_state() -> dict`` and
 ``_set_state(state: dict)``; its ``save(path)`` and ``load(path)`` are this module's.
 """
@@ -32,6 +36,33 @@ from .npzfile import load_checked, save_checked
 
 FORMAT = "vsynth-estimator"
 FORMAT_VERSION = 1
+MOVED = {
+    "common.features": "common.features.linguistic",
+    "common.audio_features": "common.features.audio",
+    "common.visemes": "common.visemes.dynamic",
+    "common.dvlabels": "common.visemes.labelling",
+}
+"""Old module path -> the module its classes are in now (see the module docstring)."""
+
+
+def current_name(name: str) -> str:
+    """A class name as files write it, ``module:qualname``, with its module moved where :data:`MOVED` says.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> current_name("common.features:LinguisticFeatures"), current_name("dnn.estimators:DNNRegressor")
+    ('common.features.linguistic:LinguisticFeatures', 'dnn.estimators:DNNRegressor')
+    """
+    module, sep, qual = name.partition(":")
+    return f"{MOVED.get(module, module)}{sep}{qual}"
 
 
 @cache
@@ -183,7 +214,7 @@ class _Encoder:
 def _class(name: str, where, values: bool = False):
     from sklearn.pipeline import Pipeline
 
-    module, _, qual = name.partition(":")
+    module, _, qual = current_name(name).partition(":")
     if not module.startswith(own_packages()):
         raise ModelFileError(f"{where}: names class {name!r}, which is not one of vsynth's")
     try:

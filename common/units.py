@@ -1,16 +1,17 @@
 """Speech unit types: which tiers of an utterance are a system's units, and their label inventories.
 
 ``ph`` phonemes, ``sv`` static visemes (one per phone, mapped by a :class:`~common.phones.VisemeMap`, unless
-the corpus has its own tier), ``dv`` dynamic visemes (the ``dvs`` tier a :class:`~common.visemes.DynamicVisemes`
+the corpus has its own tier), ``dv`` dynamic visemes (the ``dvs`` tier a :class:`~common.visemes.dynamic.DynamicVisemes`
 labelling gives), and the combinations ``ph+sv`` / ``ph+dv``. The linguistic features
-(:mod:`common.features`) and the HSMM's context labels (:mod:`hsmm.context`) both read units through here.
+(:mod:`common.features.linguistic`) and the HSMM's context labels (:mod:`hsmm.context`) both read units through here.
 """
 
 from __future__ import annotations
 
+from common.visemes.dynamic import static_viseme_tier
+
 from .errors import VsynthError
 from .phones import DEFAULT_VISEME_MAP, PHONES
-from .visemes import static_viseme_tier
 
 UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
 UNIT_VERSIONS = {"ph": 1, "sv": 2, "dv": 1}
@@ -66,7 +67,7 @@ def unit_tier(utt, kind: str, viseme_map=None):
 
     Examples
     --------
-    >>> from common.frontend import FrontEnd
+    >>> from common.text.frontend import FrontEnd
     >>> [iv.label for iv in unit_tier(FrontEnd(fps=25.0)("the cat", id="u0"), "sv")]
     ['V_sil', 'V_thdh', 'V_aa', 'V_kg', 'V_ae', 'V_td', 'V_sil']
     """

@@ -40,7 +40,7 @@ class Checkpoints:
     >>> import tempfile
     >>> import numpy as np
     >>> from pathlib import Path
-    >>> from common.features import FeatureSequence
+    >>> from common.features.linguistic import FeatureSequence
     >>> from dnn import DNNRegressor
     >>> rng = np.random.default_rng(0)
     >>> X = [FeatureSequence(rng.integers(0, 4, (20, 1), dtype=np.int32),

@@ -1,7 +1,7 @@
 """scikit-learn estimators around the torch mappers: ``DNNRegressor`` and ``LSTMRegressor``.
 
-Contract: ``fit(X, y)`` with X a list of per-utterance :class:`~common.features.FeatureSequence` (the output
-of :class:`~common.features.LinguisticFeatures`) and y a list of AAM tracks ``(n_frames, n_dims)``;
+Contract: ``fit(X, y)`` with X a list of per-utterance :class:`~common.features.linguistic.FeatureSequence` (the output
+of :class:`~common.features.linguistic.LinguisticFeatures`) and y a list of AAM tracks ``(n_frames, n_dims)``;
 ``predict(X)`` returns a list of tracks. So ``Pipeline([("features", LinguisticFeatures(...)),
 ("model", DNNRegressor(...))])`` maps utterances to tracks and works with ``GridSearchCV``.
 
@@ -49,7 +49,7 @@ import numpy as np
 
 from common.errors import ModelFileError, VsynthError
 from common.estimator import SequenceRegressor, init_from
-from common.windows import make_windows, overlap_average
+from common.features.windows import make_windows, overlap_average
 
 from .checkpoints import Checkpoints
 from .device import Batches, resolve_device, resolve_precision, torch
@@ -366,7 +366,7 @@ class DNNRegressor(_Mapper):
     Examples
     --------
     >>> from sklearn.pipeline import Pipeline
-    >>> from common.features import LinguisticFeatures
+    >>> from common.features.linguistic import LinguisticFeatures
     >>> from dnn import DNNRegressor
     >>> from common.examples import toy_data
     >>> utts, tracks = toy_data()                 # eight short utterances, a random track for each
@@ -444,7 +444,7 @@ class LSTMRegressor(_Mapper):
     Examples
     --------
     >>> from sklearn.pipeline import Pipeline
-    >>> from common.features import LinguisticFeatures
+    >>> from common.features.linguistic import LinguisticFeatures
     >>> from dnn import LSTMRegressor
     >>> from common.examples import toy_data
     >>> utts, tracks = toy_data()                 # eight short utterances, a random track for each

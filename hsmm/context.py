@@ -9,7 +9,7 @@ fields, laid out as a label string by a *layout* (``(field, prefix)`` pairs):
   utterance context; vsynth's question file applies unchanged);
 - visemes (static or dynamic): ``v1 .. v5`` the quin-viseme (two visemes before, the viseme, two after;
   ``x`` beyond the utterance) and ``vn`` the number of phones the viseme spans
-  (:func:`common.visemes.phones_spanned`, capped at 9), laid out ``v1^v2-v3+v4=v5@vn``; then the levels
+  (:func:`common.visemes.dynamic.phones_spanned`, capped at 9), laid out ``v1^v2-v3+v4=v5@vn``; then the levels
   above the segment that the linguistic features' V column has (Table 1), so the HMM over visemes is asked
   what the DNN over visemes is told: ``vs`` the position of the viseme in its syllable (``s``, ``m``, ``e``,
   ``single``) and ``vsn`` the visemes in that syllable (the syllable holding the viseme's middle frame), and
@@ -106,7 +106,7 @@ def viseme_contexts(utt, tier, levels: bool = False) -> list[dict[str, str]]:
     >>> viseme_contexts(u, unit_tier(u, "sv"))[1]
     {'v1': 'x', 'v2': 'Vsil', 'v3': 'Vay', 'v4': 'Vsil', 'v5': 'x', 'vn': '1'}
     """
-    from common.visemes import phones_spanned
+    from common.visemes.dynamic import phones_spanned
 
     labels = [_symbol(iv.label) for iv in tier]
     spans = phones_spanned(utt, [iv.start for iv in tier], [iv.end for iv in tier])

@@ -1,6 +1,6 @@
 """The HSMM's featurizer: utterances -> full-context unit sequences, with the questions about them.
 
-``ContextLabels(units=...)`` is to the HSMM what :class:`common.features.LinguisticFeatures` is to the deep
+``ContextLabels(units=...)`` is to the HSMM what :class:`common.features.linguistic.LinguisticFeatures` is to the deep
 mappers, with the same ``units`` (phonemes, static visemes, dynamic visemes, or phonemes with either), so
 ``Pipeline([("features", ContextLabels(units="ph")), ("model", HSMMRegressor())])`` is HMM_PH and
 ``GridSearchCV(..., {"features__units": ["ph", "sv"]})`` searches the HSMM's units as it does the others'.

@@ -2,7 +2,7 @@
 
 Per file: the audio is read (any format ffmpeg reads, resampled to 16 kHz mono, which is said), checked
 (a file that is not audio, silence, clipping), timed (forced alignment to its transcript when ``--text-dir``
-has ``STEM.txt``, else phone recognition: :mod:`common.recognise`; a transcript that does not fit is a hint, as
+has ``STEM.txt``, else phone recognition: :mod:`common.speech.recognise`; a transcript that does not fit is a hint, as
 Rhubarb's dialog: said in the file's notes, and the sound times the file), mapped to an AAM track by a trained
 system, and turned into the chosen format (:mod:`common.lipsync`):
 
@@ -132,11 +132,11 @@ clips: 3 dB put 95.9% of the frames of pauses of 0.2 s or more in a pause (91.3%
 def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     """An utterance that only places the pauses of a recording, from its energy: runs of 10 ms frames
     :data:`PAUSE_SHARE` quiet (with the loud runs between them that never rise :data:`PAUSE_PEAK_DB` above
-    the threshold), lasting at least :data:`common.lipsync.REST_PAUSE`, are ``sil``, the rest one speech
+    the threshold), lasting at least :data:`common.lipsync.shapes.REST_PAUSE`, are ``sil``, the rest one speech
     span each (labelled ``ah``, no phones: for the systems on the sound itself, whose features are the
     recording, not the labels)."""
-    from common.lipsync import REST_PAUSE, _runs
-    from common.recognise import utterance_from_phones
+    from common.lipsync.shapes import REST_PAUSE, _runs
+    from common.speech.recognise import utterance_from_phones
 
     x = np.asarray(samples, dtype=np.float64)
     hop = 160
@@ -205,8 +205,8 @@ def time_speech(samples, fps: float, text: str | None, where: str):
     """``(utterance, how it was timed)`` of a recording: forced alignment to ``text`` if given, else phone
     recognition."""
     if text:
-        from common.align import AlignmentError
-        from common.timing import utterance_from_audio
+        from common.speech.align import AlignmentError
+        from common.speech.timing import utterance_from_audio
 
         try:
             return utterance_from_audio(samples, text, fps, id=Path(where).stem)
@@ -214,7 +214,7 @@ def time_speech(samples, fps: float, text: str | None, where: str):
             raise TranscriptMismatch(f"{where}: the transcript does not match the recording ({exc})") from None
         except VsynthError as exc:                       # e.g. a transcript with nothing speakable
             raise TranscriptMismatch(_naming(exc, where)) from None
-    from common.recognise import NoSpeechRecognised, recognise_phones, utterance_from_phones
+    from common.speech.recognise import NoSpeechRecognised, recognise_phones, utterance_from_phones
 
     try:
         utt = utterance_from_phones(recognise_phones(samples, where), fps, id=Path(where).stem)
@@ -277,17 +277,19 @@ def modelled_groups(aam) -> dict:
 
 
 def tracked_shapes(corpus, ids, aam) -> dict:
-    """``{id: each frame's Rhubarb shape}`` of recordings' tracked lips (:func:`common.lipsync.frame_shapes` of
+    """``{id: each frame's Rhubarb shape}`` of recordings' tracked lips (:func:`common.lipsync.shapes.frame_shapes` of
     their landmarks' geometry, in ``aam``'s lip and jaw groups, against the mean of those recordings' points,
     which are in image coordinates): what lip-sync's shapes are fitted to (:func:`reports.shipped.fit_lip_shapes`)
     and measured against (``bench/lipsync_grid.py``)."""
-    from common import lipsync as ls
+    from common.lipsync.blendshapes import blendshapes
+    from common.lipsync.geometry import geometry
+    from common.lipsync.shapes import clip_cues, cues, frame_shapes
 
     groups = modelled_groups(aam)
     lip_groups = {k: v for k, v in corpus.info.landmark_groups.items() if k in groups}
     points = {uid: corpus.landmarks(uid) for uid in ids}
     rest = np.mean([lm.mean(0) for lm in points.values()], 0)
-    return {uid: ls.frame_shapes(ls.geometry(lm, lip_groups, rest)) for uid, lm in points.items()}
+    return {uid: frame_shapes(geometry(lm, lip_groups, rest)) for uid, lm in points.items()}
 
 
 def rest_pose(system) -> np.ndarray:
@@ -297,7 +299,7 @@ def rest_pose(system) -> np.ndarray:
     cached = getattr(system, "_rest_pose", None)
     if cached is not None:
         return cached
-    from common.recognise import utterance_from_phones
+    from common.speech.recognise import utterance_from_phones
 
     utt = utterance_from_phones([("sil", 0.0, 1.0)], system.fps, id="rest")
     if system.needs_audio:              # a quiet room (RMS 100 of 32767), not digital zeros, which no corpus has
@@ -311,8 +313,8 @@ def rest_pose(system) -> np.ndarray:
 
 def pause_frames(utt, min_pause: float | None = None) -> np.ndarray:
     """Frames inside the utterance's pauses (runs of ``sil`` and ``sp`` phones) of at least ``min_pause``
-    seconds (default :data:`common.lipsync.REST_PAUSE`): :func:`common.lipsync.long_pauses` of its phones."""
-    from common.lipsync import REST_PAUSE, long_pauses
+    seconds (default :data:`common.lipsync.shapes.REST_PAUSE`): :func:`common.lipsync.shapes.long_pauses` of its phones."""
+    from common.lipsync.shapes import REST_PAUSE, long_pauses
 
     return long_pauses([utt.phones[i].label for i in utt.phone_at_frame], utt.fps,
                        REST_PAUSE if min_pause is None else min_pause)
@@ -320,7 +322,7 @@ def pause_frames(utt, min_pause: float | None = None) -> np.ndarray:
 
 def rest_shape(system, shapes: np.ndarray, utt) -> np.ndarray:
     """The rest pose blendshapes are measured from, for one recording: the median predicted shape over its
-    pauses of at least :data:`common.lipsync.REST_PAUSE` (at least 3 frames of them), so that the mouth
+    pauses of at least :data:`common.lipsync.shapes.REST_PAUSE` (at least 3 frames of them), so that the mouth
     between sentences weighs 0 whatever the recording's silence sounds like; without pauses, the system's
     own rest pose (:func:`rest_pose`)."""
     pause = pause_frames(utt)[: len(shapes)]
@@ -331,22 +333,26 @@ def rest_shape(system, shapes: np.ndarray, utt) -> np.ndarray:
 
 def mouth_cues(system, track, utt, opts: Options, sound_seconds: float | None = None):
     """The mouth cues ``(start s, end s, shape)`` of a predicted track, within the sound's duration."""
-    from common import lipsync as ls
+    from common.lipsync.blendshapes import blendshapes
+    from common.lipsync.geometry import geometry
+    from common.lipsync.shapes import clip_cues, cues, frame_shapes
 
     aam = system.aam
     shapes = aam.inverse_transform([track])[0]
-    g = ls.geometry(shapes, modelled_groups(aam), aam.shape_mean_.reshape(-1, 2))
+    g = geometry(shapes, modelled_groups(aam), aam.shape_mean_.reshape(-1, 2))
     phones = [utt.phones[i].label for i in utt.phone_at_frame]
     lips = system.lip_shapes(track, g)
-    cue_list = ls.cues(ls.frame_shapes(g, phones, fps=system.fps, lips=lips), system.fps, opts.min_cue)
-    return ls.clip_cues(cue_list, utt.duration if sound_seconds is None else sound_seconds)
+    cue_list = cues(frame_shapes(g, phones, fps=system.fps, lips=lips), system.fps, opts.min_cue)
+    return clip_cues(cue_list, utt.duration if sound_seconds is None else sound_seconds)
 
 
 def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_seconds: float | None = None) -> str:
     """The text of one output file for a predicted track (see the module docstring); ``sound_seconds`` the
     recording's duration (the last cue ends there)."""
-    from common import lipsync as ls
-    from common import lipsync_files as lf
+    from common.lipsync import exporters as lf
+    from common.lipsync.blendshapes import blendshapes
+    from common.lipsync.geometry import geometry
+    from common.lipsync.shapes import clip_cues, cues, frame_shapes
 
     aam = system.aam
     fps = system.fps
@@ -360,7 +366,7 @@ def outputs(system, track, utt, opts: Options, sound_file: str = "", sound_secon
                            "points": np.round(pts, 2).tolist()}) + "\n"
     if opts.fmt in ("csv", "blendshapes", "livelinkface"):
         shapes = aam.inverse_transform([track])[0]
-        w = ls.blendshapes(ls.geometry(shapes, modelled_groups(aam), rest_shape(system, shapes, utt)))
+        w = blendshapes(geometry(shapes, modelled_groups(aam), rest_shape(system, shapes, utt)))
         out_fps = opts.fps or (fps if opts.fmt != "livelinkface" or float(fps).is_integer() else 30.0)
         if out_fps != fps:
             w = {k: lf.interpolate_frames(v, fps, out_fps) for k, v in w.items()}

@@ -18,7 +18,7 @@ the stream the edges are repeated, as offline.
 
 What each frame carries (:meth:`LiveLipSync.push`'s dicts): ``frame``, ``time`` (its start on the audio
 clock, seconds from the first sample), ``shape`` (Rhubarb's A-H or X), ``weights`` (the ARKit blendshapes of
-:data:`common.lipsync.BLENDSHAPES`, the offline exports' calibration), ``lips`` (the outer and inner lip
+:data:`common.lipsync.blendshapes.BLENDSHAPES`, the offline exports' calibration), ``lips`` (the outer and inner lip
 points, in units of the rest mouth's width from its centre, x right, y down: for drawing) and ``ready``
 (the audio clock, seconds, at which the frame became final: ``ready - time`` is the latency the stream
 adds, before computing).
@@ -30,7 +30,7 @@ Causal versions of the offline rules (the offline ones look at the whole recordi
   :data:`THRESHOLD_EVERY` 10 ms frames); while that history spans
   less than :data:`reports.lipsync.PAUSE_RANGE_DB` (only silence, or only speech, so far) a frame is quiet
   when it is less than that above the quietest 5%. A video frame is quiet when most of its 10 ms frames are; it is at rest (X) when
-  its run of quiet frames, as far as the lookahead shows, lasts :data:`common.lipsync.REST_PAUSE`. With a
+  its run of quiet frames, as far as the lookahead shows, lasts :data:`common.lipsync.shapes.REST_PAUSE`. With a
   lookahead shorter than that, a pause's first frames show after it has lasted long enough.
 - Shapes: a shape, once shown, is held :data:`MIN_HOLD` seconds before another replaces it, except a
   closure (A, G), which always shows (Rhubarb's hold rule needs the next shapes; this one does not).
@@ -50,7 +50,7 @@ from common.errors import VsynthError
 
 RATE = 16000
 HOP, WIN = 160, 400
-"""The log-mel analysis: a 25 ms window every 10 ms (:func:`common.audio_features.log_mel`)."""
+"""The log-mel analysis: a 25 ms window every 10 ms (:func:`common.features.audio.log_mel`)."""
 HISTORY = 20.0
 """Seconds of energy the live pause threshold is taken from."""
 THRESHOLD_EVERY = 5
@@ -97,8 +97,10 @@ class LiveLipSync:
     """
 
     def __init__(self, system, shapes: str = "GHX", lips: bool = True, aam: bool = False):
-        from common import lipsync as ls
-        from common.audio_features import mel_filterbank
+        from common.features.audio import mel_filterbank
+        from common.lipsync.blendshapes import blendshapes
+        from common.lipsync.geometry import geometry
+        from common.lipsync.shapes import REST_PAUSE, check_shapes, rig_shape, shape_of
 
         from .lipsync import modelled_groups, rest_pose
 
@@ -109,13 +111,13 @@ class LiveLipSync:
         self.L = int(self.mapper.n_output_frames)
         self.lookahead = self.right + self.L // 2
         self.lookahead_s = self.lookahead / self.fps
-        self.shapes, self.lips, self.aam = ls.check_shapes(shapes), lips, aam
+        self.shapes, self.lips, self.aam = check_shapes(shapes), lips, aam
         self._filters = mel_filterbank(self.feats.n_mels, 512, RATE, self.feats.fmin, self.feats.fmax).T.astype(np.float32)
         self._groups = modelled_groups(system.aam)
         self._rest = rest_pose(system)
         self._rest_seen: deque = deque(maxlen=REST_KEEP)
         self._rest_new = 0
-        self._min_pause = int(np.ceil(ls.REST_PAUSE * self.fps - 1e-9))
+        self._min_pause = int(np.ceil(REST_PAUSE * self.fps - 1e-9))
         self._min_hold = max(1, int(np.ceil(MIN_HOLD * self.fps - 1e-9)))
         # the stream so far
         self._buf = np.zeros(0, np.int16)     # samples from absolute index self._base on
@@ -191,7 +193,7 @@ class LiveLipSync:
         self._n_feat = j + 1
 
     def _windows(self, n_frames: int | None):
-        from common.audio_features import log_mel
+        from common.features.audio import log_mel
 
         end = n_frames is not None
         while self._mel_next * HOP + WIN <= self._base + len(self._buf):
@@ -269,7 +271,7 @@ class LiveLipSync:
 
     # --- the mapper -----------------------------------------------------------------------------------------------
     def _rows_ready(self, n_frames: int | None):
-        from common.features import FeatureSequence
+        from common.features.linguistic import FeatureSequence
 
         while True:
             i = self._n_rows
@@ -329,30 +331,32 @@ class LiveLipSync:
         return True, run >= self._min_pause
 
     def _frame(self, k: int, track: np.ndarray, ready: float) -> dict:
-        from common import lipsync as ls
+        from common.lipsync.blendshapes import blendshapes
+        from common.lipsync.geometry import geometry
+        from common.lipsync.shapes import REST_PAUSE, check_shapes, rig_shape, shape_of
 
         aam = self.system.aam
         shape = aam.inverse_transform([track[None]])[0][0].reshape(-1, 2)
         pause, long_pause = self._long_pause(k)
-        g = ls.geometry(shape[None], self._groups, self._rest)
+        g = geometry(shape[None], self._groups, self._rest)
         lip = None
         if self.system.info.get("lip_shapes"):     # its classifier reads the geometry against the AAM's mean, as fitted
-            lip = self.system.lip_shapes(track[None], ls.geometry(shape[None], self._groups,
+            lip = self.system.lip_shapes(track[None], geometry(shape[None], self._groups,
                                                                   aam.shape_mean_.reshape(-1, 2)))[0]
-        raw = ls.shape_of(float(g["opening"][0]), float(g["width"][0]), float(g["lower_thick"][0]), long_pause, pause,
+        raw = shape_of(float(g["opening"][0]), float(g["width"][0]), float(g["lower_thick"][0]), long_pause, pause,
                           lip=lip)
         if raw == self._shape or self._shape is None or raw in "AG" or self._held >= self._min_hold:
             if raw != self._shape:
                 self._shape, self._held = raw, 0
         self._held += 1
-        s = ls.rig_shape(self._shape, self.shapes)
+        s = rig_shape(self._shape, self.shapes)
         if long_pause:
             self._rest_seen.append(shape)
             self._rest_new += 1
             if self._rest_new >= REST_FRAMES or len(self._rest_seen) == REST_FIRST:
                 self._rest = np.median(np.stack(self._rest_seen), axis=0)
                 self._rest_new = 0
-        weights = ls.blendshapes(g)
+        weights = blendshapes(g)
         frame = {"frame": k, "time": round(k / self.fps, 4), "shape": s,
                  "weights": {name: round(float(v[0]), 4) for name, v in weights.items()},
                  "ready": round(ready, 4)}

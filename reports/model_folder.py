@@ -132,7 +132,7 @@ def write_folder(out, model, aam, info: dict, check=None) -> None:
 
 def learnt(est) -> dict:
     """What a fitted system learnt, for ``system.json``: epochs of the deep mappers, tree sizes of the HSMM."""
-    from common.dvlabels import PredictedDVs
+    from common.visemes.labelling import PredictedDVs
 
     if isinstance(est, PredictedDVs):
         return {"stages": [learnt(est.first_), learnt(est.second_)]}
@@ -238,7 +238,7 @@ class TrainedSystem:
     @property
     def needs_reference(self) -> bool:
         """Whether the system reads dynamic visemes from each utterance's reference (real video) track."""
-        from common.dvlabels import DVLabeller
+        from common.visemes.labelling import DVLabeller
 
         steps = getattr(self.model, "steps", None)
         return bool(steps) and isinstance(steps[0][1], DVLabeller)
@@ -246,7 +246,7 @@ class TrainedSystem:
     @property
     def needs_audio(self) -> bool:
         """Whether the system maps each utterance's recording (``utt.with_audio``), not its phones."""
-        from common.audio_features import AudioFeatures
+        from common.features.audio import AudioFeatures
 
         steps = getattr(self.model, "steps", None)
         return bool(steps) and isinstance(steps[0][1], AudioFeatures)
@@ -270,13 +270,13 @@ class TrainedSystem:
 
     def lip_shapes(self, track: np.ndarray, g: dict):
         """Each frame's lip shape (A-G) from the folder's classifier (``system.json``'s ``lip_shapes``,
-        :mod:`common.lip_shapes`, fitted by :func:`reports.shipped.fit_lip_shapes`) for a track as
+        :mod:`common.lipsync.classifier`, fitted by :func:`reports.shipped.fit_lip_shapes`) for a track as
         :meth:`for_animation` shows it and its geometry ``g``; None where the folder has none (the thresholds
-        of :func:`common.lipsync.shape_of` decide)."""
+        of :func:`common.lipsync.shapes.shape_of` decide)."""
         state = self.info.get("lip_shapes")
         if not state:
             return None
-        from common.lip_shapes import LipShapes, lip_features
+        from common.lipsync.classifier import LipShapes, lip_features
 
         if self._lips is None or self._lips[0] is not state:          # read again if info was given another
             try:
@@ -312,7 +312,7 @@ class TrainedSystem:
 
     def say(self, text: str, out, scale: float | None = None, audio=None, utterance=None) -> dict:
         """Text (or a given timed utterance) -> rendered face mp4; returns timing figures and the track."""
-        from common.frontend import FrontEnd
+        from common.text.frontend import FrontEnd
 
         if self.needs_reference:
             raise VsynthError(f"{self.name} runs on dynamic-viseme labels read from video; to speak text, use a "

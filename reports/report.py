@@ -175,7 +175,7 @@ class Report:
 
     def system(self, name: str, seed: int = 0):
         """The trained system ``name`` of ``seed``: from the cache, or trained now."""
-        from common.dvlabels import PredictedDVs
+        from common.visemes.labelling import PredictedDVs
 
         from .model_folder import TrainedSystem, train
 
@@ -433,7 +433,7 @@ def corpus_facts(corpus, aam, dims: int = 5, cache=None) -> dict:
     total variance about their mean, which is what the PCA explains; a bootstrap interval over utterances),
     and each test utterance's mean dynamic-viseme segment and mean phone duration (ms)."""
     from common.corpus.cache import corpus_tracks
-    from common.visemes import DynamicVisemes
+    from common.visemes.dynamic import DynamicVisemes
 
     train = corpus.split("train")
     ttracks = corpus_tracks(corpus, aam, train, log=lambda *a: None, cache=cache)

@@ -75,15 +75,15 @@ def shipped_model(folder: Path = SHIPPED_DIR) -> Path | None:
 
 
 def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
-    """The lip-shape classifier of a lip-sync system (:class:`common.lip_shapes.LipShapes`, state as
-    :meth:`~common.lip_shapes.LipShapes.to_dict` gives it, with what it was fitted on), fitted on ``split`` of
+    """The lip-shape classifier of a lip-sync system (:class:`common.lipsync.classifier.LipShapes`, state as
+    :meth:`~common.lipsync.classifier.LipShapes.to_dict` gives it, with what it was fitted on), fitted on ``split`` of
     its corpus: each recording timed as lip-sync times it (:func:`reports.lipsync.time_sound`, with its
     transcript for a system that reads phones), predicted and shown as the outputs show it
     (:meth:`~reports.model_folder.TrainedSystem.animate`: the motion scale must be in ``system.info`` first), its
-    shapes named against what :func:`common.lipsync.frame_shapes` gives the recording's tracked lips. A
+    shapes named against what :func:`common.lipsync.shapes.frame_shapes` gives the recording's tracked lips. A
     recording the timing refuses is left out and counted."""
-    from common import lipsync as ls
-    from common.lip_shapes import LipShapes, lip_features
+    from common.lipsync.classifier import LipShapes, lip_features
+    from common.lipsync.geometry import geometry
 
     from .lipsync import TranscriptMismatch, modelled_groups, time_sound, tracked_shapes
 
@@ -105,7 +105,7 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
             refused.append(uid)
             continue
         track = system.animate(utt)
-        g = ls.geometry(aam.inverse_transform([track])[0], groups, rest)
+        g = geometry(aam.inverse_transform([track])[0], groups, rest)
         real = tracked[uid]
         m = min(len(track), len(real))
         X.append(lip_features(track[:m], g))
@@ -126,6 +126,7 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
     on ``corpus``'s validation split (:func:`reports.lipsync.motion_scale`), and ``README.md``; refused
     (nothing written) over ``budget`` bytes."""
     from common.files import atomic_write_text
+
     from .lipsync import motion_scale
     from .model_folder import TrainedSystem, write_folder
 

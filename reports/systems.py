@@ -14,7 +14,7 @@ labelling step first when its units include DVs:
 
 The ``DVLabeller`` learns the DV inventory from the training tracks and labels each utterance from its
 ``reference`` track: for a corpus utterance, its real video's (the paper's reference DV systems; see
-:mod:`common.dvlabels`). Entries of :data:`SYSTEMS` are ``{"features": LinguisticFeatures or ContextLabels
+:mod:`common.visemes.labelling`). Entries of :data:`SYSTEMS` are ``{"features": LinguisticFeatures or ContextLabels
 parameters, "model": (class name, parameters)}`` or ``{"stages": (first, second)}``.
 
 Groups (``TABLES``), the paper's experiments (its Sections 6 and 7) as we read them:
@@ -45,7 +45,7 @@ Systems whose settings are the same are trained once (the report caches models b
 from __future__ import annotations
 
 from common.errors import VsynthError
-from common.features import GROUPS
+from common.features.linguistic import GROUPS
 
 TABLE2 = {  # system: (phoneme context M, position in phoneme, frames in phoneme, acoustic class, forward span)
     "A": (1, True, True, False, False),
@@ -162,7 +162,7 @@ def uses_dvs(s: dict) -> bool:
 
 def uses_audio(s: dict) -> bool:
     """Whether a (single-stage) system maps the utterance's recording, not its phones
-    (:class:`common.audio_features.AudioFeatures`)."""
+    (:class:`common.features.audio.AudioFeatures`)."""
     return "audio" in (s.get("features") or {})
 
 
@@ -175,7 +175,7 @@ def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None
     does, so systems that share their DV labelling and features compute them once."""
     from sklearn.pipeline import Pipeline
 
-    from common.dvlabels import DVLabeller, PredictedDVs
+    from common.visemes.labelling import DVLabeller, PredictedDVs
 
     s = spec(name)
     if preset not in PRESETS:
@@ -191,14 +191,14 @@ def estimator(name: str, preset: str = "fast", checkpoint_dir: str | None = None
         model = HSMMRegressor(**{**params, **HSMM_PRESETS[preset], **overrides})
         steps += [("features", ContextLabels(**s["features"])), ("model", model)]
     else:
-        from common.features import LinguisticFeatures
+        from common.features.linguistic import LinguisticFeatures
         from dnn import DNNRegressor, LSTMRegressor
 
         mapper = {"DNNRegressor": DNNRegressor, "LSTMRegressor": LSTMRegressor}[cls]
         model = mapper(**{**params, "preset": preset, "checkpoint_dir": checkpoint_dir,
                           **({"device": device} if device is not None else {}), **overrides})
         if uses_audio(s):
-            from common.audio_features import AudioFeatures
+            from common.features.audio import AudioFeatures
 
             phones = s["features"].get("phones")
             features = AudioFeatures(**s["features"]["audio"],

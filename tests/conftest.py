@@ -38,8 +38,8 @@ def random_text(rng: random.Random) -> str:
 @pytest.fixture(scope="session")
 def generated_utterances():
     """100 seeded utterances from the front end, at assorted frame rates and speaking rates."""
-    from common.durations import DurationModel
-    from common.frontend import FrontEnd
+    from common.text.durations import DurationModel
+    from common.text.frontend import FrontEnd
 
     rng = random.Random(1234)
     utts = []

@@ -74,7 +74,7 @@ def test_aam_dimensions_and_reconstruction(small_aam, small_corpus):
 
 
 def test_shape_tracks_follow_the_mouth(small_aam, small_corpus):
-    from common.lips import lip_aperture
+    from common.lipsync.geometry import lip_aperture
 
     uid = small_corpus.split("train")[1]
     lm = small_corpus.landmarks(uid)

@@ -5,7 +5,7 @@ import sys
 import numpy as np
 import pytest
 
-from common.align import RATE, AlignmentError, force_align
+from common.speech.align import RATE, AlignmentError, force_align
 
 TONE = (3000 * np.sin(np.arange(RATE) * 2 * np.pi * 220 / RATE)).astype(np.int16)
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from common.audio_features import RATE, AudioFeatures, log_mel, mel_filterbank, to_video_frames, windows
 from common.errors import VsynthError
+from common.features.audio import RATE, AudioFeatures, log_mel, mel_filterbank, to_video_frames, windows
 
 
 def test_a_tone_lights_its_own_mel_band():
@@ -41,7 +41,7 @@ def test_windows_repeat_the_edges():
 
 
 def _utterances(n=6, seed=0):
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
 
     rng = np.random.default_rng(seed)
     fe = FrontEnd(fps=25.0)
@@ -89,7 +89,7 @@ def test_bad_input_is_named():
 @pytest.mark.slow
 def test_audio_system_fits_and_predicts():
     """AUDIO_DNN from the registry: sound -> AAM track, one frame per video frame."""
-    from reports.systems import EXTRA, estimator, uses_audio, spec
+    from reports.systems import EXTRA, estimator, spec, uses_audio
 
     assert "AUDIO_DNN" in EXTRA and uses_audio(spec("AUDIO_DNN"))
     X = _utterances()
@@ -106,7 +106,7 @@ def test_audio_system_fits_and_predicts():
 def test_sound_and_aligned_phones_together(tmp_path):
     """AUDIO_PH_DNN: the phones' linguistic features beside the sound's, saved and loaded; a model folder of
     it reads phones, so a recording without a transcript is recognised, not only split at its pauses."""
-    from common.features import LinguisticFeatures
+    from common.features.linguistic import LinguisticFeatures
     from common.persist import load, save
     from reports.systems import EXTRA, estimator
 

@@ -5,7 +5,7 @@ import pytest
 
 from common.corpus import articulation as A
 from common.corpus.builtin import generate, synthesise
-from common.frontend import FrontEnd
+from common.text.frontend import FrontEnd
 
 APERTURE, ROUND, LABIODENTAL, JAW = 1, 2, 5, 0
 

@@ -1,6 +1,5 @@
 import json
 
-
 import numpy as np
 import pytest
 
@@ -8,9 +7,9 @@ from common.corpus import CorpusError, load_corpus
 from common.corpus.builtin import synthesise
 from common.corpus.generic import import_folder
 from common.corpus.grid import interpolate_gaps
-from common.lips import lip_aperture
 from common.corpus.store import CorpusInfo, CorpusWriter, assign_splits
 from common.labels import write_textgrid
+from common.lipsync.geometry import lip_aperture
 from common.video import write_video
 
 
@@ -208,7 +207,7 @@ def test_tracker_on_grid_clips(tmp_path, grid_dir):
     from common.corpus.generic import track_mediapipe
     from common.corpus.grid import import_clip
     from common.labels import write_textgrid
-    from common.lexicon import Lexicon
+    from common.text.lexicon import Lexicon
     from common.video import read_video
 
     lms = np.load(grid_dir / "landmarks.npz")

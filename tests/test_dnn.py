@@ -6,7 +6,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.pipeline import Pipeline
 
 from common.errors import VsynthError
-from common.features import LinguisticFeatures
+from common.features.linguistic import LinguisticFeatures
 from dnn import DNNRegressor, LSTMRegressor
 from dnn.modules import IndexedLinear
 
@@ -305,7 +305,7 @@ def test_a_loaded_dnn_predicts_without_torch(data, tmp_path):
     code = f"""
 import sys, numpy as np
 from common.persist import load
-from common.features import FeatureSequence
+from common.features.linguistic import FeatureSequence
 m = load({str(tmp_path / "m.npz")!r})
 a = np.load({str(tmp_path / "in.npz")!r})
 xs = [a[f"arr_{{k}}"] for k in range(len(a.files))]

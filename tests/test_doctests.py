@@ -13,7 +13,7 @@ MODULES = sorted(".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffi
 
 
 # over 1.5 s each: torch (dnn.device's lazy torch proxy is imported by doctest's finder), sound, video
-SLOW = {"dnn.estimators", "dnn.device", "dnn.checkpoints", "common.audio_features", "common.aam.model"}
+SLOW = {"dnn.estimators", "dnn.device", "dnn.checkpoints", "common.features.audio", "common.aam.model"}
 
 
 def test_there_are_examples():

@@ -1,4 +1,4 @@
-from common.durations import DurationModel, PhoneContext
+from common.text.durations import DurationModel, PhoneContext
 
 
 def ctx(phone="aa", stress=1, **kw):

@@ -7,14 +7,14 @@ import pytest
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from common.audio_features import AudioFeatures
-from common.dvlabels import DVLabeller, PredictedDVs
 from common.errors import VsynthError
 from common.estimator import SCORE_DIMS, SequenceRegressor
-from common.features import LinguisticFeatures
+from common.features.audio import AudioFeatures
+from common.features.linguistic import LinguisticFeatures
 from common.framewise import FramewiseRidge
 from common.metrics import evaluate
-from common.visemes import DynamicVisemes
+from common.visemes.dynamic import DynamicVisemes
+from common.visemes.labelling import DVLabeller, PredictedDVs
 from dnn import DNNRegressor, LSTMRegressor
 from hsmm import ContextLabels, HSMMRegressor
 

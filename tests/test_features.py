@@ -4,8 +4,8 @@ from sklearn.model_selection import GridSearchCV, GroupKFold
 from sklearn.pipeline import Pipeline
 
 from common.errors import VsynthError
-from common.features import LinguisticFeatures
-from common.windows import make_windows, overlap_average
+from common.features.linguistic import LinguisticFeatures
+from common.features.windows import make_windows, overlap_average
 from common.framewise import FramewiseRidge
 from common.labels import Interval, Utterance, full_context_labels, questions
 from common.phones import QUESTIONS
@@ -170,7 +170,7 @@ def test_syllable_word_phrase_utterance_features_agree_with_the_hts_fields(gener
 def test_viseme_features_do_not_see_phone_boundaries_inside_a_viseme():
     """Table 1's V column: a DV-only featurizer's output does not change when a phone boundary inside one DV
     moves (here across a syllable boundary, the DV's middle staying in the same syllable)."""
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
 
     utt = FrontEnd(fps=29.97)("Seventy people gathered.")
     phones = list(utt.phones)
@@ -196,8 +196,8 @@ def test_viseme_features_do_not_see_phone_boundaries_inside_a_viseme():
 def test_an_utterance_that_is_one_pause_has_features():
     """A second of silence (no syllables, words or phrases): every frame still gets its features (the rest
     pose of a lip-sync model is its prediction for one)."""
-    from common.features import LinguisticFeatures
-    from common.recognise import utterance_from_phones
+    from common.features.linguistic import LinguisticFeatures
+    from common.speech.recognise import utterance_from_phones
 
     utt = utterance_from_phones([("sil", 0.0, 1.0)], 25.0, id="rest")
     assert not utt.syllables and utt.n_frames == 25

@@ -70,7 +70,7 @@ def test_no_two_parts_of_common_import_each_other():
             known = target in mods or any(m.startswith(target + ".") for m in mods)
             if known and target != _part(mod):
                 edges[_part(mod)].add(target)
-    assert edges["common.aam"] >= {"common.lips"} and edges["common.corpus"] >= {"common.aam"}   # it sees them
+    assert edges["common.aam"] >= {"common.lipsync"} and edges["common.corpus"] >= {"common.aam"}   # it sees them
     cycles = _cycles(edges)
     assert not cycles, "\n".join(cycles)
 
@@ -96,15 +96,16 @@ def test_the_cycle_finder_finds_the_cycle_there_was():
     function) while the corpus cache imported the AAM."""
     was = {"common.aam": {"common.corpus", "common.errors"}, "common.corpus": {"common.aam"}}
     assert _cycles(was) == ["common.aam -> common.corpus -> common.aam", "common.corpus -> common.aam -> common.corpus"]
-    assert _cycles({"common.aam": {"common.lips"}, "common.corpus": {"common.aam", "common.lips"}}) == []
+    assert _cycles({"common.aam": {"common.lipsync.geometry"}, "common.corpus": {"common.aam", "common.lipsync.geometry"}}) == []
 
 
 def test_lip_geometry_is_below_the_aam_the_corpora_and_the_exports():
     mods = _modules()
-    below = {name for _, name in _imports("common.lips", *mods["common.lips"]) if name.startswith("common.")}
-    assert not below, f"common.lips imports {below}"
-    users = {m for m, (p, i) in mods.items() for _, n in _imports(m, p, i) if n.startswith("common.lips")}
-    assert {"common.aam.building", "common.corpus.stats", "common.lipsync"} <= users
+    geometry = "common.lipsync.geometry"
+    below = {name for _, name in _imports(geometry, *mods[geometry]) if name.startswith("common.")}
+    assert below <= {"common.errors", "common.errors.LipSyncError"}, f"{geometry} imports {below}"
+    users = {m for m, (p, i) in mods.items() for _, n in _imports(m, p, i) if n.startswith(geometry)}
+    assert {"common.aam.building", "common.corpus.stats"} <= users
 
 
 MAX_MODULE_LINES, MAX_FUNCTION_LINES = 500, 60
@@ -113,7 +114,7 @@ LONG_FUNCTIONS = {
     "reports/listen/server.py:create_app": "the study server's routes, closures over one study's state, each short",
     "reports/findings.py:_findings": "the paper's findings as data, one entry per claim",
     "common/labels/hts.py:context_fields": "HTS's context fields as data, one entry per field",
-    "common/normalise.py:normalise": "one pass over the tokens, one branch per token class, in the order the "
+    "common/text/normalise.py:normalise": "one pass over the tokens, one branch per token class, in the order the "
                                      "rules must apply",
     "common/corpus/generic.py:import_folder": "one loop over a folder's utterances, each refusal naming its file",
     "common/labels/textgrid.py:parse_textgrid": "a line-by-line parser of both TextGrid layouts, errors naming "

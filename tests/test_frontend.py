@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from common.errors import FrontendError
-from common.frontend import FrontEnd
+from common.text.frontend import FrontEnd
 
 
 def test_demo_sentence_structure():
@@ -30,7 +30,7 @@ def test_phrase_breaks_give_pauses():
 
 
 def test_faster_speech_is_shorter():
-    from common.durations import DurationModel
+    from common.text.durations import DurationModel
     slow = FrontEnd(durations=DurationModel(rate=0.8))("a considerable amount of speech")
     fast = FrontEnd(durations=DurationModel(rate=1.6))("a considerable amount of speech")
     assert fast.n_frames < 0.7 * slow.n_frames

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from common import g2p
 from common.errors import ModelFileError
+from common.text import letter_to_sound as g2p
 
 
 @pytest.mark.slow
@@ -77,7 +77,7 @@ def test_missing_shipped_model_names_the_build_command(monkeypatch, tmp_path):
     monkeypatch.setattr(g2p, "SHIPPED", tmp_path / "none.npz")
     g2p.default_model.cache_clear()
     try:
-        with pytest.raises(ModelFileError, match="python -m common.g2p"):
+        with pytest.raises(ModelFileError, match="python -m common.text.letter_to_sound"):
             g2p.default_model()
     finally:
         g2p.default_model.cache_clear()

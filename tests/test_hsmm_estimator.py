@@ -4,6 +4,7 @@ import random
 
 import numpy as np
 import pytest
+from conftest import random_text
 from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 
@@ -11,12 +12,18 @@ from common.errors import ModelFileError, VsynthError
 from common.labels import Interval, format_hts, questions
 from common.labels.hts import format_label
 from hsmm import ContextLabels
-from hsmm.context import (VISEME_LAYOUT, answers, compile_questions, format_context, layout, unit_contexts,
-                          verify_compiled, viseme_questions)
+from hsmm.context import (
+    VISEME_LAYOUT,
+    answers,
+    compile_questions,
+    format_context,
+    layout,
+    unit_contexts,
+    verify_compiled,
+    viseme_questions,
+)
 from hsmm.estimator import HSMMRegressor
 from hsmm.frames import downsample, state_durations, upsample
-
-from conftest import random_text
 
 FPS = 29.97
 BILABIAL = {"p", "b", "m"}
@@ -48,7 +55,7 @@ def truth(utt):
 
 @pytest.fixture(scope="module")
 def data():
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
 
     rng = random.Random(7)
     fe = FrontEnd(fps=FPS)

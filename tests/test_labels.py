@@ -3,13 +3,29 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from common.errors import LabelFormatError, VsynthError
-from common.labels import (Interval, Utterance, context_fields, format_htk, format_hts, format_textgrid,
-                           full_context_labels, parse_grid_align, parse_htk, parse_hts, parse_label,
-                           parse_questions, parse_textgrid, question_file, questions, read_grid_align,
-                           to_frames)
+from common.labels import (
+    Interval,
+    Utterance,
+    context_fields,
+    format_htk,
+    format_hts,
+    format_textgrid,
+    full_context_labels,
+    parse_grid_align,
+    parse_htk,
+    parse_hts,
+    parse_label,
+    parse_questions,
+    parse_textgrid,
+    question_file,
+    questions,
+    read_grid_align,
+    to_frames,
+)
 from common.labels.textgrid import textgrid_to_utterance
 
 
@@ -298,7 +314,7 @@ def test_question_file_errors():
 
 
 def test_full_context_of_demo_sentence():
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
     utt = FrontEnd()("Steve collects rare and novel coins.")
     labs = full_context_labels(utt)
     f = parse_label(labs[3])  # the /iy/ of "steve"
@@ -334,7 +350,7 @@ def _mutate(text, muts):
 
 @pytest.fixture(scope="module")
 def sample_files():
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
     utt = FrontEnd(fps=25)("Bin blue at f two, now please.")
     return {"tg": format_textgrid(utt), "htk": format_htk(utt), "hts": format_hts(utt),
             "grid": "0 23750 sil\n23750 29500 bin\n29500 34000 blue\n34000 74500 sil\n",

@@ -1,8 +1,8 @@
 import pytest
 
 from common.errors import FrontendError
-from common.lexicon import Lexicon
-from common.normalise import Word
+from common.text.lexicon import Lexicon
+from common.text.normalise import Word
 
 
 def test_cmudict_with_stress():

@@ -1,4 +1,4 @@
-"""The lip-shape classifier (common.lip_shapes): a decision learnt from tracked lips in place of the
+"""The lip-shape classifier (common.lipsync.classifier): a decision learnt from tracked lips in place of the
 thresholds', its state through system.json, and the cues that use it."""
 
 import json
@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from common import lipsync as ls
 from common.errors import VsynthError
-from common.lip_shapes import LipShapes, lip_features
+from common.lipsync.classifier import LipShapes, lip_features
+from common.lipsync.geometry import geometry
+from common.lipsync.shapes import frame_shapes, shape_of
 
 
 def _opening_data(seed=0, n=400, line=0.05):
@@ -27,7 +28,7 @@ def test_it_learns_a_line_the_thresholds_do_not_draw():
     assert clf.classes_.tolist() == ["A", "B", "D"] and clf.n_features_in_ == 1
     probe = np.array([[0.01], [0.04], [0.045], [0.08], [0.18]])
     assert clf.predict([probe])[0].tolist() == ["A", "A", "A", "B", "D"]
-    assert [ls.shape_of(o, 1.0, 1.0) for o in probe[:, 0]] == ["A", "B", "B", "C", "D"]   # the thresholds
+    assert [shape_of(o, 1.0, 1.0) for o in probe[:, 0]] == ["A", "B", "B", "C", "D"]   # the thresholds
     assert clf.train_agreement_ > 0.97
     held_X, held_y = _opening_data(seed=1)
     assert np.mean(np.concatenate(clf.predict(held_X)) == np.concatenate(held_y)) > 0.97
@@ -82,11 +83,11 @@ def test_rest_and_l_stay_the_rules_when_the_lips_are_learnt():
     g = {"opening": [0.01, 0.01, 0.1, 0.1, 0.1, 0.01], "width": [1.0] * 6, "lower_thick": [1.0] * 6}
     phones = ["sil", "sil", "sil", "l", "l", "aa"]
     lips = ["E", "E", "C", "B", "E", "F"]
-    assert ls.frame_shapes(g, lips=lips) == lips
+    assert frame_shapes(g, lips=lips) == lips
     # a pause with the lips together is X, a long one X whatever; an /l/ of 2+ frames is H for B and C only
-    assert ls.frame_shapes(g, phones, lips=lips) == ["X", "X", "C", "H", "E", "F"]
-    assert ls.frame_shapes(g, phones, fps=25, lips=lips) == ["X", "X", "X", "H", "E", "F"]
-    assert ls.frame_shapes(g, phones) == ["X", "X", "C", "H", "H", "A"]          # the thresholds
+    assert frame_shapes(g, phones, lips=lips) == ["X", "X", "C", "H", "E", "F"]
+    assert frame_shapes(g, phones, fps=25, lips=lips) == ["X", "X", "X", "H", "E", "F"]
+    assert frame_shapes(g, phones) == ["X", "X", "C", "H", "H", "A"]          # the thresholds
 
 
 def test_cues_follow_the_folders_classifier(small_corpus, small_aam):
@@ -103,7 +104,7 @@ def test_cues_follow_the_folders_classifier(small_corpus, small_aam):
     track = np.random.default_rng(0).normal(size=(utt.n_frames, small_aam.n_components_)).astype(np.float32)
     plain = TrainedSystem({"system": "DNN_PH", "fps": utt.fps}, None, small_aam)
     learnt = TrainedSystem({"system": "DNN_PH", "fps": utt.fps, "lip_shapes": always_e}, None, small_aam)
-    g = ls.geometry(small_aam.inverse_transform([track])[0], modelled_groups(small_aam),
+    g = geometry(small_aam.inverse_transform([track])[0], modelled_groups(small_aam),
                     small_aam.shape_mean_.reshape(-1, 2))
     assert plain.lip_shapes(track, g) is None and set(learnt.lip_shapes(track, g)) == {"E"}
     cues = mouth_cues(learnt, track, utt, Options())

@@ -7,8 +7,11 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from common import lipsync as ls
-from common import lipsync_files as lf
+from common.errors import LipSyncError
+from common.lipsync import exporters as lf
+from common.lipsync.blendshapes import blendshapes
+from common.lipsync.geometry import geometry
+from common.lipsync.shapes import SHAPES, cues, frame_shapes
 
 GROUPS = {"outer_lip": [0, 12], "inner_lip": [12, 20], "jaw": [20, 31]}
 
@@ -36,8 +39,8 @@ REST = mouth()
 
 
 def shape_of(**kw):
-    g = ls.geometry(mouth(**kw)[None], GROUPS, REST)
-    return ls.frame_shapes(g)[0]
+    g = geometry(mouth(**kw)[None], GROUPS, REST)
+    return frame_shapes(g)[0]
 
 
 def test_a_shape_per_geometry():
@@ -48,13 +51,13 @@ def test_a_shape_per_geometry():
     assert shape_of(gap=8.0, jaw=10) == "D"                            # wide open
     assert shape_of(gap=3.0, width=0.9) == "E"                         # slightly rounded
     assert shape_of(gap=2.0, width=0.8) == "F"                         # puckered
-    g = ls.geometry(np.stack([mouth(gap=0.3), mouth(gap=2.5), mouth(gap=2.5), mouth(gap=2.5)]), GROUPS, REST)
-    assert ls.frame_shapes(g, ["sil", "l", "l", "ah"]) == ["X", "H", "H", "B"]   # X in pauses, H on a long l
+    g = geometry(np.stack([mouth(gap=0.3), mouth(gap=2.5), mouth(gap=2.5), mouth(gap=2.5)]), GROUPS, REST)
+    assert frame_shapes(g, ["sil", "l", "l", "ah"]) == ["X", "H", "H", "B"]   # X in pauses, H on a long l
 
 
 def test_hold_rule_merges_short_runs_but_keeps_closures():
     shapes = list("BBBBDBBBBAABBCC")
-    c = ls.cues(shapes, 25.0, min_cue=0.06)                           # 0.06 s = 2 frames at 25 fps
+    c = cues(shapes, 25.0, min_cue=0.06)                           # 0.06 s = 2 frames at 25 fps
     labels = [s for _, _, s in c]
     assert "D" not in labels                                          # a one-frame D is absorbed
     assert "A" in labels                                              # the closure stays
@@ -89,7 +92,7 @@ def test_formats_parse_back_and_keep_the_cue_times(fmt):
         assert frames == sorted(set(frames))
         blair = lf.export_cues(c, "dat", preston_blair=True)
         assert "MBP" in blair and "AI" in blair and "rest" in blair
-    with pytest.raises(ls.LipSyncError, match="between 24 and 100"):
+    with pytest.raises(LipSyncError, match="between 24 and 100"):
         lf.export_cues(c, "dat", dat_fps=12)
 
 
@@ -106,7 +109,7 @@ def test_dat_cues_in_one_moho_frame_keep_the_later_shape_and_closures():
 def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
     frames = np.stack([mouth(gap=g, jaw=j) for g, j in zip(np.linspace(0.3, 10, 12), np.linspace(0, 12, 12))] +
                       [mouth(width=0.8, gap=2), mouth(smile=4), mouth(lower_thick=3)])
-    w = ls.blendshapes(ls.geometry(frames, GROUPS, REST))
+    w = blendshapes(geometry(frames, GROUPS, REST))
     for name in ("jawOpen", "mouthClose", "mouthFunnel", "mouthPucker", "mouthPressLeft", "mouthPressRight",
                  "mouthSmileLeft", "mouthSmileRight",
                  "mouthStretchLeft", "mouthStretchRight", "mouthRollLower", "mouthRollUpper", "mouthLowerDownLeft",
@@ -122,9 +125,9 @@ def test_blendshapes_stay_in_range_and_jaw_open_rises_with_the_opening():
 def test_blendshapes_are_zero_at_rest_and_closures_close():
     """Measured against the rest pose, rest weighs 0 on every shape; lips shut over a dropped jaw drive
     mouthClose; shut and thinned lips drive mouthPress."""
-    w = ls.blendshapes(ls.geometry(REST[None], GROUPS, REST))
+    w = blendshapes(geometry(REST[None], GROUPS, REST))
     assert all(float(v[0]) == 0.0 for v in w.values()), {k: float(v[0]) for k, v in w.items() if v[0]}
-    w = ls.blendshapes(ls.geometry(np.stack([mouth(gap=0.1, jaw=6), mouth(gap=8, jaw=6),
+    w = blendshapes(geometry(np.stack([mouth(gap=0.1, jaw=6), mouth(gap=8, jaw=6),
                                              mouth(gap=0.1, lower_thick=5)]), GROUPS, REST))
     assert w["mouthClose"][0] > 0.5 and w["mouthClose"][1] == 0            # shut over an open jaw; open
     assert w["mouthPressLeft"][2] > 0.2 and w["mouthPressLeft"][1] == 0 and w["mouthPressRight"][2] > 0.2
@@ -145,16 +148,16 @@ def test_live_link_face_csv():
     assert float(row[19]) == pytest.approx(64 / 69, abs=1e-7) and row[20] == "0.25000000"
     assert all(float(v) == 0 for k, v in enumerate(row[2:]) if k + 2 not in (19, 20))
     assert lf.timecode(30 * 3725 + 7, 30) == "01:02:05:07.000"
-    with pytest.raises(ls.LipSyncError, match="whole number of frames"):
+    with pytest.raises(LipSyncError, match="whole number of frames"):
         lf.export_blendshapes(w, 29.97, "livelinkface")
-    with pytest.raises(ls.LipSyncError, match="not ARKit"):
+    with pytest.raises(LipSyncError, match="not ARKit"):
         lf.export_blendshapes({"mouthWobble": np.zeros(3)}, 30.0, "livelinkface")
     for fmt in ("csv", "json", "livelinkface"):                       # bad input: an error that says what is wrong
-        with pytest.raises(ls.LipSyncError, match="no blendshape weights"):
+        with pytest.raises(LipSyncError, match="no blendshape weights"):
             lf.export_blendshapes({}, 30.0, fmt)
-        with pytest.raises(ls.LipSyncError, match="different lengths: jawOpen 70, mouthClose 3"):
+        with pytest.raises(LipSyncError, match="different lengths: jawOpen 70, mouthClose 3"):
             lf.export_blendshapes({"jawOpen": w["jawOpen"], "mouthClose": np.zeros(3)}, 30.0, fmt)
-    with pytest.raises(ls.LipSyncError, match="no MohoSwitch1 header"):
+    with pytest.raises(LipSyncError, match="no MohoSwitch1 header"):
         lf.read_cues("", "dat")
 
 
@@ -168,7 +171,7 @@ def test_resampling_interpolates():
 
 
 def test_recognised_phones_time_an_utterance(grid_dir):
-    from common.recognise import recognise_phones, utterance_from_phones
+    from common.speech.recognise import recognise_phones, utterance_from_phones
     from common.video import read_audio
 
     samples = read_audio(grid_dir / "video" / "bbaf2n.mp4")
@@ -181,7 +184,7 @@ def test_recognised_phones_time_an_utterance(grid_dir):
 
 def test_recognised_runs_of_very_short_phones_still_get_a_frame_each():
     # 34 recognised segments of 10-30 ms in one second: more than its 25 frames; the shortest are merged
-    from common.recognise import utterance_from_phones
+    from common.speech.recognise import utterance_from_phones
 
     segs = [("sil", 0.0, 0.03)] + [("aa" if i % 2 else "m", 0.03 * i, 0.03 * (i + 1)) for i in range(1, 33)]
     utt = utterance_from_phones(segs + [("sil", 0.99, 1.0)], 25.0)
@@ -189,13 +192,13 @@ def test_recognised_runs_of_very_short_phones_still_get_a_frame_each():
 
 
 def test_recognition_refuses_silence():
-    from common.recognise import RecognitionError, recognise_phones
+    from common.speech.recognise import RecognitionError, recognise_phones
 
     with pytest.raises(RecognitionError, match="no speech was recognised|too short"):
         recognise_phones(np.zeros(16000, np.int16), "quiet.wav")
 
 
-from common import espeak  # noqa: E402  (the ctypes library loads on first use)
+from common.speech import espeak  # noqa: E402  (the ctypes library loads on first use)
 
 
 @pytest.fixture(scope="module")
@@ -268,7 +271,7 @@ def test_lipsync_command_on_generated_speech(has_espeak, model, tmp_path, capsys
     assert "junk.wav: not an audio file" in text.err and "lip-synced 2 of 3 files" in text.out
     for k in (0, 1):
         doc = json.loads((out / f"s{k}.json").read_text())
-        assert doc["mouthCues"][0]["start"] == 0 and {c["value"] for c in doc["mouthCues"]} <= set(ls.SHAPES)
+        assert doc["mouthCues"][0]["start"] == 0 and {c["value"] for c in doc["mouthCues"]} <= set(SHAPES)
     for fmt, name in (("csv", "b.csv"), ("landmarks", "p.json"), ("dat", "m.dat"), ("livelinkface", "l.csv")):
         assert main(["lipsync", files[1], "--format", fmt, "-o", str(tmp_path / name), "--model", str(model),
                      "--fps", "30", "--no-progress"]) == 0
@@ -345,7 +348,7 @@ def test_bad_recordings(model, tmp_path):
 def test_blendshape_rest_is_the_mouth_in_the_pauses():
     """The rest pose of a recording is the median predicted shape over its pauses of 0.1 s or more, so the
     mouth between sentences weighs 0; a pause shorter than that does not count."""
-    from common.recognise import utterance_from_phones
+    from common.speech.recognise import utterance_from_phones
     from reports.lipsync import pause_frames, rest_shape
 
     utt = utterance_from_phones([("sil", 0.0, 0.4), ("b", 0.4, 0.48), ("sil", 0.48, 0.52), ("aa", 0.52, 0.8),
@@ -355,7 +358,7 @@ def test_blendshape_rest_is_the_mouth_in_the_pauses():
     frames = np.stack([mouth(gap=0.8)] * 10 + [mouth(gap=g, jaw=6) for g in np.linspace(2, 9, 10)] +
                       [mouth(gap=0.8)] * 10)
     rest = rest_shape(None, frames, utt)
-    w = ls.blendshapes(ls.geometry(frames, GROUPS, rest))
+    w = blendshapes(geometry(frames, GROUPS, rest))
     assert all(np.median(v[pause]) == 0 for v in w.values())
     assert w["jawOpen"][15] > 0.3
 
@@ -370,7 +373,7 @@ def test_the_bundled_espeak_speaks():
     import sys
 
     loader = pytest.importorskip("espeakng_loader", reason="vsynth[speech] is not installed")
-    code = ("from common import espeak; u, a = espeak.utterance('Hello world.', 25.0); "
+    code = ("from common.speech import espeak; u, a = espeak.utterance('Hello world.', 25.0); "
             "print(espeak.library_path, len(a), ' '.join(p.label for p in u.phones))")
     env = dict(os.environ, VSYNTH_ESPEAK_LIBRARY=loader.get_library_path())
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)

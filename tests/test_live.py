@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from common import espeak
 from common.errors import VsynthError
+from common.speech import espeak
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from common.errors import ModelFileError, VsynthError
-from common.timing import utterance_from_audio
+from common.speech.timing import utterance_from_audio
 from reports.cli import main
 from reports.model_folder import TrainedSystem, train
 

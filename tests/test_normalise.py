@@ -1,11 +1,12 @@
 import warnings
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from common import numbers
 from common.errors import FrontendError, FrontendWarning
-from common.normalise import MAJOR_BREAK, MINOR_BREAK, normalise
+from common.text import numbers
+from common.text.normalise import MAJOR_BREAK, MINOR_BREAK, normalise
 
 
 def words(text):
@@ -108,7 +109,7 @@ def test_number_words():
 @pytest.mark.slow
 def test_arbitrary_unicode_never_crashes(text):
     """Through the whole front end: a timed utterance or a FrontendError, nothing else."""
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FrontendWarning)

@@ -12,11 +12,11 @@ from sklearn.pipeline import Pipeline
 
 from common import persist
 from common.aam import AAM
-from common.dvlabels import DVLabeller, PredictedDVs
 from common.errors import ModelFileError, VsynthError
-from common.features import LinguisticFeatures
+from common.features.linguistic import LinguisticFeatures
 from common.phones import DEFAULT_VISEME_MAP, VisemeMap
-from common.visemes import DynamicVisemes
+from common.visemes.dynamic import DynamicVisemes
+from common.visemes.labelling import DVLabeller, PredictedDVs
 from dnn import DNNRegressor, LSTMRegressor
 from hsmm import ContextLabels, HSMMRegressor
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from common.dvlabels import DVLabeller, PredictedDVs
-from common.features import GROUPS
+from common.features.linguistic import GROUPS
+from common.visemes.labelling import DVLabeller, PredictedDVs
 from reports.listen.study import DEFAULT_PAIRS
 from reports.systems import SYSTEMS, TABLES, estimator
 

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from common import espeak
-from common import lipsync as ls
-from common import lipsync_files as lf
+from common.errors import LipSyncError
+from common.lipsync import exporters as lf
+from common.lipsync.shapes import SHAPES, clip_cues
+from common.speech import espeak
 
 SPOKEN = "She sells sea shells by the sea shore."            # pocketsphinx aligns espeak's voice saying it
 
@@ -142,7 +143,7 @@ def test_godot_plugin_command_line(setup):
     rows = [line.split("\t") for line in text.splitlines()]
     times = [float(t) for t, _ in rows]
     assert times[0] == 0 and times == sorted(times) and rows[-1][1] == "X"
-    assert all(re.fullmatch(r"\d+\.\d\d", t) and s in ls.SHAPES for t, s in rows)
+    assert all(re.fullmatch(r"\d+\.\d\d", t) and s in SHAPES for t, s in rows)
 
 
 @pytest.mark.slow
@@ -268,7 +269,7 @@ def test_six_shape_rig_gets_rhubarbs_fallbacks():
         "0.00\tA\n0.05\tD\n0.27\tC\n0.31\tB\n0.43\tA\n0.51\tC\n0.66\tA\n0.92\tA\n")
     only_x = lf.export_cues(CUES, "json", duration=0.92, shapes="X")
     assert {c["value"] for c in json.loads(only_x)["mouthCues"]} == {"X", "D", "C", "B", "A"}
-    with pytest.raises(ls.LipSyncError, match="not a valid"):
+    with pytest.raises(LipSyncError, match="not a valid"):
         lf.export_cues(CUES, "tsv", duration=0.92, shapes="GQ")
 
 
@@ -278,5 +279,5 @@ def test_cues_end_with_the_sound():
     from reports.lipsync import sound_duration
 
     assert sound_duration(47648) == 2.97                        # 2.978 s: truncated, not rounded
-    c = ls.clip_cues([(0.0, 1.0, "X"), (1.0, 2.9, "B"), (2.9, 3.0, "X"), (3.0, 3.1, "A")], 2.97)
+    c = clip_cues([(0.0, 1.0, "X"), (1.0, 2.9, "B"), (2.9, 3.0, "X"), (3.0, 3.1, "A")], 2.97)
     assert c[-1] == (2.9, 2.97, "X") and len(c) == 3

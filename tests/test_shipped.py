@@ -105,10 +105,10 @@ def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():
 
 
 def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_training_split():
-    """Each shipped folder carries the lip-shape classifier (common.lip_shapes) fitted on GRID's 633 training
+    """Each shipped folder carries the lip-shape classifier (common.lipsync.classifier) fitted on GRID's 633 training
     clips as lip-sync predicts them (never the test split), and its cues come from it."""
-    from common import lipsync as ls
-    from common.lip_shapes import GEOMETRY, LipShapes
+    from common.lipsync.classifier import GEOMETRY, LipShapes
+    from common.lipsync.geometry import geometry
     from reports.lipsync import modelled_groups
     from reports.model_folder import TrainedSystem
 
@@ -121,7 +121,7 @@ def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_tr
         assert clf.n_features_in_ == system.aam.n_components_ + len(GEOMETRY) and 0.7 < clf.train_agreement_ < 0.9
         mean = np.array(system.info["motion_scale"]["mean"], np.float32)
         track = np.repeat(mean[None], 4, axis=0)
-        g = ls.geometry(system.aam.inverse_transform([track])[0], modelled_groups(system.aam),
+        g = geometry(system.aam.inverse_transform([track])[0], modelled_groups(system.aam),
                         system.aam.shape_mean_.reshape(-1, 2))
         assert len(system.lip_shapes(track, g)) == 4 and set(system.lip_shapes(track, g)) <= set("AB")
 

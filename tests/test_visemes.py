@@ -5,8 +5,8 @@ import pytest
 
 from common.errors import VsynthError
 from common.phones import DEFAULT_VISEME_MAP
-from common.viseme_measures import frame_labels, noise_stability, resynthesis_corr, stats
-from common.visemes import DynamicVisemes, segment, static_viseme_tier
+from common.visemes.dynamic import DynamicVisemes, segment, static_viseme_tier
+from common.visemes.measures import frame_labels, noise_stability, resynthesis_corr, stats
 
 
 def test_segments_at_acceleration_sign_changes():
@@ -102,7 +102,7 @@ def test_too_few_gestures():
 def test_static_visemes_are_one_unit_per_phoneme():
     # the paper's "number of phonemes in viseme" is always 1 for static visemes: the /m/ and /p/ of
     # "maps" are one viseme class but two units
-    from common.frontend import FrontEnd
+    from common.text.frontend import FrontEnd
     utt = FrontEnd()("Bob made maps")
     tier = static_viseme_tier(utt, DEFAULT_VISEME_MAP)
     assert [(v.start, v.end) for v in tier] == [(p.start, p.end) for p in utt.phones]

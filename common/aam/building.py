@@ -404,7 +404,7 @@ class Building:
             raise AAMError(f"template_shape must be 'mean' or 'open', got {self.template_shape!r}")
         if self.template_shape == "mean":
             return aligned.mean(0)
-        from ..lips import lip_aperture
+        from common.lipsync.geometry import lip_aperture
 
         g = self.landmark_groups_
         if "outer_lip" not in g or "inner_lip" not in g:

@@ -122,7 +122,7 @@ def between_clip_share(tracks, k: int = 5) -> list[float]:
 
 def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
     """Pearson r of each of the first ``k`` AAM dimensions, over the frames of ``ids``, with lip aperture
-    (:func:`common.lips.lip_aperture`) and, where the corpus has reference points, with the yaw,
+    (:func:`common.lipsync.geometry.lip_aperture`) and, where the corpus has reference points, with the yaw,
     pitch and roll proxies of :func:`common.aam.pose.pose_proxies`: ``{"r_aperture": [...], "r_yaw": ...}``;
     and ``between_clip``, each dimension's :func:`between_clip_share`.
 
@@ -156,7 +156,8 @@ def leading_dimensions(aam, corpus, ids, tracks, k: int = 5) -> dict:
     (['between_clip', 'r_aperture'], 5)
     >>> d.cleanup()
     """
-    from ..lips import lip_aperture
+    from common.lipsync.geometry import lip_aperture
+
     from .pose import pose_proxies
 
     groups = corpus.info.landmark_groups

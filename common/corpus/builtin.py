@@ -70,10 +70,10 @@ def synthesise(text: str, uid: str, seed: int, k: int, frontend=None, rate: floa
     seed, k : int
         The corpus seed and the utterance's index: its generator is seeded by ``(seed, k)``.
     frontend : FrontEnd, optional
-        Only its lexicon is used: the text is timed by a new :class:`~common.frontend.FrontEnd` at :data:`FPS`
+        Only its lexicon is used: the text is timed by a new :class:`~common.text.frontend.FrontEnd` at :data:`FPS`
         with Klatt durations at the speaking rate below.
     rate : float, optional
-        Speaking rate for :class:`~common.durations.DurationModel`; None: drawn from U(0.85, 1.2).
+        Speaking rate for :class:`~common.text.durations.DurationModel`; None: drawn from U(0.85, 1.2).
 
     Returns
     -------
@@ -92,8 +92,8 @@ def synthesise(text: str, uid: str, seed: int, k: int, frontend=None, rate: floa
     >>> bool((synthesise("a cat", "u0", 0, 0)[1] == landmarks).all())          # deterministic
     True
     """
-    from ..durations import DurationModel
-    from ..frontend import FrontEnd
+    from common.text.durations import DurationModel
+    from common.text.frontend import FrontEnd
 
     rng = np.random.default_rng([seed, k])
     speed = rng.uniform(0.85, 1.2) if rate is None else rate
@@ -114,8 +114,8 @@ def synthesise(text: str, uid: str, seed: int, k: int, frontend=None, rate: floa
 
 def _work(args):
     out, texts, ids, seed, ks = args
-    from ..frontend import FrontEnd
-    from ..lexicon import Lexicon
+    from common.text.frontend import FrontEnd
+    from common.text.lexicon import Lexicon
 
     fe = FrontEnd(fps=FPS, lexicon=Lexicon())
     writer = CorpusWriter(out, _info(0, seed))
@@ -169,7 +169,8 @@ def generate(out, n: int = DEFAULT_N, seed: int = 0, jobs: int | None = None, pr
     ...     corpus.split("train"), corpus.frames("vs0001").shape[1:], corpus.info.stats["n_utterances"]
     (['vs0000', 'vs0001'], (112, 128), 2)
     """
-    from .sentences import diphone_coverage, generate as sentences
+    from .sentences import diphone_coverage
+    from .sentences import generate as sentences
 
     t0 = time.perf_counter()
     texts = sentences(n, seed)

@@ -4,7 +4,7 @@ Per clip:
 
 1. GRID's word alignment (``align/ID.align``) gives the words and their boundaries; letters are spoken as
    letter names.
-2. Phone timing: pocketsphinx force-aligns the clip's audio to the words (:func:`common.align.force_align`,
+2. Phone timing: pocketsphinx force-aligns the clip's audio to the words (:func:`common.speech.align.force_align`,
    pronunciations from vsynth's lexicon), then each word's phones are mapped onto GRID's own word interval,
    keeping the aligner's relative phone durations. GRID's word boundaries are reliable and the aligner's are
    not (it swallows the leading breath into the first word), so the aligner only decides how a word is
@@ -91,7 +91,7 @@ def interpolate_gaps(lm: np.ndarray, max_gap: int, uid: str) -> np.ndarray:
 
 
 def _word_items(words, lexicon):
-    from ..normalise import Word
+    from common.text.normalise import Word
 
     items = []
     for w in words:
@@ -143,14 +143,15 @@ def import_clip(src: Path, uid: str, landmarks: np.ndarray, lexicon, max_gap: in
     It reads a GRID clip's video and runs the aligner, so it is not run here (``grid_s1/`` stands for a GRID
     folder):
 
-    >>> from common.lexicon import Lexicon
+    >>> from common.text.lexicon import Lexicon
     >>> lms = np.load("grid_s1/landmarks.npz")                                         # doctest: +SKIP
     >>> utt, lm, text, log = import_clip(Path("grid_s1/"), "bbaf2n", lms["bbaf2n"], Lexicon())  # doctest: +SKIP
     >>> utt.fps, utt.n_frames, lm.shape, text, sorted(log)                              # doctest: +SKIP
     (25.0, 75, (75, 67, 2), 'bin blue at f two now', ['aligner_words', 'grid_words', 'id'])
     """
-    from ..align import AlignmentError, force_align
-    from ..durations import KLATT_TABLE
+    from common.speech.align import AlignmentError, force_align
+    from common.text.durations import KLATT_TABLE
+
     from ..video import read_audio, video_info
 
     video = src / "video" / f"{uid}.mp4"
@@ -207,7 +208,7 @@ def _groups(src: Path) -> dict:
 
 def _work(args):
     src, out, ids, max_gap, skip_bad = args
-    from ..lexicon import Lexicon
+    from common.text.lexicon import Lexicon
 
     src, lexicon = Path(src), Lexicon()
     lms = np.load(src / "landmarks.npz")

@@ -92,7 +92,7 @@ def generate(n: int, seed: int, pool_factor: int = 6, frontend=None) -> list[str
     pool_factor : int
         The pool holds up to ``pool_factor * n`` distinct candidates.
     frontend : FrontEnd, optional
-        Gives the candidates' phones; by default a new :class:`common.frontend.FrontEnd`.
+        Gives the candidates' phones; by default a new :class:`common.text.frontend.FrontEnd`.
 
     Returns
     -------
@@ -105,7 +105,7 @@ def generate(n: int, seed: int, pool_factor: int = 6, frontend=None) -> list[str
     >>> len(chosen), chosen == generate(2, seed=0, pool_factor=2), all(s[-1] in ".?" for s in chosen)
     (2, True, True)
     """
-    from ..frontend import FrontEnd
+    from common.text.frontend import FrontEnd
 
     fe = frontend if frontend is not None else FrontEnd()
     rng = np.random.default_rng(seed)
@@ -170,7 +170,7 @@ def diphone_coverage(utterances) -> dict:
     >>> cov["diphones"], cov["of_possible"], cov["lexical_covered"]
     (3, 1681, 3)
     """
-    from ..lexicon import _cmudict
+    from common.text.lexicon import _cmudict
 
     seen = set()
     for u in utterances:

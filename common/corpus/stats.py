@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..lips import lip_aperture
+from common.lipsync.geometry import lip_aperture
 
 
 def describe(corpus, split: str = "all", max_utterances: int | None = None) -> dict:

@@ -172,7 +172,7 @@ class Utterance:
         synthesised. Not a label: not compared, not written to label files.
     audio : int16 array ``(n_samples,)``, optional
         The utterance's recording, mono at 16 kHz, for the systems that map sound to motion
-        (:class:`common.audio_features.AudioFeatures`). Not a label either.
+        (:class:`common.features.audio.AudioFeatures`). Not a label either.
 
     Attributes
     ----------

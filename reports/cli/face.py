@@ -90,7 +90,7 @@ def cmd_dv_fit(args) -> int:
 
     from common.aam import AAM
     from common.corpus import load_corpus
-    from common.visemes import DynamicVisemes
+    from common.visemes.dynamic import DynamicVisemes
 
     if args.classes < 2:
         raise VsynthError(f"--classes must be at least 2, got {args.classes}")
@@ -111,8 +111,8 @@ def cmd_dv_fit(args) -> int:
 def cmd_dv_stats(args) -> int:
     from common.aam import AAM
     from common.corpus import load_corpus
-    from common.viseme_measures import noise_stability, resynthesis_corr, stats
-    from common.visemes import DynamicVisemes
+    from common.visemes.dynamic import DynamicVisemes
+    from common.visemes.measures import noise_stability, resynthesis_corr, stats
 
     corpus = load_corpus(args.corpus, args.cache)
     inv = DynamicVisemes.load(args.model)

@@ -184,9 +184,17 @@ def lip_sync(args, events: Events) -> str:
 
     import numpy as np
 
-    from common.lipsync_files import export_cues
-    from reports.lipsync import (SILENT_PEAK, NoSpeech, Options, absolute, outputs, read_speech, sound_duration,
-                                 time_with_hint)
+    from common.lipsync.exporters import export_cues
+    from reports.lipsync import (
+        SILENT_PEAK,
+        NoSpeech,
+        Options,
+        absolute,
+        outputs,
+        read_speech,
+        sound_duration,
+        time_with_hint,
+    )
     from reports.model_folder import lipsync_systems
 
     events.start(args.input)

@@ -9,9 +9,8 @@ from common.errors import VsynthError
 
 def cmd_train(args) -> int:
     from common.corpus import load_corpus
-    from reports.model_folder import claim, train
-
     from reports.cli.experiments import _device
+    from reports.model_folder import claim, train
 
     if args.seed is not None and args.seed < 0:
         raise VsynthError(f"--seed must be a non-negative integer, got {args.seed}")
@@ -108,7 +107,7 @@ def cmd_say(args) -> int:
         if not text:
             raise VsynthError('give the text to say: vsynth say "some text" -o out.mp4')
         if not args.silent:
-            from common import espeak
+            from common.speech import espeak
 
             if espeak.available():
                 utt, samples = espeak.utterance(text, system.fps)

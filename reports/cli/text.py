@@ -53,8 +53,8 @@ def read_stdin_text() -> str:
 
 
 def cmd_frontend(args) -> int:
-    from common.frontend import FrontEnd
-    from common.labels import format_htk, format_hts, format_textgrid, atomic_write_text
+    from common.labels import atomic_write_text, format_htk, format_hts, format_textgrid
+    from common.text.frontend import FrontEnd
 
     text = args.text if args.text != "-" else read_stdin_text()
     utt = FrontEnd(fps=args.fps)(text, id=args.id)

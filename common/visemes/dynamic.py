@@ -39,9 +39,9 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from sklearn.base import BaseEstimator
 
-from .errors import VsynthError
-from .labels import Interval
-from .persist import Persistent
+from common.errors import VsynthError
+from common.labels import Interval
+from common.persist import Persistent
 
 
 def static_viseme_tier(utt, viseme_map) -> tuple[Interval, ...]:

@@ -2,7 +2,7 @@
 
 Method (after Black, Lenzo and Pagel 1998, "Issues in building general letter to sound rules"):
 
-1. **Alignment by EM** (:mod:`common.g2p_align`). Every letter emits a chunk of zero, one or two phonemes (``e`` in
+1. **Alignment by EM** (:mod:`common.text.letter_alignment`). Every letter emits a chunk of zero, one or two phonemes (``e`` in
    "make" emits nothing, ``x`` in "box" emits ``K S``), found by hard EM over the whole dictionary.
 2. **One classifier per letter.** For each letter, a scikit-learn decision tree predicts its chunk (with stress
    digits, so ``AH0`` and ``AH1`` are different outputs) from the four letters on either side and, read left to right,
@@ -15,8 +15,8 @@ errors are easy to inspect. It is only the fallback for out-of-vocabulary words;
 is measured by ``bench/lts_accuracy.py`` and quoted in the README.
 
 The fitted model is saved as a plain ``.npz`` of integer arrays (tree nodes and label strings), never a
-pickle. The model trained on all of CMUdict ships with vsynth (``common/data/letter-to-sound.npz``, 0.6 MB),
-so a lookup never trains: :func:`default_model` reads it, and ``python -m common.g2p`` rebuilds it from the
+pickle. The model trained on all of CMUdict ships with vsynth (``common/text/data/letter-to-sound.npz``, 0.6 MB),
+so a lookup never trains: :func:`default_model` reads it, and ``python -m common.text.letter_to_sound`` rebuilds it from the
 installed ``cmudict`` package (about 35 s on 2 cores).
 """
 
@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import ModelFileError, VsynthError
-from .files import atomic_path
-from .g2p_align import LETTERS, align, training_pairs
+from common.errors import ModelFileError, VsynthError
+from common.files import atomic_path
+from common.text.letter_alignment import LETTERS, align, training_pairs
 
 _PAD = len(LETTERS)  # index of the padding symbol outside the word
 WINDOW = 4
@@ -203,7 +203,7 @@ class LetterToSound:
             raise
         except (OSError, KeyError, ValueError, zlib.error, EOFError, zipfile.BadZipFile) as exc:
             raise ModelFileError(f"{path}: cannot read letter-to-sound model ({exc}); rebuild it "
-                                 f"(python -m common.g2p -o PATH)")
+                                 f"(python -m common.text.letter_to_sound -o PATH)")
         return model
 
 
@@ -329,12 +329,12 @@ def default_model() -> LetterToSound:
     """
     if not SHIPPED.is_file():
         raise ModelFileError(f"{SHIPPED}: the shipped letter-to-sound model is missing; rebuild it with "
-                             f"python -m common.g2p")
+                             f"python -m common.text.letter_to_sound")
     return LetterToSound.load(SHIPPED)
 
 
 def main(argv=None) -> int:
-    """``python -m common.g2p [-o PATH]``: :func:`build` (to ``PATH``), print what it wrote, return 0.
+    """``python -m common.text.letter_to_sound [-o PATH]``: :func:`build` (to ``PATH``), print what it wrote, return 0.
 
     Parameters
     ----------
@@ -347,7 +347,7 @@ def main(argv=None) -> int:
 
     Examples
     --------
-    ``python -m common.g2p -o lts.npz`` trains on all of CMUdict (about 35 s), so not run here:
+    ``python -m common.text.letter_to_sound -o lts.npz`` trains on all of CMUdict (about 35 s), so not run here:
 
     >>> main(["-o", "lts.npz"])                                                  # doctest: +SKIP
     lts.npz: 27 letter trees, 224 chunks, CMUdict ...
@@ -355,7 +355,7 @@ def main(argv=None) -> int:
     """
     import argparse
 
-    ap = argparse.ArgumentParser(prog="python -m common.g2p",
+    ap = argparse.ArgumentParser(prog="python -m common.text.letter_to_sound",
                                  description="Rebuild the shipped letter-to-sound model from the installed CMUdict.")
     ap.add_argument("-o", "--output", default=str(SHIPPED), help="where to write it (default: the shipped file)")
     a = ap.parse_args(argv)

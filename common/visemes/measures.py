@@ -1,4 +1,4 @@
-"""Measures of a fitted dynamic-viseme inventory (:class:`common.visemes.DynamicVisemes`): its statistics
+"""Measures of a fitted dynamic-viseme inventory (:class:`common.visemes.dynamic.DynamicVisemes`): its statistics
 over a corpus (:func:`stats`: gestures, their mean length against the phones', phones per gesture, classes
 used), how well class means resynthesise the tracks (:func:`resynthesis_corr`), per-frame class labels
 (:func:`frame_labels`), and how stable the labels are under landmark noise (:func:`noise_stability`)."""
@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import VsynthError
-from .estimator import paired
-from .visemes import DynamicVisemes, phones_spanned
+from common.errors import VsynthError
+from common.estimator import paired
+from common.visemes.dynamic import DynamicVisemes, phones_spanned
 
 
 def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:
@@ -86,7 +86,7 @@ def resynthesis_corr(inventory: DynamicVisemes, tracks, dims: int = 5) -> float:
     >>> round(resynthesis_corr(DynamicVisemes(n_classes=3).fit(tracks), tracks), 3)
     0.518
     """
-    from .metrics import corr
+    from common.metrics import corr
 
     return float(np.mean([corr(np.asarray(t)[:, : inventory.n_dims], inventory.resynthesise(t), dims) for t in tracks]))
 

@@ -4,7 +4,7 @@ map text to motion).
 
 :class:`AudioFeatures` is a transformer from utterances carrying their recording
 (:meth:`common.labels.Utterance.with_audio`: mono int16 at 16 kHz) to
-:class:`~common.features.FeatureSequence` objects of numeric columns only, one row per video frame, as the
+:class:`~common.features.linguistic.FeatureSequence` objects of numeric columns only, one row per video frame, as the
 DNN and LSTM mappers take them:
 
 1. log-mel energies: a 25 ms Hann window every 10 ms, ``n_mels`` triangular mel bands (HTK's mel scale)
@@ -15,11 +15,11 @@ DNN and LSTM mappers take them:
 3. standardised per band with the training utterances' mean and deviation (learnt by :meth:`fit`);
 4. a window of ``left`` frames before and ``right`` after each frame (edges repeated), flattened: the
    lookahead a live use has to wait for is ``right`` frames;
-5. with ``phones`` (a :class:`~common.features.LinguisticFeatures`), the utterance's linguistic features
+5. with ``phones`` (a :class:`~common.features.linguistic.LinguisticFeatures`), the utterance's linguistic features
    beside them (its one-hot blocks, then its numeric columns, then the sound's): for recordings timed by
    forced alignment to their transcripts, the sound and the aligned phones together.
 
->>> from common.audio_features import AudioFeatures
+>>> from common.features.audio import AudioFeatures
 >>> feats = AudioFeatures(left=7, right=7).fit(train_utterances)      # doctest: +SKIP
 """
 
@@ -28,9 +28,9 @@ from __future__ import annotations
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 
-from .errors import VsynthError
-from .features import FeatureSequence
-from .persist import Persistent
+from common.errors import VsynthError
+from common.features.linguistic import FeatureSequence
+from common.persist import Persistent
 
 RATE = 16000
 

@@ -16,8 +16,8 @@ import os
 
 import numpy as np
 
-from .align import FRAME_S, RATE
-from .errors import VsynthError
+from common.errors import VsynthError
+from common.speech.align import FRAME_S, RATE
 
 _NOISE = {"SIL", "+NSN+", "+SPN+", "+BREATH+", "+COUGH+", "+NOISE+", "+SMACK+", "+UH+", "+UM+"}
 
@@ -90,7 +90,7 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
     espeak-ng's "hello world", roughly resampled to 16 kHz; which phones are heard varies with the synthesis,
     so the example prints what does not:
 
-    >>> from common.espeak import synthesise
+    >>> from common.speech.espeak import synthesise
     >>> s, rate, _ = synthesise("hello world")
     >>> x = np.interp(np.arange(len(s) * RATE // rate) / RATE, np.arange(len(s)) / rate, s).astype(np.int16)
     >>> segments = recognise_phones(x, where="hello")
@@ -101,7 +101,7 @@ def recognise_phones(samples: np.ndarray, where: str = "audio") -> list[tuple[st
     """
     from pocketsphinx import Decoder
 
-    from .phones import PHONE_INDEX
+    from common.phones import PHONE_INDEX
 
     x = np.asarray(samples)
     if x.dtype != np.int16:
@@ -163,8 +163,8 @@ def utterance_from_phones(segments, fps: float, id: str = "audio", text: str = "
     >>> utt.n_frames, [(p.label, p.start, p.end, p.stress) for p in utt.phones], [w.label for w in utt.words]
     (5, [('sil', 0, 1, None), ('b', 1, 2, None), ('iy', 2, 4, 1), ('sil', 4, 5, None)], ['w0'])
     """
-    from .labels import utterance_from_times
-    from .phones import is_vowel
+    from common.labels import utterance_from_times
+    from common.phones import is_vowel
 
     n_frames = int(np.ceil(segments[-1][2] * fps))
     segments = _fit_frames(list(segments), n_frames)

@@ -22,7 +22,8 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from .lipsync import BASIC, LipSyncError, limit_shapes
+from common.errors import LipSyncError
+from common.lipsync.shapes import BASIC, limit_shapes
 
 
 def _t(x: float) -> str:
@@ -36,7 +37,7 @@ def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None
     Parameters
     ----------
     cue_list : list of ``(start, end, shape)``
-        Times in seconds (:func:`common.lipsync.cues`). TSV and .dat keep only the starts (and ``duration``).
+        Times in seconds (:func:`common.lipsync.shapes.cues`). TSV and .dat keep only the starts (and ``duration``).
     fmt : {"tsv", "json", "xml", "dat"}
     sound_file : str
         The ``soundFile`` of the JSON and XML metadata.

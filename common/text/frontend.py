@@ -1,13 +1,13 @@
 """The text front end: text -> words -> phonemes with stress -> syllables -> phrases -> timed Utterance.
 
->>> from common.frontend import FrontEnd
+>>> from common.text.frontend import FrontEnd
 >>> utt = FrontEnd(fps=29.97)("Steve collects rare and novel coins.")
 >>> [p.label for p in utt.phones][:4]
 ['sil', 's', 't', 'iy']
 
-Stages: :func:`common.normalise.normalise` (numbers, abbreviations, punctuation -> phrase breaks),
-:class:`common.lexicon.Lexicon` (CMUdict with stress, morphology, letter-to-sound rules),
-:func:`common.syllables.syllabify` (maximal onset), :class:`common.durations.DurationModel` (Klatt's rules),
+Stages: :func:`common.text.normalise.normalise` (numbers, abbreviations, punctuation -> phrase breaks),
+:class:`common.text.lexicon.Lexicon` (CMUdict with stress, morphology, letter-to-sound rules),
+:func:`common.syllables.syllabify` (maximal onset), :class:`common.text.durations.DurationModel` (Klatt's rules),
 then boundaries snapped onto the frame grid (:func:`common.labels.to_frames`). Timing layout: silence
 ``lead_silence`` s before speech and ``trail_silence`` s after it, a short pause ``sp`` at each minor break,
 silence ``sil`` at each sentence end inside the text.
@@ -20,12 +20,12 @@ from functools import lru_cache
 
 import numpy as np
 
-from .durations import DurationModel, PhoneContext
-from .labels import Interval, Utterance, to_frames
-from .lexicon import Lexicon, Pronunciation
-from .normalise import MAJOR_BREAK, Word, normalise
-from .phones import SHORT_PAUSE, SILENCE, is_vowel
-from .syllables import syllabify
+from common.labels import Interval, Utterance, to_frames
+from common.phones import SHORT_PAUSE, SILENCE, is_vowel
+from common.syllables import syllabify
+from common.text.durations import DurationModel, PhoneContext
+from common.text.lexicon import Lexicon, Pronunciation
+from common.text.normalise import MAJOR_BREAK, Word, normalise
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,8 @@ class AnalysedWord:
 
     Examples
     --------
-    >>> from common.normalise import Word
-    >>> from common.lexicon import Pronunciation
+    >>> from common.text.normalise import Word
+    >>> from common.text.lexicon import Pronunciation
     >>> w = AnalysedWord(Word("hello"), Pronunciation((("hh", None), ("ah", 0), ("l", None), ("ow", 1)), "user"),
     ...                  ((0, 2), (2, 4)))
     >>> [p for p, _ in w.phones[slice(*w.syllables[1])]]
@@ -71,10 +71,10 @@ class FrontEnd:
     fps : float
         Frame rate of the output grid.
     lexicon : Lexicon, optional
-        Defaults to CMUdict with letter-to-sound rules (one :class:`~common.lexicon.Lexicon` shared by the
+        Defaults to CMUdict with letter-to-sound rules (one :class:`~common.text.lexicon.Lexicon` shared by the
         front ends of a process).
     durations : callable, optional
-        ``PhoneContext -> seconds``; defaults to :class:`~common.durations.DurationModel` (Klatt).
+        ``PhoneContext -> seconds``; defaults to :class:`~common.text.durations.DurationModel` (Klatt).
     lead_silence, trail_silence, minor_pause, major_pause : float
         Pause lengths in seconds: the ``sil`` before the first phrase and after the last, the ``sp`` at a
         minor break and the ``sil`` at a sentence end inside the text.
@@ -111,8 +111,8 @@ class FrontEnd:
         self.major_pause = major_pause
 
     def analyse(self, text: str) -> list[tuple[list[AnalysedWord], int]]:
-        """Phrases of analysed words, each with its break (:data:`~common.normalise.MINOR_BREAK` or
-        :data:`~common.normalise.MAJOR_BREAK`); no timing.
+        """Phrases of analysed words, each with its break (:data:`~common.text.normalise.MINOR_BREAK` or
+        :data:`~common.text.normalise.MAJOR_BREAK`); no timing.
 
         Parameters
         ----------
@@ -125,7 +125,7 @@ class FrontEnd:
         Raises
         ------
         FrontendError
-            From :func:`~common.normalise.normalise` (no speakable word) or the lexicon (an unknown word when its
+            From :func:`~common.text.normalise.normalise` (no speakable word) or the lexicon (an unknown word when its
             letter-to-sound rules are off).
         """
         lexicon = self.lexicon if self.lexicon is not None else _default_lexicon()

@@ -32,8 +32,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import VsynthError
-from .phones import QUESTIONS, is_vowel
+from common.errors import VsynthError
+from common.phones import QUESTIONS, is_vowel
 
 KLATT_TABLE = {
     "aa": (240, 100), "ae": (230, 80), "ah": (140, 60), "ao": (240, 100), "aw": (260, 100),

@@ -1,15 +1,5 @@
-"""Lip-sync outputs that animation tools read: Rhubarb-style mouth cues and ARKit blendshape weights, from
-the predicted geometry of the lips and jaw.
-
-Geometry (:func:`geometry`). From landmarks ``(n_frames, n_points, 2)`` (a track's shapes in the AAM's
-pose-free template frame) and the speaker's rest shape (the AAM's mean shape), every frame gets, with lengths
-in units of the rest shape's mouth width W0: ``opening`` (inner-lip gap over the mouth width, as
-:func:`common.lips.lip_aperture`), ``width`` (mouth width over W0), ``jaw`` (chin drop), ``upper_up``
-and ``lower_down`` (outer upper lip raised, outer lower lip lowered; also per side), ``upper_thick`` and
-``lower_thick`` (each lip's outer-to-inner height over its rest height: below 1 the lip is rolled in or
-pressed), and ``corner_up`` / ``corner_out`` per side (smiling, stretching). Sides are the subject's: "left"
-is the subject's left, the image's right. Nothing here depends on the order of a corpus's points, only on
-its ``outer_lip``, ``inner_lip`` and ``jaw`` groups.
+"""Rhubarb Lip Sync's mouth shapes, per frame and as timed cues, from the mouth's geometry
+(:mod:`common.lipsync.geometry`).
 
 Mouth shapes (:func:`frame_shapes`, :func:`cues`). Rhubarb Lip Sync's nine (A-F, and the extended G, H, X),
 chosen per frame in this order:
@@ -31,23 +21,22 @@ B      slightly open, clenched teeth (most consonants, EE)          otherwise
 ====== =========================================================== =============================
 
 H and X need the tongue and the pauses, which geometry does not show: they come from the utterance's phones.
-A lip-sync system fitted with one (:mod:`common.lip_shapes`) decides A-G by a classifier learnt from a real face.
-A pause of at least :data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's mouth drifts in
-silence; a character's should be at rest), a shorter one only with the lips not apart (opening < 0.075). Hold rule:
-a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer to it in openness,
-except closures (A, G), which are kept (a bilabial that the mouth never closes for looks wrong, however short).
+A lip-sync system fitted with one (:mod:`common.lipsync.classifier`) decides A-G by a classifier learnt from a
+real face. A pause of at least :data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's
+mouth drifts in silence; a character's should be at rest), a shorter one only with the lips not apart
+(opening < 0.075). Hold rule: a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the
+neighbouring run nearer to it in openness, except closures (A, G), which are kept (a bilabial that the mouth
+never closes for looks wrong, however short).
 
-File layouts (Rhubarb's cue files, blendshape CSV and JSON, Live Link Face): :mod:`common.lipsync_files`.
-
-Blendshapes (:func:`blendshapes`): ARKit's names, each weight in [0, 1], from the geometry (see
-:data:`BLENDSHAPES` for the formula of each).
+A rig's shapes (:func:`check_shapes`, :func:`rig_shape`, :func:`limit_shapes`): the extended shapes a rig
+lacks take Rhubarb's fallbacks (:data:`BASIC`). File layouts: :mod:`common.lipsync.exporters`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .errors import VsynthError
+from common.errors import LipSyncError
 
 SHAPES = "ABCDEFGHX"
 BASIC = {"G": "A", "H": "C", "X": "A"}
@@ -58,109 +47,6 @@ THRESHOLDS = {"closed": 0.035, "open": 0.075, "wide": 0.13, "round": 0.94, "puck
 OPENNESS = {"X": 0, "A": 0, "G": 0, "B": 1, "H": 2, "F": 1, "E": 2, "C": 2, "D": 3}
 
 
-class LipSyncError(VsynthError):
-    """Input the lip-sync exports cannot use (a :class:`common.errors.VsynthError`, so a ``ValueError``).
-
-    Examples
-    --------
-    >>> issubclass(LipSyncError, ValueError)
-    True
-    """
-
-
-# --- geometry ---------------------------------------------------------------------------------------------
-
-def _band(pts, left, right, frac=0.2):
-    """Points within the middle ``2 frac`` of the mouth's width: ``(n, P)`` mask."""
-    axis = right - left
-    w = np.maximum(np.linalg.norm(axis, axis=1), 1e-9)
-    along = ((pts - left[:, None]) * (axis / w[:, None])[:, None]).sum(-1) / w[:, None]
-    return np.abs(along - 0.5) <= frac, along
-
-
-def _measures(lm: np.ndarray, groups: dict) -> dict:
-    from .lips import mouth_corners
-
-    outer, inner, left, right = mouth_corners(lm, groups)       # image left = the subject's right
-    mid = (left + right) / 2
-    band_o, along_o = _band(outer, left, right)
-    band_i, _ = _band(inner, left, right)
-    above_o, above_i = outer[..., 1] < mid[:, None, 1], inner[..., 1] < mid[:, None, 1]
-
-    def top(pts, mask, sign=1):   # the highest (least y) point of the mask (sign -1: the lowest); NaN if empty
-        y = sign * np.where(mask, sign * pts[..., 1], np.inf).min(1)
-        return np.where(np.isfinite(y), y, np.nan)
-
-    m = {"width": np.linalg.norm(right - left, axis=1), "mid_y": mid[:, 1], "right_corner": left,
-         "left_corner": right, "upper_outer": top(outer, band_o & above_o),
-         "lower_outer": top(outer, band_o & ~above_o, -1),
-         "upper_inner": top(inner, band_i & above_i), "lower_inner": top(inner, band_i & ~above_i, -1)}
-    for side, sel in (("right", along_o < 0.4), ("left", along_o > 0.6)):
-        m[f"upper_{side}"] = top(outer, sel & above_o)
-        m[f"lower_{side}"] = top(outer, sel & ~above_o, -1)
-    m["chin"] = lm[:, slice(*groups["jaw"]), 1].max(1) if "jaw" in groups else m["lower_outer"]
-    for k, v in m.items():
-        if v.ndim == 1:
-            m[k] = np.where(np.isfinite(v), v, m["mid_y"])
-    return m
-
-
-def geometry(landmarks: np.ndarray, groups: dict, rest: np.ndarray) -> dict:
-    """Per-frame mouth geometry ``{name: (n_frames,)}`` (see the module docstring).
-
-    Parameters
-    ----------
-    landmarks : array ``(n_frames, n_points, 2)``, points as ``(x, y)``, y down
-    groups : dict
-        ``{name: (start, end)}`` slices: ``outer_lip``, ``inner_lip``, and ``jaw`` (else the chin is the lower lip).
-    rest : array ``(n_points, 2)``, the rest shape in the coordinates and layout of ``landmarks`` (width W0)
-
-    Returns
-    -------
-    dict of arrays ``(n_frames,)``, float64: the module docstring's measures (``upper_up_left``, ...)
-
-    Raises
-    ------
-    LipSyncError
-        If ``groups`` has no ``outer_lip`` or no ``inner_lip``.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> def mouth(gap, w=40.0, lo=8.0):     # outer lip: 2 corners, 3 points above, 3 below; inner lip: 4
-    ...     outer = [[0, 0], [w/4, -8], [w/2, -8], [3*w/4, -8], [w, 0], [3*w/4, lo], [w/2, lo], [w/4, lo]]
-    ...     return np.array(outer + [[w/5, 0], [w/2, -gap/2], [4*w/5, 0], [w/2, gap/2]], dtype=float)
-    >>> groups, rest = {"outer_lip": (0, 8), "inner_lip": (8, 12)}, mouth(1.0)
-    >>> g = geometry(np.stack([rest, mouth(8.0, lo=12.0), mouth(1.0, w=32.0)]), groups, rest)  # open, narrow
-    >>> [g[k].round(3).tolist() for k in ("opening", "width", "lower_down")]
-    [[0.025, 0.2, 0.031], [1.0, 1.0, 0.8], [0.0, 0.1, 0.0]]
-    """
-    from .lips import lip_aperture
-
-    for need in ("outer_lip", "inner_lip"):
-        if need not in groups:
-            raise LipSyncError(f"mouth geometry needs the {need} landmark group; the layout has {sorted(groups)}")
-    lm = np.asarray(landmarks, dtype=np.float64)
-    m, r = _measures(lm, groups), _measures(np.asarray(rest, dtype=np.float64)[None], groups)
-    W0 = float(r["width"][0])
-    g = {"opening": lip_aperture(lm, groups), "width": m["width"] / W0,
-         "jaw": (m["chin"] - r["chin"][0]) / W0,
-         "upper_up": (r["upper_outer"][0] - m["upper_outer"]) / W0,
-         "lower_down": (m["lower_outer"] - r["lower_outer"][0]) / W0,
-         "upper_thick": (m["upper_inner"] - m["upper_outer"]) / max(r["upper_inner"][0] - r["upper_outer"][0], 1e-9),
-         "lower_thick": (m["lower_outer"] - m["lower_inner"]) / max(r["lower_outer"][0] - r["lower_inner"][0], 1e-9)}
-    for side, sign in (("left", 1), ("right", -1)):
-        g[f"upper_up_{side}"] = (r[f"upper_{side}"][0] - m[f"upper_{side}"]) / W0
-        g[f"lower_down_{side}"] = (m[f"lower_{side}"] - r[f"lower_{side}"][0]) / W0
-        corner, corner0 = m[f"{side}_corner"], r[f"{side}_corner"][0]
-        # the corner's height over the upper lip (which moves least in speech): a smile raises it
-        g[f"corner_up_{side}"] = ((corner0[1] - r["upper_outer"][0]) - (corner[:, 1] - m["upper_outer"])) / W0
-        g[f"corner_out_{side}"] = sign * ((corner[:, 0] - (m["left_corner"][:, 0] + m["right_corner"][:, 0]) / 2)
-                                          - (corner0[0] - (r["left_corner"][0, 0] + r["right_corner"][0, 0]) / 2)) / W0
-    return g
-
-
-# --- mouth shapes ------------------------------------------------------------------------------------------
 
 def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | None = None,
                  fps: float | None = None, lips=None) -> list[str]:
@@ -172,7 +58,7 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     phones : list of str, optional, each frame's phone for X (:data:`PAUSES`) and H (runs of ``l``); None: neither
     thresholds : dict, optional, values that replace those of :data:`THRESHOLDS`
     fps : float, optional; with it (and ``phones``) a pause of :data:`REST_PAUSE` or more is X whatever the lips do
-    lips : sequence of str, optional, each frame's lip shape from :mod:`common.lip_shapes` (``shape_of``'s ``lip``)
+    lips : sequence of str, optional, each frame's lip shape from :mod:`common.lipsync.classifier` (``shape_of``'s ``lip``)
 
     Returns
     -------
@@ -204,7 +90,7 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
         Whether it is in a pause of at least :data:`REST_PAUSE` (X), of any length (X if opening < ``open``).
     l_run : int, the length of the /l/ run it is in (0 outside one); 2 or more can make it H
     thresholds : dict, optional, all six keys of :data:`THRESHOLDS` (the default), not merged with it
-    lip : str, optional, the lips' shape (A-G) from :mod:`common.lip_shapes`, not the thresholds' (X, H the rules')
+    lip : str, optional, the lips' shape (A-G) from :mod:`common.lipsync.classifier`, not the thresholds' (X, H the rules')
 
     Returns
     -------
@@ -437,64 +323,3 @@ def clip_cues(cue_list, duration: float):
     if out and out[-1][1] < duration:
         out[-1] = (out[-1][0], duration, out[-1][2])
     return out
-
-
-# --- blendshapes ----------------------------------------------------------------------------------------------
-
-def _u(x, scale):
-    return np.clip(np.asarray(x, dtype=np.float64) / scale, 0.0, 1.0)
-
-
-def _closed(g):
-    """How closed the lips are: 1 when the inner lips meet, 0 from the ``closed`` threshold's opening up."""
-    return 1.0 - _u(g["opening"], THRESHOLDS["closed"])
-
-
-BLENDSHAPES = {
-    "jawOpen": lambda g: _u(g["jaw"], 0.2),
-    # ARKit's mouthClose closes the lips against an open jaw: the jaw's drop where the lips are shut
-    "mouthClose": lambda g: _u(g["jaw"], 0.2) * _closed(g),
-    "mouthFunnel": lambda g: _u(1 - g["width"], 0.2) * _u(g["opening"], 0.1),
-    "mouthPucker": lambda g: _u(1 - g["width"], 0.2) * (1 - _u(g["opening"], 0.1)),
-    # the lips pressed together: shut and thinner than at rest (/p b m/)
-    "mouthPressLeft": lambda g: _closed(g) * _u(1 - (g["upper_thick"] + g["lower_thick"]) / 2, 0.3),
-    "mouthPressRight": lambda g: _closed(g) * _u(1 - (g["upper_thick"] + g["lower_thick"]) / 2, 0.3),
-    "mouthSmileLeft": lambda g: _u(g["corner_up_left"], 0.06),
-    "mouthSmileRight": lambda g: _u(g["corner_up_right"], 0.06),
-    "mouthStretchLeft": lambda g: _u(g["corner_out_left"], 0.08),
-    "mouthStretchRight": lambda g: _u(g["corner_out_right"], 0.08),
-    "mouthRollLower": lambda g: _u(1 - g["lower_thick"], 0.6),
-    "mouthRollUpper": lambda g: _u(1 - g["upper_thick"], 0.6),
-    "mouthLowerDownLeft": lambda g: _u(g["lower_down_left"] - 0.5 * g["jaw"], 0.12),
-    "mouthLowerDownRight": lambda g: _u(g["lower_down_right"] - 0.5 * g["jaw"], 0.12),
-    "mouthUpperUpLeft": lambda g: _u(g["upper_up_left"], 0.06),
-    "mouthUpperUpRight": lambda g: _u(g["upper_up_right"], 0.06),
-}
-"""ARKit blendshape -> its weight from the geometry: a change from the rest pose in W0 units (the rest
-pose's mouth width) over the change that makes it 1, clipped to [0, 1] (the jaw fully open at a drop of
-0.2 W0, ...). With the geometry measured against the rest pose (:func:`geometry`'s ``rest``: for a trained
-system, its own prediction for a pause, :func:`reports.lipsync.rest_pose`) every weight is 0 at rest."""
-
-def blendshapes(g: dict) -> dict[str, np.ndarray]:
-    """ARKit blendshape weights per frame, each in [0, 1] (:data:`BLENDSHAPES`).
-
-    Parameters
-    ----------
-    g : dict, :func:`geometry`'s output ``{name: (n_frames,)}``
-
-    Returns
-    -------
-    dict ``{ARKit name: (n_frames,) float32}``, the names of :data:`BLENDSHAPES` in its order
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> def mouth(gap, w=40.0, lo=8.0):     # as in geometry's example
-    ...     outer = [[0, 0], [w/4, -8], [w/2, -8], [3*w/4, -8], [w, 0], [3*w/4, lo], [w/2, lo], [w/4, lo]]
-    ...     return np.array(outer + [[w/5, 0], [w/2, -gap/2], [4*w/5, 0], [w/2, gap/2]], dtype=float)
-    >>> lm = np.stack([mouth(1.0), mouth(8.0, lo=12.0), mouth(1.0, w=32.0)])     # rest, open, narrow
-    >>> w = blendshapes(geometry(lm, {"outer_lip": (0, 8), "inner_lip": (8, 12)}, rest=lm[0]))
-    >>> [w[k].astype(float).round(2).tolist() for k in ("jawOpen", "mouthPucker", "mouthFunnel")]
-    [[0.0, 0.5, 0.0], [0.0, 0.0, 0.69], [0.0, 0.0, 0.31]]
-    """
-    return {name: f(g).astype(np.float32) for name, f in BLENDSHAPES.items()}

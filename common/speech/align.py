@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import VsynthError
+from common.errors import VsynthError
 
 RATE = 16000
 FRAME_S = 0.01  # pocketsphinx frames
@@ -117,7 +117,7 @@ def force_align(samples: np.ndarray, words: list[tuple[str, list[str]]],
     espeak-ng's speech, roughly resampled to 16 kHz, aligned to its words; times vary a little with the
     synthesis, so the example checks the second word's start against espeak's own:
 
-    >>> from common.espeak import synthesise
+    >>> from common.speech.espeak import synthesise
     >>> s, rate, events = synthesise("hello world")
     >>> x = np.interp(np.arange(len(s) * RATE // rate) / RATE, np.arange(len(s)) / rate, s).astype(np.int16)
     >>> words = force_align(x, [("hello", ["hh", "ah", "l", "ow"]), ("world", ["w", "er", "l", "d"])], "hello")

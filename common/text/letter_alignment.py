@@ -1,4 +1,4 @@
-"""Letter-to-phoneme alignment of a pronouncing dictionary by hard EM: step 1 of :mod:`common.g2p`.
+"""Letter-to-phoneme alignment of a pronouncing dictionary by hard EM: step 1 of :mod:`common.text.letter_to_sound`.
 
 Every letter emits a chunk of zero, one or two phonemes (``e`` in "make" emits nothing, ``x`` in "box" emits
 ``K S``). :func:`align` starts from letter-phoneme co-occurrences at similar relative positions of the same
@@ -15,7 +15,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .phones import PHONEMES
+from common.phones import PHONEMES
 
 LETTERS = "abcdefghijklmnopqrstuvwxyz'"
 _N_BASE = len(PHONEMES)

@@ -1,12 +1,12 @@
 """The mouth shape of each frame learnt from a real face: a classifier from a predicted track to the Rhubarb
 shape its speaker's tracked lips make at that frame.
 
-:func:`common.lipsync.frame_shapes` names a frame's shape from the predicted geometry with fixed thresholds
-(:data:`common.lipsync.THRESHOLDS`). A mapper trained on squared error predicts the mean mouth of what the
+:func:`common.lipsync.shapes.frame_shapes` names a frame's shape from the predicted geometry with fixed thresholds
+(:data:`common.lipsync.shapes.THRESHOLDS`). A mapper trained on squared error predicts the mean mouth of what the
 sound allows, and where the tracked lips straddle a threshold (a speaker at rest sits near the line between
 closed, A, and barely open, B) the shape of the mean mouth is not the most likely shape. ``LipShapes`` learns
 the decision instead: a multinomial logistic regression (scikit-learn's) from each frame's predicted AAM
-vector and its geometry (:func:`lip_features`) to the shape that :func:`~common.lipsync.frame_shapes` gives the
+vector and its geometry (:func:`lip_features`) to the shape that :func:`~common.lipsync.shapes.frame_shapes` gives the
 tracked lips of the same frame, fitted on a corpus's training recordings as the lip-sync system predicts them.
 Its lip shapes replace the thresholds' A-G decision; rest (X) and /l/ (H) stay the rules'
 (``frame_shapes(..., lips=...)``). One frame in, one shape out: no lookahead, so live lip-sync can use it.
@@ -21,7 +21,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
-from .errors import VsynthError
+from common.errors import VsynthError
 
 GEOMETRY = ("opening", "width", "lower_thick")
 """The geometry (:func:`common.lipsync.geometry`) beside the AAM vector in :func:`lip_features`."""

@@ -29,8 +29,8 @@ import unicodedata
 import warnings
 from dataclasses import dataclass, field
 
-from . import numbers
-from .errors import FrontendError, FrontendWarning
+from common.errors import FrontendError, FrontendWarning
+from common.text import numbers
 
 MINOR_BREAK = 1
 MAJOR_BREAK = 2

@@ -21,7 +21,7 @@ import threading
 
 import numpy as np
 
-from .errors import VsynthError
+from common.errors import VsynthError
 
 _EVENT_WORD, _EVENT_SENTENCE, _EVENT_END, _EVENT_MSG_TERMINATED, _EVENT_PHONEME = 1, 2, 5, 6, 7
 _AUDIO_OUTPUT_SYNCHRONOUS = 0x02
@@ -305,7 +305,7 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
     """
     from scipy.signal import resample_poly
 
-    from .labels import utterance_from_times
+    from common.labels import utterance_from_times
 
     if not len(samples):
         raise EspeakError(f"espeak-ng made no sound for {text[:40]!r}")
@@ -366,7 +366,7 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
 def _arpabet(name: str) -> str | None:
     """An espeak mnemonic as an ARPAbet phone (stress marks dropped; vowels get primary stress), ``sp`` for a
     pause, None for a mark that is not a sound (``;``)."""
-    from .phones import is_vowel
+    from common.phones import is_vowel
 
     base = name.strip().lstrip("'").lstrip(",")
     if not base or base.startswith("_"):

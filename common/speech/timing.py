@@ -1,9 +1,9 @@
 """Phone timing of a recording whose transcript is known: the front end's words and pronunciations, timed by
-forced alignment of the audio (:func:`common.align.force_align`).
+forced alignment of the audio (:func:`common.speech.align.force_align`).
 
 ``utterance_from_audio(samples, text, fps)`` gives the timed :class:`~common.labels.Utterance` that any
-estimator's ``predict`` takes, and says how it was timed. Without a transcript, :mod:`common.recognise`
-times the phones it recognises; synthesised speech is timed by its synthesiser (:mod:`common.espeak`).
+estimator's ``predict`` takes, and says how it was timed. Without a transcript, :mod:`common.speech.recognise`
+times the phones it recognises; synthesised speech is timed by its synthesiser (:mod:`common.speech.espeak`).
 """
 
 from __future__ import annotations
@@ -13,14 +13,14 @@ import numpy as np
 
 def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "audio"):
     """``(utterance, how it was timed)`` for recorded speech and its transcript; a transcript the aligner
-    cannot follow raises :class:`~common.align.AlignmentError` (it does not match the recording).
+    cannot follow raises :class:`~common.speech.align.AlignmentError` (it does not match the recording).
 
     Parameters
     ----------
     samples : array ``(n_samples,)``, int16
-        The recording, mono at 16 kHz (:data:`common.align.RATE`).
+        The recording, mono at 16 kHz (:data:`common.speech.align.RATE`).
     text : str
-        Its transcript, read by the front end (:class:`~common.frontend.FrontEnd`).
+        Its transcript, read by the front end (:class:`~common.text.frontend.FrontEnd`).
     fps : float
         The utterance's frame rate; it has ``ceil(duration * fps)`` frames.
     id : str
@@ -29,7 +29,7 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     Returns
     -------
     utterance : Utterance
-        Words and phones (with the front end's stress) timed by :func:`common.align.force_align`; a ``sil``
+        Words and phones (with the front end's stress) timed by :func:`common.speech.align.force_align`; a ``sil``
         closes any time after the last phone.
     how : str
         ``"forced alignment"``.
@@ -37,14 +37,14 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     Raises
     ------
     AlignmentError
-        As :func:`common.align.force_align`.
+        As :func:`common.speech.align.force_align`.
 
     Examples
     --------
     espeak-ng's speech stands in for a recording (roughly resampled to 16 kHz); the front end's lexicon takes
     about a second to load on first use:
 
-    >>> from common.espeak import synthesise
+    >>> from common.speech.espeak import synthesise
     >>> s, rate, _ = synthesise("hello world")
     >>> x = np.interp(np.arange(len(s) * 16000 // rate) / 16000, np.arange(len(s)) / rate, s).astype(np.int16)
     >>> utt, how = utterance_from_audio(x, "hello world", fps=25, id="hello")
@@ -53,9 +53,9 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     >>> utt.n_frames == int(np.ceil(len(x) / 16000 * 25)), [p.stress for p in utt.phones if p.label == "ow"]
     (True, [1])
     """
-    from .align import RATE, force_align
-    from .frontend import FrontEnd
-    from .labels import utterance_from_times
+    from common.labels import utterance_from_times
+    from common.speech.align import RATE, force_align
+    from common.text.frontend import FrontEnd
 
     fe = FrontEnd(fps=fps)
     words = [w for phrase, _ in fe.analyse(text) for w in phrase]

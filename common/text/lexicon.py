@@ -9,7 +9,7 @@ Order for one normalised word:
    possessive (``cats'``) is the known word's pronunciation as it is;
 4. a word written in capitals of two to five letters that is unknown (``NATO`` is known, ``NHS`` is not):
    spelled;
-5. otherwise the letter-to-sound model (:mod:`common.g2p`); if that gives no vowel, the word is spelled.
+5. otherwise the letter-to-sound model (:mod:`common.text.letter_to_sound`); if that gives no vowel, the word is spelled.
 
 Each result records where it came from, so callers can report words that needed rules.
 """
@@ -19,9 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
-from .errors import FrontendError
-from .normalise import Word
-from .phones import split_stress
+from common.errors import FrontendError
+from common.phones import split_stress
+from common.text.normalise import Word
 
 LETTER_NAMES = {
     "a": "EY1", "b": "B IY1", "c": "S IY1", "d": "D IY1", "e": "IY1", "f": "EH1 F", "g": "JH IY1",
@@ -88,7 +88,7 @@ class Lexicon:
 
     Examples
     --------
-    >>> from common.normalise import Word
+    >>> from common.text.normalise import Word
     >>> lx = Lexicon(extra={"vsynth": "V IY1 S IH2 N TH"})
     >>> lx.lookup("vsynth").source, lx.lookup("Cat").phones
     ('user', (('k', None), ('ae', 1), ('t', None)))
@@ -193,7 +193,7 @@ class Lexicon:
         if not self.use_rules:
             raise FrontendError(f"word {w!r} is not in the lexicon and letter-to-sound rules are off")
         if self._lts is None:
-            from .g2p import default_model
+            from common.text.letter_to_sound import default_model
 
             self._lts = default_model()
         symbols = self._lts.predict([letters])[0]

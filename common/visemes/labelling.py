@@ -2,7 +2,7 @@
 paper's Figure 6 (predicted dynamic visemes) as one estimator.
 
 :class:`DVLabeller` is a transformer from utterances to utterances with a ``dvs`` tier. ``fit(X, y)`` learns
-the dynamic-viseme inventory (:class:`~common.visemes.DynamicVisemes`) from the training tracks ``y``, so
+the dynamic-viseme inventory (:class:`~common.visemes.dynamic.DynamicVisemes`) from the training tracks ``y``, so
 nothing of held-out data goes into it; the training utterances are labelled from ``y``; any other
 utterance is labelled from its ``reference`` track (:attr:`common.labels.Utterance.reference`). For a corpus
 utterance that is its real video's AAM track (:func:`common.corpus.cache.corpus_data` attaches it): the
@@ -21,12 +21,12 @@ from __future__ import annotations
 
 from sklearn.base import BaseEstimator, TransformerMixin, clone
 
-from .errors import VsynthError
-from .estimator import SequenceRegressor, init_from, params_of
-from .persist import Persistent
-from .visemes import DynamicVisemes
+from common.errors import VsynthError
+from common.estimator import SequenceRegressor, init_from, params_of
+from common.persist import Persistent
+from common.visemes.dynamic import DynamicVisemes
 
-#: the inventory parameters a DVLabeller exposes, with :class:`~common.visemes.DynamicVisemes`' defaults
+#: the inventory parameters a DVLabeller exposes, with :class:`~common.visemes.dynamic.DynamicVisemes`' defaults
 _LABELLER_PARAMS = ("n_classes", "n_dims", "sigma", "distance", "random_state")
 
 
@@ -36,7 +36,7 @@ class DVLabeller(Persistent, TransformerMixin, BaseEstimator):
     Parameters
     ----------
     n_classes, n_dims, sigma, distance, random_state :
-        Those of :class:`~common.visemes.DynamicVisemes`, with its defaults (V = 160, the paper's); the
+        Those of :class:`~common.visemes.dynamic.DynamicVisemes`, with its defaults (V = 160, the paper's); the
         others of its parameters keep their defaults.
 
     Attributes
@@ -112,7 +112,7 @@ class PredictedDVs(SequenceRegressor):
     --------
     >>> from sklearn.pipeline import Pipeline
     >>> from common.examples import toy_data
-    >>> from common.features import LinguisticFeatures
+    >>> from common.features.linguistic import LinguisticFeatures
     >>> from common.framewise import FramewiseRidge
     >>> utts, tracks = toy_data(n_dims=8)
     >>> first = Pipeline([("features", LinguisticFeatures()), ("model", FramewiseRidge())])
@@ -151,7 +151,7 @@ class PredictedDVs(SequenceRegressor):
     def fit(self, X, y, validation=None):
         """Fit both stages on ``(X, y)``; ``validation = (X_val, y_val)``, where given, is what each stage's
         mapper stops early on (:func:`common.validation.fit_validated`)."""
-        from .validation import fit_validated
+        from common.validation import fit_validated
 
         X, y = list(X), list(y) if y is not None else None   # the tracks as given: each stage converts them
         self._check_sequences(X, y)                            # as it does when fitted alone

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import VsynthError
+from common.errors import VsynthError
 
 
 def make_windows(X: np.ndarray, K: int, L: int):

@@ -53,11 +53,11 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
-from .errors import VsynthError
-from .persist import Persistent
-from .phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
-from .units import unit_inventories, unit_kinds, unit_tier
-from .visemes import phones_spanned
+from common.errors import VsynthError
+from common.persist import Persistent
+from common.phones import DEFAULT_VISEME_MAP, PHONE_INDEX, PHONES, QUESTIONS
+from common.units import unit_inventories, unit_kinds, unit_tier
+from common.visemes.dynamic import phones_spanned
 
 GROUPS = ("context", "position", "duration", "span", "acoustic", "segment", "syllable", "word", "phrase",
           "utterance")
@@ -145,7 +145,7 @@ class LinguisticFeatures(Persistent, TransformerMixin, BaseEstimator):
 
     Examples
     --------
-    >>> from common.frontend import FrontEnd
+    >>> from common.text.frontend import FrontEnd
     >>> utts = [FrontEnd(fps=25.0)("the cat sat on the mat", id="u0")]
     >>> lf = LinguisticFeatures(context=3).fit(utts)
     >>> feats = lf.transform(utts)
