@@ -32,10 +32,10 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not slow"
 
-# the shipped lip-sync models (reports/models/lipsync-grid-s1 and its live variant -live), rebuilt from GRID speaker s1 (CC BY 4.0)
+# the shipped lip-sync models (reports/lipsync/models/lipsync-grid-s1 and its live variant -live), rebuilt from GRID speaker s1 (CC BY 4.0)
 GRID ?= ../shared/data/grid_s1
 lipsync-model: $(STAMP)
-	$(PY) -m reports.shipped $(GRID)
+	$(PY) -m reports.lipsync.build $(GRID)
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py

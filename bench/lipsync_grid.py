@@ -50,14 +50,17 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     from common.lipsync.blendshapes import blendshapes
     from common.lipsync.geometry import geometry, lip_aperture
     from common.lipsync.shapes import frame_shapes
-    from common.video import write_wav
-    from reports.lipsync import modelled_groups, pause_frames, read_speech, rest_shape, time_sound, tracked_shapes
-    from reports.model_folder import TrainedSystem
+    from common.audio import write_wav
+    from common.lipsync.recording import read_speech
+    from reports.lipsync.calibration import tracked_shapes
+    from reports.lipsync.outputs import rest_shape
+    from reports.lipsync.system import LipSyncSystem
+    from reports.lipsync.timing import Timed, time_sound
 
-    system = TrainedSystem.load(model_dir)
+    system = LipSyncSystem.load(model_dir)
     corpus = load_corpus(corpus_dir)
     ids = corpus.split(split)[: int(n) if n and n != "all" else None]
-    groups = modelled_groups(system.aam)
+    groups = system.groups
     rest = system.aam.shape_mean_.reshape(-1, 2)
     real_groups = corpus.info.landmark_groups
     tracked = tracked_shapes(corpus, ids, system.aam)           # the tracked lips' shapes
@@ -81,7 +84,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
         real_ap = lip_aperture(real, real_groups)
         real_shape = tracked[uid]
         real_shapes = system.aam.inverse_transform([real_tracks[uid]])[0]
-        cu = corpus.utterance(uid)
+        cu = Timed(corpus.utterance(uid), "the corpus's alignment")
         tracked_jaw.append(blendshapes(geometry(real_shapes, groups, rest_shape(system, real_shapes, cu)))
                            ["jawOpen"])
         for how, text in (("transcript", corpus.utterance(uid).text), ("none", None)):
@@ -90,12 +93,12 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    utt, _ = time_sound(samples, system, text, uid)
+                    timed = time_sound(samples, system, text, uid)
             except Exception as exc:  # noqa: BLE001 - a clip the timing refuses is counted, not fatal
                 r["failed"].append(f"{uid}: {exc}")
                 continue
             t1 = time.perf_counter()
-            track = system.animate(utt)                                 # as vsynth lipsync shows it
+            track = system.animate(timed.utterance)                     # as vsynth lipsync shows it
             t2 = time.perf_counter()
             r["time"] += t1 - t0
             r["predict"] += t2 - t1
@@ -109,18 +112,17 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             lips = system.lip_shapes(track, pred_g)       # the folder's classifier where it has one, as the cues
             pred_shape = frame_shapes(pred_g, lips=lips)
             r["agree"].append(np.mean(np.array(pred_shape[:m]) == np.array(real_shape[:m])))
-            cue_shapes = frame_shapes(pred_g, [utt.phones[i].label for i in utt.phone_at_frame], fps=system.fps,
-                                         lips=lips)
+            cue_shapes = frame_shapes(pred_g, timed.phones, fps=system.fps, lips=lips)
             pause = np.zeros(len(cue_shapes), bool)          # the corpus's own pauses of 0.2 s or more
-            real_pause = pause_frames(corpus.utterance(uid), 0.2)
+            real_pause = cu.long_pauses(0.2)
             pause[: len(real_pause)] = real_pause[: len(pause)]
             if pause.any():
                 r["rest"].append((np.sum(np.array(cue_shapes)[pause] == "X"), int(pause.sum())))
             speaking = np.zeros(len(cue_shapes), bool)       # frames of the corpus's own phones, no pause at all
-            talk = ~pause_frames(corpus.utterance(uid), 1e-6)
+            talk = ~cu.long_pauses(1e-6)
             speaking[: len(talk)] = talk[: len(speaking)]
             r["false_rest"].append((np.sum(np.array(cue_shapes)[speaking] == "X"), int(speaking.sum())))
-            w = blendshapes(geometry(shapes, groups, rest_shape(system, shapes, utt)))
+            w = blendshapes(geometry(shapes, groups, rest_shape(system, shapes, timed)))
             r["jaw"].append(w["jawOpen"])
             if pause.any():
                 r["pause_w"].append({k: v[pause[: len(v)]] for k, v in w.items()})

@@ -3,11 +3,11 @@
     python bench/live_grid.py CORPUS_DIR OFFLINE_MODEL LIVE_MODEL [LIVE_MODEL ...] [--realtime S] [--drift S]
 
 CORPUS_DIR: GRID s1 imported (``vsynth corpus import-grid``); OFFLINE_MODEL: the batch AUDIO_DNN (e.g. the
-shipped ``reports/models/lipsync-grid-s1``); LIVE_MODELs: systems on the sound with a bounded lookahead
+shipped ``reports/lipsync/models/lipsync-grid-s1``); LIVE_MODELs: systems on the sound with a bounded lookahead
 (``vsynth train AUDIO_DNN_LA2 --corpus CORPUS_DIR -o DIR``), the first of them the one the timing parts use.
 
 1. Accuracy (every clip of the test split, each streamed in 20 ms chunks through
-   :class:`reports.live.LiveLipSync`, as fast as it goes): the predicted lip aperture (inner-lip gap over mouth
+   :class:`reports.lipsync.live.LiveLipSync`, as fast as it goes): the predicted lip aperture (inner-lip gap over mouth
    width) against the clip's tracked landmarks, Pearson r per clip, mean over clips; the offline model the
    same way, once offline (``system.predict``) and once live (the two must agree); each live model against the
    offline one paired over the same clips (Wilcoxon signed-rank, :func:`common.stats.directional`): what its
@@ -40,15 +40,14 @@ CHUNK = 320              # 20 ms at 16 kHz
 
 def _aperture_r(system, track, real_ap):
     from common.lipsync.geometry import lip_aperture
-    from reports.lipsync import modelled_groups
 
-    ap = lip_aperture(system.aam.inverse_transform([track])[0], modelled_groups(system.aam))
+    ap = lip_aperture(system.points(track), system.groups)
     m = min(len(ap), len(real_ap))
     return float(np.corrcoef(ap[:m], real_ap[:m])[0, 1])
 
 
 def _live_track(system, samples):
-    from reports.live import LiveLipSync
+    from reports.lipsync.live import LiveLipSync
 
     live = LiveLipSync(system, lips=False, aam=True)
     frames = []
@@ -61,7 +60,7 @@ def _live_track(system, samples):
 def accuracy(corpus, offline, lives):
     from common.lipsync.geometry import lip_aperture
     from common.stats import directional
-    from reports.lipsync import time_sound
+    from reports.lipsync.timing import time_sound
 
     ids = corpus.split("test")
     r = {"offline": [], "offline_live": [], **{s.path.name: [] for s in lives}}
@@ -69,12 +68,12 @@ def accuracy(corpus, offline, lives):
     for uid in ids:
         samples = corpus.audio(uid)
         real_ap = lip_aperture(corpus.landmarks(uid), corpus.info.landmark_groups)
-        utt, _ = time_sound(samples, offline, None, uid)
+        utt = time_sound(samples, offline, None, uid).utterance
         r["offline"].append(_aperture_r(offline, offline.predict([utt])[0], real_ap))
         r["offline_live"].append(_aperture_r(offline, _live_track(offline, samples), real_ap))
         for s in lives:
             r[s.path.name].append(_aperture_r(s, _live_track(s, samples), real_ap))
-    from reports.live import LiveLipSync
+    from reports.lipsync.live import LiveLipSync
 
     print(f"1. accuracy: aperture r against the tracked lips, {len(ids)} GRID test clips, per clip then the mean")
     print(f"   {offline.name} ({offline.path.name}) offline {np.mean(r['offline']):.3f}, the same model live "
@@ -107,7 +106,7 @@ def realtime(system, samples, label):
     """Stream ``samples`` at real speed; returns per-frame (time, ready, emitted at, chunk release times)."""
     import queue
 
-    from reports.live import LiveLipSync
+    from reports.lipsync.live import LiveLipSync
 
     live = LiveLipSync(system)
     q = queue.Queue()
@@ -148,9 +147,9 @@ def _one_stream(args):
 
     threadpool_limits(1)
     from common.corpus import load_corpus
-    from reports.model_folder import TrainedSystem
+    from reports.lipsync.system import LipSyncSystem
 
-    rt = realtime(TrainedSystem.load(model_dir), _clips(load_corpus(corpus_dir), seconds), str(model_dir))
+    rt = realtime(LipSyncSystem.load(model_dir), _clips(load_corpus(corpus_dir), seconds), str(model_dir))
     return float(np.percentile(rt["total"], 95)), float(np.percentile(rt["compute"], 95)), rt["cpu"]
 
 
@@ -185,11 +184,11 @@ def main(argv=None):
     torch.set_num_threads(1)
     threadpool_limits(1)                     # as vsynth lipsync --live does
     from common.corpus import load_corpus
-    from reports.model_folder import TrainedSystem
+    from reports.lipsync.system import LipSyncSystem
 
     corpus = load_corpus(args.corpus)
-    offline = TrainedSystem.load(args.offline)
-    lives = [TrainedSystem.load(m) for m in args.live]
+    offline = LipSyncSystem.load(args.offline)
+    lives = [LipSyncSystem.load(m) for m in args.live]
     out = {}
     if not args.skip_accuracy:
         out["accuracy"] = accuracy(corpus, offline, lives)

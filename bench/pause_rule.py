@@ -1,4 +1,4 @@
-"""How the pauses found in a recording's energy (``reports.lipsync.pauses_from_energy``, the lip-sync of the
+"""How the pauses found in a recording's energy (``common.lipsync.pauses.pauses_from_energy``, the lip-sync of the
 systems on sound without a transcript) cover a corpus's own pauses, for several ``PAUSE_PEAK_DB`` margins::
 
     python bench/pause_rule.py CORPUS_DIR [SPLIT] [MARGINS]
@@ -18,8 +18,9 @@ def main(corpus_dir=None, split="train", margins="0,3,6,9"):
     if corpus_dir is None:
         print("pause_rule: skipped; give CORPUS_DIR (an imported corpus with sound, e.g. GRID s1)")
         return None
-    import reports.lipsync as rl
     from common.corpus import load_corpus
+    from common.lipsync import pauses as rl
+    from reports.lipsync.timing import Timed
 
     corpus = load_corpus(corpus_dir)
     ids = corpus.split(split)
@@ -30,11 +31,11 @@ def main(corpus_dir=None, split="train", margins="0,3,6,9"):
             rl.PAUSE_PEAK_DB = margin
             counts = np.zeros(4)
             for uid in ids:
-                cu = corpus.utterance(uid)
-                found = rl.pauses_from_energy(sound[uid], cu.fps, uid, uid)
+                cu = Timed(corpus.utterance(uid), "the corpus's alignment")
+                found = rl.pauses_from_energy(sound[uid], cu.utterance.fps, uid, uid)
                 in_pause = np.array([found.phones[i].label == "sil" for i in found.phone_at_frame])
-                n = min(len(in_pause), cu.n_frames)
-                pause, speech = rl.pause_frames(cu, 0.2)[:n], ~rl.pause_frames(cu, 1e-6)[:n]
+                n = min(len(in_pause), cu.utterance.n_frames)
+                pause, speech = cu.long_pauses(0.2)[:n], ~cu.long_pauses(1e-6)[:n]
                 counts += [(pause & in_pause[:n]).sum(), pause.sum(), (speech & in_pause[:n]).sum(), speech.sum()]
             out[margin] = (counts[0] / counts[1], counts[2] / counts[3])
             print(f"{split} ({len(ids)} clips), PAUSE_PEAK_DB {margin:g}: {100 * out[margin][0]:.1f}% of the frames "

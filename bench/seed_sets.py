@@ -5,7 +5,7 @@
 REPORT_DIR is a ``vsynth report ... --seeds 0-5`` folder (its ``results.json`` keeps every seed's
 per-utterance values; reports written before session 10 do not). For every way of splitting its seeds into
 two disjoint sets of SET_SIZE (default 3), the findings are re-checked on each set's seeds
-(:func:`reports.findings.check`, the function the report calls, on those seeds' values), under both seed
+(:func:`reports.experiments.findings.check`, the function the report calls, on those seeds' values), under both seed
 tests (``averaged``, the default, and ``crossed``). It prints, per test: the share of findings (of those
 tested) with the same verdict in both sets for the first split and the mean, min and max over all splits;
 the mean number decided (holds or contradicted) per set; how often a decided verdict is the same in the other
@@ -44,7 +44,7 @@ def main(report_dir=None, size="3"):
     if report_dir is None:
         print("seed_sets: skipped; give REPORT_DIR [SET_SIZE] (a report of two sets' worth of seeds, see the docstring)")
         return
-    from reports.findings import SEED_TESTS, check
+    from reports.experiments.findings import SEED_TESTS, check
 
     summary = json.loads((Path(report_dir) / "results.json").read_text())
     seeds, size = summary["seeds"], int(size)

@@ -71,6 +71,29 @@ class LabelFormatError(VsynthError):
         super().__init__(where + message)
 
 
+class MediaError(VsynthError):
+    """A video or audio file that cannot be read or written.
+
+    Examples
+    --------
+    >>> from common.video import read_video
+    >>> read_video("/nonexistent/x.mp4")
+    Traceback (most recent call last):
+    ...
+    common.errors.MediaError: /nonexistent/x.mp4: video file not found
+    """
+
+
+class NoSpeech(VsynthError):
+    """A recording with no speech in it (silence, or nothing recognised as speech).
+
+    Examples
+    --------
+    >>> issubclass(NoSpeech, VsynthError)
+    True
+    """
+
+
 class LipSyncError(VsynthError):
     """Input the lip-sync outputs cannot use (an unknown shape, a layout without lips).
 

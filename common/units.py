@@ -16,7 +16,7 @@ from .phones import DEFAULT_VISEME_MAP, PHONES
 UNITS = ("ph", "sv", "dv", "ph+sv", "ph+dv")
 UNIT_VERSIONS = {"ph": 1, "sv": 2, "dv": 1}
 """What each unit type's units are, versioned: raised when a change makes models of that type stale (cached
-models are keyed by it, see :func:`reports.report.model_key`). sv 2: one static viseme per phone (1 merged
+models are keyed by it, see :func:`reports.experiments.report.model_key`). sv 2: one static viseme per phone (1 merged
 neighbouring phones of one viseme class)."""
 
 

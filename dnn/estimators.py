@@ -49,15 +49,13 @@ import numpy as np
 
 from common.errors import ModelFileError, VsynthError
 from common.estimator import SequenceRegressor, init_from
-from common.features.windows import make_windows, overlap_average
+from common.features.linguistic import FeatureSequence
+from common.features.windows import OverlapStream, make_windows, overlap_average
 
 from .checkpoints import Checkpoints
 from .device import Batches, resolve_device, resolve_precision, torch
 from .numpy_forward import check_dnn_weights, numpy_forward
 from .presets import _MAPPER_DOC, MAPPER_PARAMS, PRESETS
-
-
-
 
 
 def _stack(X):
@@ -401,8 +399,8 @@ class DNNRegressor(_Mapper):
     def predict_windows(self, x) -> np.ndarray:
         """The network's raw outputs for the frames of one feature sequence ``x``: ``(n, L, D)``, row i the L
         frames centred on frame i, standardised (what :meth:`predict` averages where windows overlap, then
-        scales back with ``y_std_`` and ``y_mean_``). For streaming (:mod:`reports.live`), which averages
-        them itself as the frames arrive; the same call shape gives the same numbers bit for bit.
+        scales back with ``y_std_`` and ``y_mean_``); :meth:`stream` is its streaming twin. The same call shape
+        gives the same numbers bit for bit.
 
         Parameters
         ----------
@@ -418,6 +416,17 @@ class DNNRegressor(_Mapper):
         y = numpy_forward(self._saved["weights"], idx, num) if self._numpy_path() else self._torch_forward(idx, num)
         return y.reshape(len(x), self.n_output_frames, self.n_dims_)
 
+    def stream(self) -> "DNNStream":
+        """The streaming twin of :meth:`predict` for numeric-only input rows (the sound's features of
+        :class:`common.features.mel.MelStream`): a :class:`DNNStream`.
+
+        Returns
+        -------
+        DNNStream
+        """
+        self._check_fitted()
+        return DNNStream(self)
+
     def _inputs(self, x):
         n, L, D = len(x), self.n_output_frames, self.n_dims_
 
@@ -425,6 +434,37 @@ class DNNRegressor(_Mapper):
             first = np.arange(n) - L // 2
             return overlap_average(out.reshape(n, L, D), first, n)
         return x.indices.astype(np.int64), np.ascontiguousarray(x.numeric, np.float32), assemble
+
+
+class DNNStream:
+    """Rows of a fitted :class:`DNNRegressor`'s input in, frames of its track out as soon as every output that
+    overlaps them is computed (:class:`common.features.windows.OverlapStream`): :meth:`DNNRegressor.predict`
+    frame by frame, the same numbers.
+
+    Parameters
+    ----------
+    mapper : DNNRegressor, fitted, on numeric columns only
+    """
+
+    def __init__(self, mapper: DNNRegressor):
+        self.mapper = mapper
+        self.L = int(mapper.n_output_frames)
+        self._average = OverlapStream(self.L)
+
+    @property
+    def n_rows(self) -> int:
+        """Rows computed so far."""
+        return self._average.n_rows
+
+    def add(self, i: int, row: np.ndarray) -> None:
+        """Row ``i`` of the input (the next one), one frame's numeric features."""
+        seq = FeatureSequence(np.zeros((1, 0), np.int32), np.ascontiguousarray(row[None], np.float32), 0)
+        self._average.add(i, self.mapper.predict_windows(seq)[0])
+
+    def frames(self, n_frames: int | None = None) -> list[tuple[int, np.ndarray]]:
+        """The track's frames ``(k, float32 (n_dims,))`` now complete, in order (``n_frames``: the stream ended)."""
+        m = self.mapper
+        return [(k, (avg * m.y_std_ + m.y_mean_).astype(np.float32)) for k, avg in self._average.frames(n_frames)]
 
 
 class LSTMRegressor(_Mapper):

@@ -1,5 +1,5 @@
 """Model folders: a trained system of the registry, as ``vsynth train`` writes it and ``vsynth evaluate`` and
-``vsynth say`` read it::
+``vsynth say`` read it (lip-sync runs them through :class:`reports.lipsync.system.LipSyncSystem`)::
 
     MODEL_DIR/
       system.json     system name, preset, corpus, frame rate, training time and what the model learnt
@@ -208,7 +208,6 @@ class TrainedSystem:
 
     def __init__(self, info: dict, model, aam, path: Path | None = None):
         self.info, self.model, self.aam, self.path = info, model, aam, path
-        self._lips = None                     # (info's lip_shapes, its classifier), read when first used
 
     @classmethod
     def load(cls, path) -> "TrainedSystem":
@@ -256,40 +255,6 @@ class TrainedSystem:
         """Whether the system reads each utterance's phones (all but those on the sound alone)."""
         steps = getattr(self.model, "steps", None)
         return not self.needs_audio or getattr(steps[0][1], "phones", None) is not None
-
-    def for_animation(self, track: np.ndarray) -> np.ndarray:
-        """A predicted track as the lip-sync outputs show it: with the folder's motion scale
-        (``system.json``'s ``motion_scale``, :func:`reports.lipsync.motion_scale`) where it has one, each AAM
-        coefficient's deviation from the speaker's mean widened to the real face's spread (a mapper's output
-        is smoother than a face); the track itself otherwise."""
-        ms = self.info.get("motion_scale")
-        if not ms:
-            return track
-        mean, ratio = np.asarray(ms["mean"], np.float32), np.asarray(ms["ratio"], np.float32)
-        return (mean + (np.asarray(track, np.float32) - mean) * ratio).astype(np.float32)
-
-    def lip_shapes(self, track: np.ndarray, g: dict):
-        """Each frame's lip shape (A-G) from the folder's classifier (``system.json``'s ``lip_shapes``,
-        :mod:`common.lipsync.classifier`, fitted by :func:`reports.shipped.fit_lip_shapes`) for a track as
-        :meth:`for_animation` shows it and its geometry ``g``; None where the folder has none (the thresholds
-        of :func:`common.lipsync.shapes.shape_of` decide)."""
-        state = self.info.get("lip_shapes")
-        if not state:
-            return None
-        from common.lipsync.classifier import LipShapes, lip_features
-
-        if self._lips is None or self._lips[0] is not state:          # read again if info was given another
-            try:
-                self._lips = (state, LipShapes.from_dict(state))
-            except VsynthError as exc:
-                raise ModelFileError(f"{self.path or self.name}/system.json: its lip_shapes: {exc}; rebuild the "
-                                     f"folder (python -m reports.shipped --from-model)") from None
-        return self._lips[1].predict([lip_features(track, g)])[0]
-
-    def animate(self, utt) -> np.ndarray:
-        """The track the lip-sync outputs show for one timed utterance: :meth:`predict`, then
-        :meth:`for_animation`."""
-        return self.for_animation(self.predict([utt])[0])
 
     def predict(self, utterances) -> list[np.ndarray]:
         """AAM tracks of timed utterances (systems on reference DVs need utterances with reference tracks)."""
@@ -349,62 +314,3 @@ def default_model(log=print, cache=None) -> Path:
             log(f"generating the built-in corpus into {default_path(cache=cache)} (once, about a minute) ...")
         train("DNN_PH", load_corpus("builtin", cache), preset="fast", out=model_dir, log=log, cache=cache)
     return model_dir
-
-
-def default_lipsync_model(log=print, cache=None) -> Path:
-    """The default model of ``vsynth lipsync`` and ``rhubarb`` for a recording without a transcript: the
-    shipped model learnt from GRID s1 (:mod:`reports.shipped`) where it is installed, else
-    :func:`default_model` (``log`` gets its notes: ``rhubarb`` sends them to standard error, never among its
-    output)."""
-    from .shipped import shipped_model
-
-    return shipped_model() or default_model(log, cache)
-
-
-class LipSyncSystems:
-    """The systems lip-sync chooses between, per recording: ``sound`` for one without a transcript, ``text``
-    for one with (read from its folder when first asked for, so a run without transcripts never loads it).
-    Unpacks as ``sound, text``."""
-
-    def __init__(self, sound, text_dir=None):
-        self.sound, self._text_dir = sound, text_dir
-        self._text = sound if text_dir is None else None
-
-    @property
-    def text(self):
-        if self._text is None:
-            self._text = TrainedSystem.load(self._text_dir)
-        return self._text
-
-    def for_transcript(self, has_transcript: bool):
-        """The system for a recording with (True) or without a transcript."""
-        return self.text if has_transcript else self.sound
-
-    def __iter__(self):
-        return iter((self.sound, self.text))
-
-
-def lipsync_systems(model=None, log=print, cache=None) -> LipSyncSystems:
-    """The systems for recordings without and with a transcript (:class:`LipSyncSystems`): ``model`` for both
-    when given, else the shipped pair (:mod:`reports.shipped`; the first for both where the second is not
-    installed, or where the first is not the shipped one)."""
-    from .shipped import TEXT_DIR, shipped_model
-
-    if model is not None:
-        return LipSyncSystems(TrainedSystem.load(model))
-    sound = TrainedSystem.load(default_lipsync_model(log, cache))
-    text = shipped_model(TEXT_DIR)
-    return LipSyncSystems(sound, text if text is not None and sound.path == shipped_model() else None)
-
-
-def default_live_model() -> Path:
-    """The default model of ``vsynth lipsync --live``: the shipped model on the sound alone
-    (:data:`reports.shipped.SHIPPED_DIR`, 80 ms of lookahead)."""
-    from .shipped import SHIPPED_DIR, shipped_model
-
-    live = shipped_model(SHIPPED_DIR)
-    if live is None:
-        raise VsynthError(f"{SHIPPED_DIR}: the shipped lip-sync model is not installed, so there is none to run "
-                          f"live; give --model (a system on the sound, e.g. vsynth train AUDIO_DNN_LA2 --corpus "
-                          f"CORPUS -o DIR)")
-    return live

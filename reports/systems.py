@@ -112,7 +112,7 @@ SYSTEMS: dict[str, dict] = {
     # frames a lookahead of 8 frames, 0.32 s at 25 fps)
     "AUDIO_DNN": {"features": {"audio": {"n_mels": 40, "left": 7, "right": 7}},
                   "model": ("DNNRegressor", {"n_output_frames": 3})},
-    # the same with a bounded lookahead, for live use (reports.live): LA a waits a video frames (a-1 of right
+    # the same with a bounded lookahead, for live use (reports.lipsync.live): LA a waits a video frames (a-1 of right
     # context and the mapper's 3 output frames; LA0 none: no right context, one output frame)
     "AUDIO_DNN_LA0": {"features": {"audio": {"n_mels": 40, "left": 7, "right": 0}},
                       "model": ("DNNRegressor", {"n_output_frames": 1})},

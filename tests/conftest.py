@@ -17,6 +17,13 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
         os.environ.setdefault(var, "1")
 
 GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
+DATA = Path(__file__).resolve().parent / "data"
+SPEECH_WAV = DATA / "speech.wav"
+"""A committed recording (espeak-ng's en-us voice, 4.1 s, 16 kHz mono; 0.3 s of a quiet room either side) of
+the sentence in ``speech.txt``, with espeak's own phone timings in ``speech.phones.json``: lip-sync and live
+tests run on it whether or not espeak-ng is installed."""
+TINY = {"hidden": 16, "n_layers": 1, "max_epochs": 2}
+"""The tiny DNN_PH every test that needs a trained model folder shares (:func:`tiny_model`)."""
 
 VOCAB = ("the a cat sat on mat quickly nobody knew why seven strange birds flew over london bridge "
          "she looked at him and smiled people often say that rhythm matters most stretch your "
@@ -82,6 +89,43 @@ def small_aam(small_corpus):
     ids = small_corpus.split("train")
     return AAM().fit(corpus_clips(small_corpus, ids), landmark_groups=small_corpus.info.landmark_groups,
                      corpus_name="vs16")
+
+
+@pytest.fixture(scope="session")
+def tiny_model(small_corpus, tmp_path_factory):
+    """A model folder of a tiny DNN_PH (:data:`TINY`) on the 16-utterance corpus, trained once per session
+    (into its own cache); copy it before changing it."""
+    from common.files import Cache
+    from reports.model_folder import train
+
+    home = tmp_path_factory.mktemp("tiny")
+    return train("DNN_PH", small_corpus, "fast", home / "DNN_PH", log=lambda *a: None, cache=Cache(home / "cache"),
+                 **TINY)
+
+
+@pytest.fixture(scope="session")
+def speech():
+    """The committed recording (:data:`SPEECH_WAV`) as int16 samples at 16 kHz."""
+    from common.audio import read_audio
+
+    return read_audio(SPEECH_WAV)
+
+
+@pytest.fixture(scope="session")
+def speech_phones():
+    """``(phone, start s, end s)`` of the committed recording, espeak-ng's own timings."""
+    import json
+
+    return [tuple(p) for p in json.loads((DATA / "speech.phones.json").read_text())["phones"]]
+
+
+@pytest.fixture(scope="session")
+def shipped_sound():
+    """The shipped lip-sync model on the sound alone, as lip-sync runs it."""
+    from reports.lipsync.defaults import SOUND_DIR
+    from reports.lipsync.system import LipSyncSystem
+
+    return LipSyncSystem.load(SOUND_DIR)
 
 
 @pytest.fixture(scope="module")

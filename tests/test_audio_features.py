@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from common.errors import VsynthError
-from common.features.audio import RATE, AudioFeatures, log_mel, mel_filterbank, to_video_frames, windows
+from common.audio import RATE
+from common.features.audio import AudioFeatures
+from common.features.mel import log_mel, mel_filterbank, to_video_frames, windows
 
 
 def test_a_tone_lights_its_own_mel_band():

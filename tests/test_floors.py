@@ -1,7 +1,8 @@
 """The floors of the house, from every import in the source (function-level ones included, parsed, not run):
-``common`` at the bottom, ``hsmm`` and ``dnn`` on it and not on each other, ``reports`` on top; inside
-``common`` no two parts (its modules and subpackages) import each other, however indirectly; lip geometry
-sits below the AAM, the corpora and the lip-sync exports."""
+``common`` at the bottom, ``hsmm`` and ``dnn`` on it and not on each other, ``reports`` on top; no module
+imports itself through others, and inside ``common`` and ``reports`` no two parts (their flat modules and
+subpackages) import each other, however indirectly; lip geometry sits below the AAM, the corpora and the
+lip-sync outputs; rooms stay small (code lines, not docstrings), and ``common`` keeps few flat modules."""
 
 import ast
 from collections import defaultdict
@@ -51,28 +52,66 @@ def test_each_package_imports_only_the_floors_below_it():
     assert not bad, "\n".join(bad)
 
 
-def _part(name):
-    """The part of ``common`` a module belongs to: its subpackage, or the module itself."""
+def _part(name, top="common"):
+    """The part of ``top`` a module belongs to: its subpackage, or the module itself."""
     bits = name.split(".")
-    return ".".join(bits[:2]) if len(bits) > 1 else None
+    return ".".join(bits[:2]) if len(bits) > 1 and bits[0] == top else None
 
 
-def test_no_two_parts_of_common_import_each_other():
+def _part_edges(top: str) -> dict:
     mods = _modules()
     edges = defaultdict(set)
     for mod, (path, init) in mods.items():
-        if not mod.startswith("common.") or _part(mod) is None:
+        if _part(mod, top) is None:
             continue
         for _, name in _imports(mod, path, init):
-            if not name.startswith("common."):
+            target = _part(name, top)
+            if target is None:
                 continue
-            target = _part(name)
             known = target in mods or any(m.startswith(target + ".") for m in mods)
-            if known and target != _part(mod):
-                edges[_part(mod)].add(target)
+            if known and target != _part(mod, top):
+                edges[_part(mod, top)].add(target)
+    return edges
+
+
+def test_no_two_parts_of_common_import_each_other():
+    edges = _part_edges("common")
     assert edges["common.aam"] >= {"common.lipsync"} and edges["common.corpus"] >= {"common.aam"}   # it sees them
     cycles = _cycles(edges)
     assert not cycles, "\n".join(cycles)
+
+
+def test_no_two_parts_of_reports_import_each_other():
+    """The circle there was (lipsync -> model_folder -> shipped -> both, every edge inside a function) would
+    be found here: the lip-sync package imports the model-folder format, never the other way."""
+    edges = _part_edges("reports")
+    assert edges["reports.lipsync"] >= {"reports.model_folder"} and edges["reports.cli"] >= {"reports.lipsync"}
+    assert "reports.lipsync" not in edges["reports.model_folder"]
+    cycles = _cycles(edges)
+    assert not cycles, "\n".join(cycles)
+
+
+def test_no_module_imports_itself_through_others():
+    mods = _modules()
+
+    def resolve(name):                      # the module an imported dotted name is (or is inside)
+        parts = name.split(".")
+        return next((".".join(parts[:k]) for k in range(len(parts), 0, -1) if ".".join(parts[:k]) in mods), None)
+    edges = defaultdict(set)
+    for mod, (path, init) in mods.items():
+        for _, name in _imports(mod, path, init):
+            target = resolve(name)
+            if target and target != mod and not mod.startswith(target + "."):     # (a package's own __init__)
+                edges[mod].add(target)
+    assert edges["reports.lipsync.batch"] >= {"reports.lipsync.timing"}           # it sees them
+    cycles = _cycles(edges)
+    assert not cycles, "\n".join(cycles)
+
+
+def test_common_keeps_few_flat_modules():
+    """A module that outgrows its size is split into a package named for its job, not into flat siblings."""
+    flat = sorted(f.stem for f in (ROOT / "common").glob("*.py") if f.stem != "__init__")
+    assert len(flat) <= 20, flat
 
 
 def _cycles(edges) -> list[str]:
@@ -109,10 +148,11 @@ def test_lip_geometry_is_below_the_aam_the_corpora_and_the_exports():
 
 
 MAX_MODULE_LINES, MAX_FUNCTION_LINES = 500, 60
+"""Code lines: a module's lines less its docstrings (module, class and function ones), a function's less its own."""
 # functions longer than MAX_FUNCTION_LINES (docstrings not counted), each with why it stays one function
 LONG_FUNCTIONS = {
     "reports/listen/server.py:create_app": "the study server's routes, closures over one study's state, each short",
-    "reports/findings.py:_findings": "the paper's findings as data, one entry per claim",
+    "reports/experiments/findings.py:_findings": "the paper's findings as data, one entry per claim",
     "common/labels/hts.py:context_fields": "HTS's context fields as data, one entry per field",
     "common/text/normalise.py:normalise": "one pass over the tokens, one branch per token class, in the order the "
                                      "rules must apply",
@@ -138,14 +178,17 @@ def _lengths():
         for f in (ROOT / pkg).rglob("*.py"):
             rel = f.relative_to(ROOT).as_posix()
             text = f.read_text(encoding="utf-8")
-            modules[rel] = text.count("\n")
-            for node in ast.walk(ast.parse(text)):
+            tree = ast.parse(text)
+            documented = [tree] + [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                                                ast.ClassDef))]
+            modules[rel] = text.count("\n") - sum(_docstring_lines(n) for n in documented if n.body)
+            for node in ast.walk(tree):
                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                     functions[f"{rel}:{node.name}"] = node.end_lineno - node.lineno + 1 - _docstring_lines(node)
     return modules, functions
 
 
-def test_no_module_over_500_lines_and_no_function_over_60_without_a_reason():
+def test_no_module_over_500_code_lines_and_no_function_over_60_without_a_reason():
     modules, functions = _lengths()
     assert {m: n for m, n in modules.items() if n > MAX_MODULE_LINES} == {}
     long = {f: n for f, n in functions.items() if n > MAX_FUNCTION_LINES}

@@ -77,7 +77,7 @@ def test_crafted_system_json_is_one_clear_error(trained, tmp_path, content, caps
 
 
 def test_report_into_a_foreign_folder_is_refused_before_any_training(small_corpus, tmp_path, isolated_cache):
-    from reports.report import Report
+    from reports.experiments.report import Report
 
     d = _foreign(tmp_path)
     with pytest.raises(VsynthError, match="thesis: the folder holds files vsynth did not write"):
@@ -87,8 +87,9 @@ def test_report_into_a_foreign_folder_is_refused_before_any_training(small_corpu
 
 
 def test_lipsync_into_a_foreign_folder_or_over_a_foreign_file_is_refused(trained, tmp_path):
-    from common.video import write_wav
-    from reports.lipsync import MANIFEST, Options, run
+    from common.audio import write_wav
+    from reports.lipsync.batch import MANIFEST, run
+    from reports.lipsync.options import Options
 
     wav = tmp_path / "take1.wav"
     t = np.arange(16000) / 16000
@@ -169,7 +170,7 @@ def test_text_on_stdin_that_is_not_utf8_is_refused_with_the_byte(monkeypatch, ca
 def test_nan_audio_is_refused(tmp_path):
     from scipy.io import wavfile
 
-    from reports.lipsync import read_speech
+    from common.lipsync.recording import read_speech
 
     x = np.full(16000, np.nan, dtype=np.float32)
     wavfile.write(tmp_path / "nan.wav", 16000, x)

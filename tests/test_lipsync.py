@@ -4,6 +4,8 @@ recognition without a transcript, espeak-ng's own timing, and the batch command.
 import json
 from xml.etree import ElementTree
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -172,7 +174,7 @@ def test_resampling_interpolates():
 
 def test_recognised_phones_time_an_utterance(grid_dir):
     from common.speech.recognise import recognise_phones, utterance_from_phones
-    from common.video import read_audio
+    from common.audio import read_audio
 
     samples = read_audio(grid_dir / "video" / "bbaf2n.mp4")
     segs = recognise_phones(samples, "bbaf2n")
@@ -199,6 +201,8 @@ def test_recognition_refuses_silence():
 
 
 from common.speech import espeak  # noqa: E402  (the ctypes library loads on first use)
+
+SPOKEN = (Path(__file__).parent / "data" / "speech.txt").read_text().strip()     # the committed recording's line
 
 
 @pytest.fixture(scope="module")
@@ -242,25 +246,20 @@ def test_espeak_words_of_text_beyond_ascii(has_espeak):
 
 
 @pytest.fixture(scope="module")
-def model(small_corpus, tmp_path_factory, isolated_cache):
-    from reports.model_folder import train
-
-    return train("DNN_PH", small_corpus, "fast", tmp_path_factory.mktemp("ls") / "m", log=lambda *a: None,
-                 hidden=16, n_layers=1, max_epochs=2)
+def model(tiny_model):
+    return tiny_model
 
 
-def test_lipsync_command_on_generated_speech(has_espeak, model, tmp_path, capsys):
-    """A batch of three files: two recordings of espeak's speech (one with a transcript, one without) and a
-    file that is not audio, which is reported while the others are written."""
-    from common.video import write_wav
+def test_lipsync_command_on_a_recording(model, speech, tmp_path, capsys):
+    """A batch of three files: the committed recording twice (one with its transcript, one without) and a file
+    that is not audio, which is reported while the others are written."""
+    from common.audio import write_wav
     from reports.cli import main
 
-    spoken = ["She sells sea shells by the sea shore.", SENTENCES[0]]     # pocketsphinx aligns the first
-    for k, text in enumerate(spoken):
-        _, audio = espeak.utterance(text, 25.0)
-        write_wav(tmp_path / f"s{k}.wav", audio, 16000)
+    for k in (0, 1):
+        write_wav(tmp_path / f"s{k}.wav", speech, 16000)
     (tmp_path / "texts").mkdir()
-    (tmp_path / "texts" / "s0.txt").write_text(spoken[0])
+    (tmp_path / "texts" / "s0.txt").write_text(SPOKEN)
     (tmp_path / "junk.wav").write_text("not audio")
     files = [str(tmp_path / n) for n in ("s0.wav", "s1.wav", "junk.wav")]
     out = tmp_path / "out"
@@ -291,7 +290,7 @@ def test_a_16k_mono_wav_reads_as_ffmpeg_decodes_it(tmp_path, monkeypatch):
     import subprocess
     import wave
 
-    from common.video import audio_info, ffmpeg_exe, read_audio, write_wav
+    from common.audio import audio_info, ffmpeg_exe, read_audio, write_wav
 
     rng = np.random.default_rng(3)
     x = np.clip(rng.normal(0, 6000, 16000), -32768, 32767).astype(np.int16)
@@ -316,8 +315,8 @@ def test_a_16k_mono_wav_reads_as_ffmpeg_decodes_it(tmp_path, monkeypatch):
 
 def test_bad_recordings(model, tmp_path):
     from common.errors import VsynthError
-    from common.video import write_wav
-    from reports.lipsync import read_speech
+    from common.audio import write_wav
+    from common.lipsync.recording import read_speech
 
     write_wav(tmp_path / "quiet.wav", np.zeros(16000, np.int16), 16000)
     with pytest.raises(VsynthError, match="quiet.wav: the recording is silent"):
@@ -327,7 +326,8 @@ def test_bad_recordings(model, tmp_path):
     write_wav(tmp_path / "loud.wav", loud, 44100)
     _, notes = read_speech(tmp_path / "loud.wav")
     assert any("resampled from 44100 Hz" in n for n in notes) and any("clipped" in n for n in notes)
-    from reports.lipsync import Options, run
+    from reports.lipsync.batch import run
+    from reports.lipsync.options import Options
 
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     for d in ("a", "b"):
@@ -349,15 +349,17 @@ def test_blendshape_rest_is_the_mouth_in_the_pauses():
     """The rest pose of a recording is the median predicted shape over its pauses of 0.1 s or more, so the
     mouth between sentences weighs 0; a pause shorter than that does not count."""
     from common.speech.recognise import utterance_from_phones
-    from reports.lipsync import pause_frames, rest_shape
+    from reports.lipsync.outputs import rest_shape
+    from reports.lipsync.timing import Timed
 
     utt = utterance_from_phones([("sil", 0.0, 0.4), ("b", 0.4, 0.48), ("sil", 0.48, 0.52), ("aa", 0.52, 0.8),
                                  ("sil", 0.8, 1.2)], 25.0)
-    pause = pause_frames(utt)
+    timed = Timed(utt, "the test's phones")
+    pause = timed.long_pauses()
     assert pause[:10].all() and pause[20:].all() and not pause[10:20].any()
     frames = np.stack([mouth(gap=0.8)] * 10 + [mouth(gap=g, jaw=6) for g in np.linspace(2, 9, 10)] +
                       [mouth(gap=0.8)] * 10)
-    rest = rest_shape(None, frames, utt)
+    rest = rest_shape(None, frames, timed)
     w = blendshapes(geometry(frames, GROUPS, rest))
     assert all(np.median(v[pause]) == 0 for v in w.values())
     assert w["jawOpen"][15] > 0.3
@@ -391,7 +393,8 @@ def test_pauses_from_the_sound_energy():
     """For a system on the sound itself: 0.5 s of silence, 1 s of noise, 0.3 s of silence, 0.5 s of noise,
     0.05 s of silence, 0.4 s of noise, 0.5 s of silence -> pauses where the silences of 0.1 s or more are."""
     from common.errors import VsynthError
-    from reports.lipsync import pause_frames, pauses_from_energy
+    from common.lipsync.pauses import pauses_from_energy
+    from reports.lipsync.timing import Timed
 
     rng = np.random.default_rng(0)
     parts = [(0.5, 0), (1.0, 3000), (0.3, 0), (0.5, 3000), (0.05, 0), (0.4, 3000), (0.5, 0)]
@@ -402,7 +405,8 @@ def test_pauses_from_the_sound_energy():
     assert [lab for lab, _, _ in labels] == ["sil", "ah", "sil", "ah", "sil"]      # the 50 ms gap is no pause
     bounds = [labels[1][1], labels[2][1], labels[2][2], labels[-1][1]]       # 0.5, 1.5, 1.8, 2.75 s at 25 fps
     assert all(abs(b - t) <= 1 for b, t in zip(bounds, (12.5, 37.5, 45, 68.75))), labels
-    assert pause_frames(utt)[:12].all() and not pause_frames(utt)[14:37].any()
+    pause = Timed(utt, "energy").long_pauses()
+    assert pause[:12].all() and not pause[14:37].any()
     with pytest.raises(VsynthError, match="x.wav: no speech"):
         pauses_from_energy(np.zeros(16000, np.int16), 25.0, "x.wav")
     # a line trimmed to its speech (no floor far below it) has no pauses, not false ones in its quiet sounds
@@ -410,19 +414,19 @@ def test_pauses_from_the_sound_energy():
     assert [p.label for p in pauses_from_energy(trimmed, 25.0, "t.wav").phones] == ["ah"]
 
 
-def test_by_default_a_transcript_picks_the_shipped_model_that_reads_it(has_espeak, tmp_path, capsys):
+def test_by_default_a_transcript_picks_the_shipped_model_that_reads_it(speech, tmp_path, capsys):
     """No --model: a recording with a transcript goes to AUDIO_PH_DNN (the sound and the aligned phones),
     one without to the model on the sound alone."""
-    from common.video import write_wav
+    from common.audio import write_wav
     from reports.cli import main
-    from reports.shipped import SHIPPED, SHIPPED_DIR, TEXT_DIR
+    from reports.lipsync.build import SHIPPED
+    from reports.lipsync.defaults import SOUND_DIR as SHIPPED_DIR
+    from reports.lipsync.defaults import TEXT_DIR
 
-    spoken = "She sells sea shells by the sea shore."
-    _, audio = espeak.utterance(spoken, 25.0)
     for k in (0, 1):
-        write_wav(tmp_path / f"s{k}.wav", audio, 16000)
+        write_wav(tmp_path / f"s{k}.wav", speech, 16000)
     (tmp_path / "texts").mkdir()
-    (tmp_path / "texts" / "s0.txt").write_text(spoken)
+    (tmp_path / "texts" / "s0.txt").write_text(SPOKEN)
     assert main(["lipsync", str(tmp_path / "s0.wav"), str(tmp_path / "s1.wav"), "--format", "tsv", "-o",
                  str(tmp_path / "out"), "--text-dir", str(tmp_path / "texts"), "--no-progress"]) == 0
     lines = {ln.split(" -> ")[0].rsplit("/", 1)[-1]: ln for ln in capsys.readouterr().out.splitlines() if " -> " in ln}
@@ -442,7 +446,7 @@ def test_by_default_a_transcript_picks_the_shipped_model_that_reads_it(has_espea
 def test_a_faint_click_in_a_pause_leaves_it_a_pause(click, splits):
     """A 50 ms click in a 0.6 s pause, rising less than PAUSE_PEAK_DB over the pause threshold (a breath, a
     lip smack), is not speech; a loud one is, and cuts the pause in two."""
-    from reports.lipsync import PAUSE_PEAK_DB, pauses_from_energy
+    from common.lipsync.pauses import PAUSE_PEAK_DB, pauses_from_energy
 
     assert PAUSE_PEAK_DB > 0
     rng = np.random.default_rng(1)

@@ -68,12 +68,12 @@ def test_the_papers_significance_column():
 
 
 def test_the_papers_whole_table8_at_120_judgments_per_pair():
-    """All eight pairs of reports/paper.json at 30 participants x 4 sentences: the binomial tests with Holm
+    """All eight pairs of reports/experiments/paper.json at 30 participants x 4 sentences: the binomial tests with Holm
     over the eight at the 99% level give the paper's significance column exactly."""
     import json
     from pathlib import Path
 
-    rows = json.loads((Path(__file__).parents[1] / "reports" / "paper.json").read_text())["table8"]["rows"]
+    rows = json.loads((Path(__file__).parents[1] / "reports" / "experiments" / "paper.json").read_text())["table8"]["rows"]
     n = 120
     counts = [(r["a"], r["b"], round(r["percent"][0] / 100 * n)) for r in rows]
     ours = preference_table([(a, b, k, n - k) for a, b, k in counts])

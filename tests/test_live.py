@@ -1,8 +1,9 @@
-"""Live lip-sync (reports.live, reports.live_io, ``vsynth lipsync --live``): frames final as they come, never
+"""Live lip-sync (reports.lipsync.live, reports.lipsync.sources, ``vsynth lipsync --live``): frames final as they come, never
 revised, the same however the sound is chunked, the same track as offline; the sources' errors; the
 WebSocket stream (a raw-socket client, and the page in headless Chromium); VMC over OSC."""
 
 import base64
+import hashlib
 import json
 import os
 import socket
@@ -18,33 +19,26 @@ import numpy as np
 import pytest
 
 from common.errors import VsynthError
-from common.speech import espeak
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def system():
-    from reports.model_folder import TrainedSystem
-    from reports.shipped import SHIPPED_DIR
-
-    return TrainedSystem.load(SHIPPED_DIR)
+def system(shipped_sound):
+    return shipped_sound
 
 
 @pytest.fixture(scope="module")
-def speech():
-    """Espeak's voice saying a line, with half a second of a quiet room (noise at RMS 30) either side."""
-    if not espeak.available():
-        pytest.skip("espeak-ng is not installed (apt-get install espeak-ng): no speech to lip-sync")
-    _, audio = espeak.utterance("Bring the blue pot to me now.", 25.0)
+def line(speech):
+    """The committed recording with half a second of a quiet room (noise at RMS 30) either side."""
     rng = np.random.default_rng(0)
     room = lambda n: np.round(rng.normal(0, 30, n)).astype(np.int16)      # noqa: E731
-    return np.concatenate([room(8000), audio, room(8000)])
+    return np.concatenate([room(3200), speech, room(3200)])
 
 
 def _stream(system, samples, sizes=None, seed=0, **kw):
     """All frames of a stream fed in chunks (random sizes 1..sizes, or one piece), and each push's frames."""
-    from reports.live import LiveLipSync
+    from reports.lipsync.live import LiveLipSync
 
     live = LiveLipSync(system, **kw)
     rng = np.random.default_rng(seed)
@@ -63,7 +57,7 @@ def test_random_chunks_give_the_frames_of_one_piece_each_once_in_order(system, s
         chunked, _, _ = _stream(system, speech, sizes=size, seed=seed)
         assert chunked == one                                   # every key, bit for bit
     assert [f["frame"] for f in one] == list(range(len(one)))
-    from reports.live import offline_frames
+    from reports.lipsync.live import offline_frames
 
     assert len(one) == offline_frames(len(speech), system.fps)
 
@@ -86,10 +80,10 @@ def test_a_frame_once_out_does_not_depend_on_what_comes_after(system, speech):
 
 
 def test_the_live_track_is_the_offline_track(system, speech):
-    from reports.lipsync import time_sound
+    from reports.lipsync.timing import time_sound
 
     frames, _, _ = _stream(system, speech, sizes=2000, aam=True)
-    utt, _ = time_sound(speech, system, None, "speech.wav")
+    utt = time_sound(speech, system, None, "speech.wav").utterance
     offline = system.for_animation(system.predict([utt])[0])          # what the offline exports show
     live = np.array([f["aam"] for f in frames], np.float32)
     assert live.shape == offline.shape
@@ -98,17 +92,18 @@ def test_the_live_track_is_the_offline_track(system, speech):
 
 @pytest.mark.parametrize("n", [100, 399, 400, 561, 16000, 16001, 23457])
 def test_short_and_odd_lengths_give_the_offline_number_of_frames(system, n):
-    from reports.lipsync import time_sound
-    from reports.live import offline_frames
+    from reports.lipsync.live import offline_frames
+    from reports.lipsync.timing import time_sound
 
     x = np.round(np.random.default_rng(n).normal(0, 2000, n)).astype(np.int16)
-    utt, _ = time_sound(x, system, None, "x.wav")
+    utt = time_sound(x, system, None, "x.wav").utterance
     assert offline_frames(n, system.fps) == utt.n_frames
     frames, _, _ = _stream(system, x, sizes=333)
     assert len(frames) == utt.n_frames
 
 
-def test_the_quiet_room_around_the_line_is_rest(system, speech):
+def test_the_quiet_room_around_the_line_is_rest(system, line):
+    speech = line
     frames, _, _ = _stream(system, speech, sizes=320)
     shapes = "".join(f["shape"] for f in frames)
     fps = system.fps
@@ -127,17 +122,16 @@ def test_the_quiet_room_around_the_line_is_rest(system, speech):
     assert all(0.0 <= w <= 1.0 for f in frames for w in f["weights"].values())
 
 
-def test_a_system_on_phones_cannot_run_live(tmp_path, small_corpus):
-    from reports.live import LiveLipSync
-    from reports.model_folder import TrainedSystem, train
+def test_a_system_on_phones_cannot_run_live(tiny_model):
+    from reports.lipsync.live import LiveLipSync
+    from reports.lipsync.system import LipSyncSystem
 
-    train("DNN_PH", small_corpus, "fast", tmp_path / "m", log=lambda *a: None, hidden=8, n_layers=1, max_epochs=1)
     with pytest.raises(VsynthError, match="cannot run live.*sound"):
-        LiveLipSync(TrainedSystem.load(tmp_path / "m"))
+        LiveLipSync(LipSyncSystem.load(tiny_model))
 
 
 def test_int16_only_and_no_pushing_after_the_end(system):
-    from reports.live import LiveLipSync
+    from reports.lipsync.live import LiveLipSync
 
     live = LiveLipSync(system)
     with pytest.raises(VsynthError, match="16-bit"):
@@ -168,7 +162,7 @@ def _wav_bytes(samples, rate=16000, channels=1, width=2, pipe=False) -> bytes:
 def test_stdin_reads_wav_raw_and_a_pipe_wav_alike():
     import io
 
-    from reports.live_io import from_stream
+    from reports.lipsync.sources import from_stream
 
     x = np.arange(-5000, 5000, 3, dtype=np.int16)
     for data in (x.tobytes(), _wav_bytes(x), _wav_bytes(x, pipe=True)):
@@ -182,7 +176,7 @@ def test_stdin_reads_wav_raw_and_a_pipe_wav_alike():
 def test_stdin_in_a_format_live_does_not_take_is_refused_by_name(kw, match):
     import io
 
-    from reports.live_io import from_stream
+    from reports.lipsync.sources import from_stream
 
     with pytest.raises(VsynthError, match=match):
         list(from_stream(io.BytesIO(_wav_bytes(np.zeros(1000, np.int16), **kw)), 320))
@@ -195,7 +189,7 @@ def test_stdin_in_a_format_live_does_not_take_is_refused_by_name(kw, match):
 def test_no_microphone_is_a_clear_error(monkeypatch, failure, match):
     import builtins
 
-    from reports.live_io import from_microphone
+    from reports.lipsync.sources import from_microphone
 
     real = builtins.__import__
 
@@ -211,7 +205,7 @@ def test_no_microphone_is_a_clear_error(monkeypatch, failure, match):
 def test_a_microphone_that_cannot_open_is_a_clear_error(monkeypatch):
     import types
 
-    from reports.live_io import from_microphone
+    from reports.lipsync.sources import from_microphone
 
     def refuse(**kw):
         raise RuntimeError("Error querying device -1")
@@ -221,8 +215,8 @@ def test_a_microphone_that_cannot_open_is_a_clear_error(monkeypatch):
 
 
 def test_realtime_file_releases_chunks_against_the_clock(tmp_path):
-    from common.video import write_wav
-    from reports.live_io import from_file_realtime
+    from common.audio import write_wav
+    from reports.lipsync.sources import from_file_realtime
 
     write_wav(tmp_path / "a.wav", np.zeros(16000, np.int16), 16000)
     now = [100.0]
@@ -249,7 +243,7 @@ def test_live_from_stdin_writes_one_json_line_per_frame(speech, system):
     r = _vsynth("--live", "-", stdin=_wav_bytes(speech))
     assert r.returncode == 0, r.stderr.decode()
     lines = [json.loads(x) for x in r.stdout.decode().splitlines()]
-    from reports.live import offline_frames
+    from reports.lipsync.live import offline_frames
 
     assert [f["frame"] for f in lines] == list(range(offline_frames(len(speech), system.fps)))
     assert set(lines[0]) >= {"frame", "time", "shape", "weights", "ready"} and "jawOpen" in lines[0]["weights"]
@@ -276,6 +270,7 @@ def test_a_reader_that_goes_away_ends_the_stream_cleanly(speech):
 # --- the socket, the page, VMC --------------------------------------------------------------------------------------
 
 def _ws_connect(port):
+    """A raw socket through the WebSocket handshake (for a client that never reads)."""
     s = socket.create_connection(("127.0.0.1", port), timeout=10)
     key = base64.b64encode(os.urandom(16)).decode()
     s.sendall((f"GET /stream HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
@@ -283,14 +278,13 @@ def _ws_connect(port):
     head = b""
     while b"\r\n\r\n" not in head:
         head += s.recv(1)
-    from reports.live_io import ws_accept
-
-    assert b" 101 " in head.split(b"\r\n")[0] and ws_accept(key).encode() in head
+    accept = base64.b64encode(hashlib.sha1((key + "258EAFA5-E914-47DA-95CA-C5AB0DC85B11").encode()).digest())
+    assert b" 101 " in head.split(b"\r\n")[0] and accept in head          # RFC 6455's accept, computed here
     return s
 
 
 def _ws_messages(s):
-    """Text messages until the server's close frame."""
+    """Text messages until the server's close frame, and its close code."""
     def exact(n):
         out = b""
         while len(out) < n:
@@ -314,31 +308,63 @@ def _ws_messages(s):
 
 
 def test_websocket_clients_get_every_frame_and_one_leaving_stops_nothing(system, speech):
-    from reports.live import LiveLipSync
-    from reports.live_io import FrameServer, run_stream
+    """Two clients of the websockets library (not ours): one leaves at once, the other gets the info, every
+    frame, a pong for its ping and, when the stream ends, the closing handshake with code 1000."""
+    from websockets.exceptions import ConnectionClosedOK
+    from websockets.sync.client import connect
+
+    from reports.lipsync.live import LiveLipSync, run_stream
+    from reports.lipsync.server import FrameServer
 
     live = LiveLipSync(system)
     server = FrameServer({"system": system.name, "fps": system.fps}, port=0)
-    stays, leaves = _ws_connect(server.port), _ws_connect(server.port)
-    deadline = time.time() + 10
-    while server.n_clients < 2 and time.time() < deadline:
-        time.sleep(0.01)
-    leaves.close()
-    got = []
-    reader = threading.Thread(target=lambda: got.extend(_ws_messages(stays)))
-    reader.start()
-    chunks = (speech[a:a + 320] for a in range(0, len(speech), 320))
-    mine = []
-    done = run_stream(live, chunks, [mine.append, server.send])
-    server.close()
-    reader.join(timeout=20)
-    stays.close()
+    url = f"ws://127.0.0.1:{server.port}/stream"
+    got, ended, mine = [], [], []
+    with connect(url, open_timeout=10) as stays:
+        with connect(url, open_timeout=10):
+            deadline = time.time() + 10
+            while server.n_clients < 2 and time.time() < deadline:
+                time.sleep(0.01)
+        assert stays.ping().wait(timeout=5)                              # the library's pong
+
+        def read():
+            try:
+                for msg in stays:
+                    got.append(json.loads(msg))
+            except ConnectionClosedOK:
+                pass
+            ended.append(stays.close_code)
+        reader = threading.Thread(target=read)
+        reader.start()
+        chunks = (speech[a:a + 320] for a in range(0, len(speech), 320))
+        done = run_stream(live, chunks, [mine.append, server.send])
+        server.close()
+        reader.join(timeout=20)
     assert got[0] == {"info": {"system": system.name, "fps": system.fps}}
     assert got[1:] == json.loads(json.dumps(mine)) and done["frames"] == len(mine) > 50
+    assert ended == [1000]
+
+
+def test_the_page_and_the_info_come_over_plain_http(system):
+    import urllib.request
+
+    from reports.lipsync.server import FrameServer
+
+    server = FrameServer({"system": "x", "fps": 25.0}, port=0)
+    try:
+        page = urllib.request.urlopen(server.url, timeout=10)
+        assert page.status == 200 and page.headers["Content-Type"].startswith("text/html")
+        assert b"new WebSocket" in page.read()
+        info = urllib.request.urlopen(server.url + "info", timeout=10)
+        assert json.loads(info.read()) == {"system": "x", "fps": 25.0}
+        with pytest.raises(urllib.error.HTTPError, match="404"):
+            urllib.request.urlopen(server.url + "nothing", timeout=10)
+    finally:
+        server.close()
 
 
 def test_vmc_messages_are_osc_bundles_of_blendshapes():
-    from reports.live_io import VMCSender
+    from reports.lipsync.vmc import VMCSender
 
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", 0))
@@ -378,8 +404,8 @@ def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(sys
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
-    from reports.live import LiveLipSync
-    from reports.live_io import FrameServer, run_stream
+    from reports.lipsync.live import LiveLipSync, run_stream
+    from reports.lipsync.server import FrameServer
 
     live = LiveLipSync(system)
     server = FrameServer({"system": system.name, "fps": system.fps, "lookahead_s": live.lookahead_s}, port=0)
@@ -418,7 +444,7 @@ def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(sys
 def test_ctrl_c_stops_cleanly_and_flushes_what_is_final(speech, tmp_path):
     import signal
 
-    from common.video import write_wav
+    from common.audio import write_wav
 
     write_wav(tmp_path / "line.wav", np.concatenate([speech] * 3), 16000)
     env = dict(os.environ, OMP_NUM_THREADS="1")
@@ -439,7 +465,7 @@ def test_the_microphone_source_yields_what_the_device_records(monkeypatch):
     """sounddevice's callback API, faked: blocks recorded on the device's thread come out in order."""
     import types
 
-    from reports.live_io import from_microphone
+    from reports.lipsync.sources import from_microphone
 
     made = {}
 
@@ -468,7 +494,7 @@ def test_the_microphone_source_yields_what_the_device_records(monkeypatch):
 
 
 def test_a_page_of_another_site_may_not_read_the_stream():
-    from reports.live_io import FrameServer
+    from reports.lipsync.server import FrameServer
 
     server = FrameServer({"system": "x"}, port=0)
     try:
@@ -483,10 +509,10 @@ def test_a_page_of_another_site_may_not_read_the_stream():
 
 
 def test_a_client_too_far_behind_is_dropped_and_closed(monkeypatch):
-    from reports import live_io
+    from reports.lipsync import server as live_server
 
-    monkeypatch.setattr(live_io, "CLIENT_QUEUE", 2)
-    server = live_io.FrameServer({"system": "x"}, port=0)
+    monkeypatch.setattr(live_server, "CLIENT_QUEUE", 2)
+    server = live_server.FrameServer({"system": "x"}, port=0)
     s = _ws_connect(server.port)                       # it never reads while the frames pile up
     deadline = time.time() + 10
     while server.n_clients < 1 and time.time() < deadline:
@@ -504,8 +530,7 @@ def test_a_client_too_far_behind_is_dropped_and_closed(monkeypatch):
 
 
 def test_a_source_that_fails_still_gets_its_frames_out_first(system, speech):
-    from reports.live import LiveLipSync
-    from reports.live_io import run_stream
+    from reports.lipsync.live import LiveLipSync, run_stream
 
     def chunks():
         yield speech[:16000]
@@ -521,7 +546,7 @@ def test_a_source_that_fails_still_gets_its_frames_out_first(system, speech):
 def test_wav_like_headers_live_does_not_read_are_refused(data, match):
     import io
 
-    from reports.live_io import from_stream
+    from reports.lipsync.sources import from_stream
 
     with pytest.raises(VsynthError, match=match):
         list(from_stream(io.BytesIO(data), 320))

@@ -73,7 +73,7 @@ def test_model_dir_errors(trained, tmp_path, capsys):
 
 
 def test_audio_path_on_grid(trained, grid_dir, tmp_path):
-    from common.video import read_audio
+    from common.audio import read_audio
     samples = read_audio(grid_dir / "video" / "bbaf2n.mp4")
     utt, how = utterance_from_audio(samples, "bin blue at f two now", 29.97)
     assert how == "forced alignment" and [w.label for w in utt.words] == "bin blue at f two now".split()

@@ -9,7 +9,7 @@ from common.errors import VsynthError
 from reports.cli import main
 from pathlib import Path
 
-from reports.report import Report, model_key, table
+from reports.experiments.report import Report, model_key, table
 from reports.systems import SWEEP_K, SWEEP_L, SYSTEMS, TABLES, estimator, is_pred, uses_dvs
 
 TINY = {"DNNRegressor": dict(hidden=16, n_layers=1, max_epochs=2, batch_size=128),
@@ -33,12 +33,12 @@ def test_registry_estimators():
 
 
 def test_the_presets_are_pinned_to_the_report_model_format():
-    """A report model's key holds its preset's name, not the preset's values (reports.report.model_key), so
-    changing a value in dnn.presets.PRESETS or reports.systems.HSMM_PRESETS without raising reports.report.FORMAT
+    """A report model's key holds its preset's name, not the preset's values (reports.experiments.report.model_key), so
+    changing a value in dnn.presets.PRESETS or reports.systems.HSMM_PRESETS without raising reports.experiments.report.FORMAT
     would reuse cached models trained with the old one. Raise FORMAT and update this pin together
     (docs/contributing.md, the version constants)."""
     from dnn.presets import PRESETS
-    from reports.report import FORMAT
+    from reports.experiments.report import FORMAT
     from reports.systems import HSMM_PRESETS
 
     lstm_fast = dict(hidden=32, n_layers=2, dropout=0.1, optimizer="adam", learning_rate=2e-3, momentum=0.9,
@@ -83,8 +83,8 @@ N_UTT = 60
 
 
 def paper_means():
-    """The paper's own mean cells (reports/paper.json), system -> {metric: (mean, sd)}."""
-    paper = json.loads((Path(__file__).parents[1] / "reports" / "paper.json").read_text())
+    """The paper's own mean cells (reports/experiments/paper.json), system -> {metric: (mean, sd)}."""
+    paper = json.loads((Path(__file__).parents[1] / "reports" / "experiments" / "paper.json").read_text())
     res = {}
     for t in ("table3", "table4", "table5", "table7"):
         for name, row in paper[t]["rows"].items():
@@ -163,7 +163,7 @@ def _reversed(f, base):
 def test_every_finding_holds_on_the_papers_numbers_and_is_contradicted_when_reversed():
     """Our test of each claim holds on data shaped as the paper's own numbers (and sweeps shaped as it describes
     them); reversing what a finding compares makes it contradicted."""
-    from reports.findings import FINDINGS, check
+    from reports.experiments.findings import FINDINGS, check
 
     base = per_utterance({**paper_means(), **sweep_means()})
     verdicts = {row["finding"].key: row["verdict"] for row in check(base, FACTS, n_boot=100)}
@@ -178,7 +178,7 @@ def test_every_finding_holds_on_the_papers_numbers_and_is_contradicted_when_reve
 
 
 def test_findings_are_inconclusive_on_noise_and_holm_counts_the_family():
-    from reports.findings import check
+    from reports.experiments.findings import check
 
     rng = np.random.default_rng(5)
     # every system the same plus noise: no directional finding may hold or be contradicted
@@ -195,7 +195,7 @@ def test_findings_count_the_seeds_when_asked():
     """Each system's every seed: a GV gain that the seed-averaged values show clearly but that swings from
     +7 to -2 times its size between training runs is decided (holds) by the averaged test and left
     inconclusive by the crossed one; with no spread over seeds the two agree."""
-    from reports.findings import check
+    from reports.experiments.findings import check
 
     base = per_utterance(paper_means())
     seeded = {n: {**r, **{f"{k}_per_seed": np.tile(r[k], (3, 1)) for k in ("corr", "nrmse", "gv")}}
@@ -310,7 +310,7 @@ def test_report_over_seeds_in_parallel(small_corpus, isolated_cache, tmp_path):
 
 @pytest.mark.slow
 def test_grid_search_over_contexts(small_corpus, isolated_cache):
-    from reports.gridsearch import context_search
+    from reports.experiments.gridsearch import context_search
 
     res, _ = context_search(small_corpus, "DNN_PH", {"features__context": [1, 5]}, cv=2, n_jobs=2,
                             overrides=TINY["DNNRegressor"], log=lambda *a: None)
@@ -331,7 +331,7 @@ def test_grid_search_over_contexts(small_corpus, isolated_cache):
 def test_grid_search_for_every_model_family(small_corpus, isolated_cache, system, grid):
     """The units of the HSMM are searched like the deep mappers' (one featurizer parameter), and a _PRED
     system's stages are searchable through the meta-estimator."""
-    from reports.gridsearch import context_search
+    from reports.experiments.gridsearch import context_search
 
     ov = {"HMM_PH": TINY["HSMMRegressor"], "LSTM_DV": TINY["LSTMRegressor"]}.get(system, TINY["DNNRegressor"])
     res, _ = context_search(small_corpus, system, grid, cv=2, overrides=ov, log=lambda *a: None)
@@ -342,7 +342,7 @@ def test_grid_search_for_every_model_family(small_corpus, isolated_cache, system
 @pytest.mark.slow
 def test_grid_search_on_a_dask_local_cluster(small_corpus, isolated_cache):
     pytest.importorskip("distributed")
-    from reports.gridsearch import context_search
+    from reports.experiments.gridsearch import context_search
 
     res, _ = context_search(small_corpus, "DNN_PH", {"features__context": [1, 3]}, cv=2, n_jobs=2,
                             backend="dask", overrides=TINY["DNNRegressor"], log=lambda *a: None)

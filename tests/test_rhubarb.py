@@ -17,9 +17,8 @@ import pytest
 from common.errors import LipSyncError
 from common.lipsync import exporters as lf
 from common.lipsync.shapes import SHAPES, clip_cues
-from common.speech import espeak
 
-SPOKEN = "She sells sea shells by the sea shore."            # pocketsphinx aligns espeak's voice saying it
+SPOKEN = (Path(__file__).parent / "data" / "speech.txt").read_text().strip()     # the committed recording's line
 
 
 def _program() -> str:
@@ -29,21 +28,15 @@ def _program() -> str:
 
 
 @pytest.fixture(scope="module")
-def setup(small_corpus, tmp_path_factory, isolated_cache):
-    """A tiny lip-sync model in the isolated cache's default-model place (the integrations pass no --model),
-    a recording of espeak's speech and its dialog file."""
-    if not espeak.available():
-        pytest.skip("espeak-ng is not installed (apt-get install espeak-ng): no speech to lip-sync")
-    from common.video import write_wav
-    from reports.model_folder import default_model_dir, train
+def setup(speech, tmp_path_factory):
+    """The committed recording with half a second of silence around it, under a name with a space (as users'
+    files have), and its dialog file; the integrations pass no --model, so the shipped models answer."""
+    from common.audio import write_wav
 
     d = tmp_path_factory.mktemp("rhubarb")
-    train("DNN_PH", small_corpus, "fast", default_model_dir(), log=lambda *a: None, hidden=16, n_layers=1,
-          max_epochs=2)
-    _, audio = espeak.utterance(SPOKEN, 25.0)
     rest = np.zeros(8000, np.int16)                            # half a second of silence around the line
-    audio = np.concatenate([rest, audio, rest])
-    wav = d / "line one.wav"                                   # a space in the name, as users' files have
+    audio = np.concatenate([rest, speech, rest])
+    wav = d / "line one.wav"
     write_wav(wav, audio, 16000)
     (d / "dialog.txt").write_text(SPOKEN + "\n")
     env = dict(os.environ, VSYNTH_CACHE=os.environ["VSYNTH_CACHE"], OMP_NUM_THREADS="1")
@@ -151,7 +144,7 @@ def test_dialog_is_a_hint(setup):
     """One word off still aligns and gives cues; a wholly unrelated dialog is reported and the recording is
     timed without it (exit 0, as Rhubarb treats dialog as a hint)."""
     d = setup["dir"]
-    (d / "near.txt").write_text(SPOKEN.replace("shore", "side"))
+    (d / "near.txt").write_text(SPOKEN.replace("plums", "plum"))
     r = run(setup, "-f", "json", "--dialogFile", d / "near.txt", setup["wav"])
     assert r.returncode == 0, r.stderr
     _check_cues(json.loads(r.stdout), setup)
@@ -167,7 +160,7 @@ def test_silence_rests_and_the_log_starts_empty(setup):
     """A silent recording is all X (Rhubarb's answer), not a failure; the log of an earlier failed run does
     not survive a success (the After Effects script reads a non-empty log as failure); shapes are named in any
     case, the basic ones allowed."""
-    from common.video import write_wav
+    from common.audio import write_wav
 
     quiet = setup["dir"] / "quiet.wav"
     write_wav(quiet, np.zeros(24000, np.int16), 16000)
@@ -276,7 +269,7 @@ def test_six_shape_rig_gets_rhubarbs_fallbacks():
 def test_cues_end_with_the_sound():
     """The last cue is clipped to the recording's duration (Rhubarb states it in whole centiseconds), and a
     cue that would start after it is dropped."""
-    from reports.lipsync import sound_duration
+    from common.lipsync.recording import sound_duration
 
     assert sound_duration(47648) == 2.97                        # 2.978 s: truncated, not rounded
     c = clip_cues([(0.0, 1.0, "X"), (1.0, 2.9, "B"), (2.9, 3.0, "X"), (3.0, 3.1, "A")], 2.97)

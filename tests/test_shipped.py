@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 
 from common.errors import AAMError
-from reports.shipped import CREDIT, MAX_BYTES, MODELS_DIR, SHIPPED, SHIPPED_DIR, SYSTEM, TEXT_DIR, shipped_model
+from reports.lipsync.build import CREDIT, MAX_BYTES, SHIPPED, SYSTEM
+from reports.lipsync.defaults import MODELS_DIR, TEXT_DIR, shipped_model
+from reports.lipsync.defaults import SOUND_DIR as SHIPPED_DIR
+from reports.lipsync.system import LipSyncSystem
 
 
 def test_shape_only_aam_gives_the_same_shapes_and_no_face(small_aam, small_corpus, tmp_path):
@@ -33,10 +36,11 @@ def test_shape_only_aam_gives_the_same_shapes_and_no_face(small_aam, small_corpu
 
 def test_the_shipped_model_is_small_credited_and_has_no_face():
     from common.aam import AAM
-    from reports.model_folder import TrainedSystem, default_lipsync_model
+    from reports.lipsync.defaults import choose
+    from reports.model_folder import TrainedSystem
 
     assert shipped_model() == SHIPPED_DIR, f"{SHIPPED_DIR}: the shipped model is missing (make lipsync-model)"
-    assert default_lipsync_model() == SHIPPED_DIR
+    assert choose().sound == SHIPPED_DIR
     size = sum(p.stat().st_size for p in MODELS_DIR.rglob("*") if p.is_file())
     assert size < MAX_BYTES                            # every shipped model together
     assert {p.name for p in MODELS_DIR.iterdir() if p.is_dir()} == set(SHIPPED)
@@ -53,11 +57,11 @@ def test_the_shipped_model_is_small_credited_and_has_no_face():
 
 def test_the_shipped_pair_one_on_the_sound_one_with_the_transcript():
     from common.aam import AAM
-    from reports.live import LiveLipSync
-    from reports.model_folder import TrainedSystem, default_live_model, lipsync_systems
+    from reports.lipsync.defaults import choose, live_model
+    from reports.lipsync.live import LiveLipSync
 
-    sound, text = lipsync_systems()
-    assert (sound.path, text.path) == (SHIPPED_DIR, TEXT_DIR) and default_live_model() == SHIPPED_DIR
+    sound, text = choose().load()
+    assert (sound.path, text.path) == (SHIPPED_DIR, TEXT_DIR) and live_model() == SHIPPED_DIR
     assert not sound.needs_phones and text.needs_audio and text.needs_phones
     info = json.loads((TEXT_DIR / "system.json").read_text())
     assert info["system"] == SHIPPED[TEXT_DIR.name] and info["shipped"]["licence"] == "CC BY 4.0"
@@ -67,17 +71,17 @@ def test_the_shipped_pair_one_on_the_sound_one_with_the_transcript():
         assert AAM.load(folder / "aam.npz").plate_ is None
     assert "--live" in (SHIPPED_DIR / "README.md").read_text()
     assert LiveLipSync(sound).lookahead_s <= 0.1
-    one = lipsync_systems(SHIPPED_DIR)                  # a model given: that one for every recording
+    one = choose(SHIPPED_DIR).load()                    # a model given: that one for every recording
     assert one.sound.path == one.text.path == SHIPPED_DIR and one.for_transcript(True) is one.sound
 
 
 def test_a_run_without_transcripts_never_reads_the_text_model(monkeypatch):
-    from reports.model_folder import TrainedSystem, lipsync_systems
+    from reports.lipsync.defaults import choose
 
     loaded = []
-    real = TrainedSystem.load.__func__
-    monkeypatch.setattr(TrainedSystem, "load", classmethod(lambda cls, path: loaded.append(path) or real(cls, path)))
-    systems = lipsync_systems()
+    real = LipSyncSystem.load.__func__
+    monkeypatch.setattr(LipSyncSystem, "load", classmethod(lambda cls, path: loaded.append(path) or real(cls, path)))
+    systems = choose().load()
     assert systems.for_transcript(False).path == SHIPPED_DIR and loaded == [SHIPPED_DIR]
     assert systems.for_transcript(True).path == TEXT_DIR and loaded == [SHIPPED_DIR, TEXT_DIR]
     systems.text
@@ -87,11 +91,11 @@ def test_a_run_without_transcripts_never_reads_the_text_model(monkeypatch):
 def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():
     """Each shipped folder carries the motion scale measured on GRID's validation split (never the test
     split): each coefficient's deviation from the real face's mean times its spread over the prediction's."""
-    from reports.lipsync import MOTION_SCALE_RANGE
+    from reports.lipsync.calibration import MOTION_SCALE_RANGE
     from reports.model_folder import TrainedSystem
 
     for folder in (SHIPPED_DIR, TEXT_DIR):
-        system = TrainedSystem.load(folder)
+        system = LipSyncSystem.load(folder)
         ms = system.info["motion_scale"]
         assert ms["split"] == "val" and ms["utterances"] == 79 and len(ms["ratio"]) == system.aam.n_components_
         lo, hi = MOTION_SCALE_RANGE
@@ -100,7 +104,7 @@ def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():
         y = np.random.default_rng(0).normal(size=(5, len(mean))).astype(np.float32)
         assert np.allclose(system.for_animation(y), mean + (y - mean) * ratio, atol=1e-4)
         assert np.allclose(system.for_animation(mean[None]), mean[None], atol=1e-4)    # the mean stays put
-    bare = TrainedSystem({"system": "X", "fps": 25.0}, None, None)
+    bare = LipSyncSystem(TrainedSystem({"system": "X", "fps": 25.0}, None, _NoAAM()))
     assert bare.for_animation(y) is y                                            # no scale: the track itself
 
 
@@ -108,12 +112,8 @@ def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_tr
     """Each shipped folder carries the lip-shape classifier (common.lipsync.classifier) fitted on GRID's 633 training
     clips as lip-sync predicts them (never the test split), and its cues come from it."""
     from common.lipsync.classifier import GEOMETRY, LipShapes
-    from common.lipsync.geometry import geometry
-    from reports.lipsync import modelled_groups
-    from reports.model_folder import TrainedSystem
-
     for folder in (SHIPPED_DIR, TEXT_DIR):
-        system = TrainedSystem.load(folder)
+        system = LipSyncSystem.load(folder)
         state = system.info["lip_shapes"]
         assert state["split"] == "train" and state["utterances"] == 633 and not state["refused"]
         clf = LipShapes.from_dict(state)
@@ -121,8 +121,7 @@ def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_tr
         assert clf.n_features_in_ == system.aam.n_components_ + len(GEOMETRY) and 0.7 < clf.train_agreement_ < 0.9
         mean = np.array(system.info["motion_scale"]["mean"], np.float32)
         track = np.repeat(mean[None], 4, axis=0)
-        g = geometry(system.aam.inverse_transform([track])[0], modelled_groups(system.aam),
-                        system.aam.shape_mean_.reshape(-1, 2))
+        g = system.geometry(system.points(track))
         assert len(system.lip_shapes(track, g)) == 4 and set(system.lip_shapes(track, g)) <= set("AB")
 
 
@@ -130,7 +129,15 @@ def test_a_malformed_lip_shape_state_names_the_folder(tmp_path):
     from common.errors import ModelFileError
     from reports.model_folder import TrainedSystem
 
-    system = TrainedSystem({"system": "X", "fps": 25.0, "lip_shapes": {"classes": ["A"]}}, None, None, tmp_path)
+    system = LipSyncSystem(TrainedSystem({"system": "X", "fps": 25.0, "lip_shapes": {"classes": ["A"]}}, None,
+                                         _NoAAM(), tmp_path))
     g = {"opening": [0.0], "width": [1.0], "lower_thick": [1.0]}
     with pytest.raises(ModelFileError, match=f"{tmp_path}/system.json: its lip_shapes: .*malformed.*rebuild"):
         system.lip_shapes(np.zeros((1, 2)), g)
+
+
+class _NoAAM:
+    """An AAM with no points: what a LipSyncSystem needs of one to be made."""
+
+    modelled_ = ()
+    landmark_groups_ = {}

@@ -152,7 +152,8 @@ def import_clip(src: Path, uid: str, landmarks: np.ndarray, lexicon, max_gap: in
     from common.speech.align import AlignmentError, force_align
     from common.text.durations import KLATT_TABLE
 
-    from ..video import read_audio, video_info
+    from ..video import video_info
+    from ..audio import read_audio
 
     video = src / "video" / f"{uid}.mp4"
     words = read_grid_align(src / "align" / f"{uid}.align")

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..audio import RATE
 from ..errors import VsynthError
 from ..files import atomic_dir
 from ..labels import Utterance, atomic_write_text, load_textgrid, write_textgrid
@@ -212,7 +213,8 @@ class CorpusWriter:
         -------
         None
         """
-        from ..video import write_video, write_wav
+        from ..video import write_video
+        from ..audio import write_wav
 
         uid = utt.id
         lm = np.asarray(landmarks, dtype=np.float32)
@@ -435,9 +437,9 @@ class Corpus:
             raise CorpusError(f"utterance {uid}: labels end at frame {n} but the video has {len(frames)} frames")
         return frames[:n]
 
-    def audio(self, uid: str, rate: int = 16000) -> np.ndarray | None:
+    def audio(self, uid: str, rate: int = RATE) -> np.ndarray | None:
         """Mono int16 audio ``(n_samples,)`` of ``uid`` at ``rate`` Hz, or None if the corpus has none."""
-        from ..video import read_audio
+        from ..audio import read_audio
 
         if self.info.audio == "none":
             return None

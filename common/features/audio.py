@@ -28,167 +28,11 @@ from __future__ import annotations
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 
+from common.audio import RATE
 from common.errors import VsynthError
 from common.features.linguistic import FeatureSequence
+from common.features.mel import MelStream, log_mel, to_video_frames, windows
 from common.persist import Persistent
-
-RATE = 16000
-
-
-def mel_filterbank(n_mels: int, n_fft: int, rate: int = RATE, fmin: float = 60.0, fmax: float = 7600.0) -> np.ndarray:
-    """Triangular mel filters ``(n_mels, n_fft // 2 + 1)`` on HTK's mel scale.
-
-    Parameters
-    ----------
-    n_mels : int
-        Bands, their edges equally spaced in mel from ``fmin`` to ``fmax``.
-    n_fft : int
-        FFT length; the filters cover its ``n_fft // 2 + 1`` bins from 0 to ``rate / 2``.
-    rate : int
-        Sampling rate, Hz.
-    fmin, fmax : float
-        The lower edge of the first band and the upper edge of the last, Hz.
-
-    Returns
-    -------
-    float64 array ``(n_mels, n_fft // 2 + 1)``
-        Each band's weights, peaking near 1 at its centre bin.
-
-    Examples
-    --------
-    >>> fb = mel_filterbank(4, 512)
-    >>> fb.shape, [int(k) for k in fb.argmax(1)], bool((fb >= 0).all() and fb.max() <= 1)
-    ((4, 257), [17, 41, 80, 142], True)
-    """
-    def mel(f):
-        return 2595.0 * np.log10(1.0 + f / 700.0)
-
-    def hz(m):
-        return 700.0 * (10 ** (m / 2595.0) - 1.0)
-    edges = hz(np.linspace(mel(fmin), mel(fmax), n_mels + 2))
-    freqs = np.linspace(0, rate / 2, n_fft // 2 + 1)
-    fb = np.zeros((n_mels, len(freqs)))
-    for k in range(n_mels):
-        lo, mid, hi = edges[k], edges[k + 1], edges[k + 2]
-        up = (freqs - lo) / max(mid - lo, 1e-9)
-        down = (hi - freqs) / max(hi - mid, 1e-9)
-        fb[k] = np.clip(np.minimum(up, down), 0, None)
-    return fb
-
-
-def log_mel(samples: np.ndarray, n_mels: int = 40, fmin: float = 60.0, fmax: float = 7600.0,
-            win_ms: float = 25.0, hop_ms: float = 10.0,
-            filters: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``(log-mel frames (n, n_mels), their centre times in seconds (n,))`` of 16 kHz samples; ``filters``
-    the transposed float32 filterbank (:func:`mel_filterbank`), when the caller keeps one.
-
-    Parameters
-    ----------
-    samples : array ``(n_samples,)``
-        Mono samples at 16 kHz on int16's scale (divided by 32768); fewer than one window are zero-padded to one.
-    n_mels : int
-    fmin, fmax : float
-        The bands' range, Hz (unused when ``filters`` is given).
-    win_ms, hop_ms : float
-        Hann window length and step, ms; the FFT length is the window's rounded up to a power of two.
-    filters : float32 array ``(n_fft // 2 + 1, n_mels)``, optional
-        ``mel_filterbank(...).T``; made from ``n_mels``, ``fmin`` and ``fmax`` when None.
-
-    Returns
-    -------
-    frames : float32 array ``(n, n_mels)``
-        ``log(energy + 1e-6)`` per band, ``n = 1 + (n_samples - window) // hop``.
-    times : float64 array ``(n,)``
-        Each window's centre, s.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> tone = (3000 * np.sin(2 * np.pi * 1000 * np.arange(16000) / 16000)).astype(np.int16)   # 1 s at 1 kHz
-    >>> mel, times = log_mel(tone, n_mels=8)
-    >>> mel.shape, mel.dtype.name, [round(float(t), 4) for t in times[:2]], int(mel.mean(0).argmax())
-    ((98, 8), 'float32', [0.0125, 0.0225], 2)
-    """
-    x = np.asarray(samples, dtype=np.float32) / 32768.0
-    win, hop = int(round(RATE * win_ms / 1000)), int(round(RATE * hop_ms / 1000))
-    n_fft = 1 << (win - 1).bit_length()
-    if len(x) < win:
-        x = np.pad(x, (0, win - len(x)))
-    n = 1 + (len(x) - win) // hop
-    idx = np.arange(win)[None, :] + hop * np.arange(n)[:, None]
-    frames = x[idx] * np.hanning(win).astype(np.float32)
-    power = np.abs(np.fft.rfft(frames, n_fft, axis=1)) ** 2
-    if filters is None:
-        filters = mel_filterbank(n_mels, n_fft, RATE, fmin, fmax).T.astype(np.float32)
-    mel = power @ filters
-    return np.log(mel + 1e-6).astype(np.float32), (np.arange(n) * hop + win / 2) / RATE
-
-
-def to_video_frames(values: np.ndarray, times: np.ndarray, n_frames: int, fps: float) -> np.ndarray:
-    """Per-video-frame means ``(n_frames, d)`` of ``values`` sampled at ``times`` (see the module docstring).
-
-    Parameters
-    ----------
-    values : array ``(n, d)``
-    times : array ``(n,)``
-        Their times, s, ascending; those past the last video frame count towards the last.
-    n_frames : int
-    fps : float
-        Video frame ``k`` spans ``[k / fps, (k + 1) / fps)``.
-
-    Returns
-    -------
-    float32 array ``(n_frames, d)``
-        The mean of the values in each frame; a frame with none takes the first value at or after its centre
-        (the last value past the end).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> times = np.array([0.01, 0.03, 0.05, 0.07, 0.09, 0.11])                 # 6 values, 4 frames of 40 ms
-    >>> to_video_frames(np.arange(6.0)[:, None], times, 4, 25.0).ravel().tolist()
-    [0.5, 2.5, 4.5, 5.0]
-    """
-    k = np.clip(np.floor(times * fps).astype(int), 0, n_frames - 1)
-    sums = np.zeros((n_frames, values.shape[1]), dtype=np.float64)
-    np.add.at(sums, k, values)
-    counts = np.bincount(k, minlength=n_frames)
-    out = np.empty_like(sums)
-    have = counts > 0
-    out[have] = sums[have] / counts[have, None]
-    if not have.all():
-        centres = (np.arange(n_frames) + 0.5) / fps
-        nearest = np.clip(np.searchsorted(times, centres), 0, len(times) - 1)
-        out[~have] = values[nearest[~have]]
-    return out.astype(np.float32)
-
-
-def windows(frames: np.ndarray, left: int, right: int) -> np.ndarray:
-    """Each frame's neighbours from ``left`` before to ``right`` after, edges repeated, flattened:
-    ``(n, (left + 1 + right) * d)``.
-
-    Parameters
-    ----------
-    frames : array ``(n, d)``
-    left, right : int
-        Frames before and after.
-
-    Returns
-    -------
-    array ``(n, (left + 1 + right) * d)``
-        Row ``t``: frames ``t - left .. t + right`` (clipped to ``0 .. n - 1``), one after the other.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> windows(np.arange(4.0)[:, None], 1, 1).tolist()
-    [[0.0, 0.0, 1.0], [0.0, 1.0, 2.0], [1.0, 2.0, 3.0], [2.0, 3.0, 3.0]]
-    >>> windows(np.zeros((5, 3)), 2, 1).shape
-    (5, 12)
-    """
-    n = len(frames)
-    idx = np.clip(np.arange(n)[:, None] + np.arange(-left, right + 1)[None, :], 0, n - 1)
-    return frames[idx].reshape(n, -1)
 
 
 class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
@@ -345,6 +189,31 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
                 out.append(FeatureSequence(lf.indices, np.ascontiguousarray(np.hstack([lf.numeric, num]), np.float32),
                                            lf.n_onehot))
         return out
+
+    def stream(self, fps: float) -> MelStream:
+        """The streaming twin of :meth:`transform` for a stream of samples at video rate ``fps``: a
+        :class:`common.features.mel.MelStream` with this fit's standardisation and window (the sound's columns
+        only: a stream has no phones).
+
+        Parameters
+        ----------
+        fps : float
+
+        Returns
+        -------
+        MelStream
+
+        Raises
+        ------
+        VsynthError
+            If ``phones`` was given (a stream has no transcript to read phones from).
+        """
+        from sklearn.utils.validation import check_is_fitted
+
+        check_is_fitted(self, "mean_", msg="AudioFeatures is not fitted: call fit(utterances) first")
+        if self.phones_ is not None:
+            raise VsynthError("AudioFeatures with phones cannot stream: a live stream has no transcript")
+        return MelStream(self.n_mels, self.fmin, self.fmax, self.mean_, self.std_, self.left, self.right, fps)
 
     def get_feature_names_out(self, input_features=None):
         """Column names: ``phones0 ..`` for the linguistic features (if any), then ``mel{band}@{offset:+d}``.

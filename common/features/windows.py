@@ -86,3 +86,59 @@ def overlap_average(outputs: np.ndarray, out_first: np.ndarray, n_frames: int) -
     if np.any(cnt == 0):
         raise VsynthError("some frames are covered by no window")
     return (acc / cnt[:, None]).astype(outputs.dtype)
+
+
+class OverlapStream:
+    """The streaming twin of :func:`overlap_average` for outputs of ``L`` frames centred on each input frame
+    (the DNN's: row ``i`` predicts frames ``i - L // 2`` to ``i + L // 2``): rows in as they are computed, each
+    frame's average out once every row that predicts it is in, the same numbers as offline (float64 sums
+    in row order, then the rows' dtype).
+
+    Parameters
+    ----------
+    L : int, output frames per row (odd)
+
+    Examples
+    --------
+    >>> rows = np.arange(15, dtype=np.float32).reshape(5, 3, 1)        # 5 rows of 3 frames, 1 dimension
+    >>> s = OverlapStream(3)
+    >>> for i, r in enumerate(rows[:3]):
+    ...     s.add(i, r)
+    >>> first = s.frames()
+    >>> [k for k, _ in first]                                           # frame 2 needs row 3 too
+    [0, 1]
+    >>> for i, r in enumerate(rows[3:], 3):
+    ...     s.add(i, r)
+    >>> got = [f for _, f in first + s.frames() + s.frames(n_frames=5)]
+    >>> bool(np.array_equal(np.stack(got), overlap_average(rows, np.arange(5) - 1, 5)))
+    True
+    """
+
+    def __init__(self, L: int):
+        self.L, self.half = int(L), int(L) // 2
+        self._rows: dict[int, np.ndarray] = {}
+        self.n_rows = 0
+        self.n_out = 0
+
+    def add(self, i: int, out: np.ndarray) -> None:
+        """Row ``i``'s outputs ``(L, D)``; rows come in order."""
+        self._rows[i] = out
+        self.n_rows = i + 1
+
+    def frames(self, n_frames: int | None = None) -> list[tuple[int, np.ndarray]]:
+        """The frames ``(k, (D,))`` whose rows are all in, in order (``n_frames`` given: the stream has ended
+        there, and every frame up to it comes out)."""
+        out = []
+        while True:
+            k = self.n_out
+            if (n_frames is None and k + self.half >= self.n_rows) or (n_frames is not None and k >= n_frames):
+                break
+            rows = [(i, self._rows[i]) for i in range(max(k - self.half, 0), k + self.half + 1)
+                    if n_frames is None or i < n_frames]
+            acc = np.zeros(rows[0][1].shape[1])
+            for i, r in rows:
+                acc += r[k - i + self.half]
+            out.append((k, (acc / len(rows)).astype(rows[0][1].dtype)))
+            self.n_out = k + 1
+            self._rows.pop(k - self.half, None)        # what no later frame reads (keys are every frame in turn)
+        return out

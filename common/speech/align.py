@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.audio import RATE
 from common.errors import VsynthError
 
-RATE = 16000
 FRAME_S = 0.01  # pocketsphinx frames
 
 

@@ -21,6 +21,7 @@ import threading
 
 import numpy as np
 
+from common.audio import RATE
 from common.errors import VsynthError
 
 _EVENT_WORD, _EVENT_SENTENCE, _EVENT_END, _EVENT_MSG_TERMINATED, _EVENT_PHONEME = 1, 2, 5, 6, 7
@@ -310,7 +311,7 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
     if not len(samples):
         raise EspeakError(f"espeak-ng made no sound for {text[:40]!r}")
     duration = len(samples) / rate
-    audio = resample_poly(samples.astype(np.float32), 16000, rate)
+    audio = resample_poly(samples.astype(np.float32), RATE, rate)
     audio = np.clip(np.round(audio), -32768, 32767).astype(np.int16)
     phones, words = [], []
     ph = [(t, name) for kind, t, name in events if kind == "phoneme"]
@@ -360,7 +361,7 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
             run.append(p)
         words.append((run[0][0], run[-1][1], word_starts[k][1], None))
     return utterance_from_times(id, fps, phones, words, "espeak-ng", text=text,
-                                n_frames=int(np.ceil(len(audio) / 16000 * fps)), balanced=True), audio
+                                n_frames=int(np.ceil(len(audio) / RATE * fps)), balanced=True), audio
 
 
 def _arpabet(name: str) -> str | None:

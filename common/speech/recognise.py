@@ -17,7 +17,8 @@ import os
 import numpy as np
 
 from common.errors import VsynthError
-from common.speech.align import FRAME_S, RATE
+from common.audio import RATE
+from common.speech.align import FRAME_S
 
 _NOISE = {"SIL", "+NSN+", "+SPN+", "+BREATH+", "+COUGH+", "+NOISE+", "+SMACK+", "+UH+", "+UM+"}
 

@@ -18,7 +18,7 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     Parameters
     ----------
     samples : array ``(n_samples,)``, int16
-        The recording, mono at 16 kHz (:data:`common.speech.align.RATE`).
+        The recording, mono at 16 kHz (:data:`common.audio.RATE`).
     text : str
         Its transcript, read by the front end (:class:`~common.text.frontend.FrontEnd`).
     fps : float
@@ -54,7 +54,8 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     (True, [1])
     """
     from common.labels import utterance_from_times
-    from common.speech.align import RATE, force_align
+    from common.audio import RATE
+    from common.speech.align import force_align
     from common.text.frontend import FrontEnd
 
     fe = FrontEnd(fps=fps)

@@ -29,7 +29,7 @@ def _device(device: str) -> str | None:
 
 def cmd_report(args) -> int:
     from common.corpus import load_corpus
-    from reports.report import Report
+    from reports.experiments.report import Report
 
     tables = [f"table{t.strip().removeprefix('table')}" for t in args.tables.split(",") if t.strip()]
     figures = [] if args.no_figures else [f.strip() for f in args.figures.split(",") if f.strip()]
@@ -66,7 +66,7 @@ def parse_seeds(text: str) -> list[int]:
 
 def cmd_gridsearch(args) -> int:
     from common.corpus import load_corpus
-    from reports.gridsearch import context_search
+    from reports.experiments.gridsearch import context_search
 
     grid = {}
     for item in args.grid or ["features__context=1,5,11,17"]:

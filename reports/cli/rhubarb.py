@@ -43,9 +43,12 @@ from pathlib import Path
 
 from common.errors import VsynthError
 from common.files import Cache
+from reports.lipsync.options import CUE_FORMATS, Options
 
 RHUBARB_VERSION = "1.13.0"
-FORMATS = ("tsv", "json", "xml", "dat")
+FORMATS = CUE_FORMATS
+RHUBARB_NAMES = {"fmt": "--exportFormat", "dat_fps": "--datFrameRate", "shapes": "--extendedShapes"}
+"""Rhubarb's names of the options :meth:`reports.lipsync.options.Options.checked` checks."""
 RECOGNIZERS = ("pocketsphinx", "phonetic")
 LEVELS = ("trace", "debug", "info", "warn", "error", "fatal")
 
@@ -142,15 +145,6 @@ class Events:
             print(f"[Fatal] {reason}", file=self.stream, flush=True)
 
 
-def _shapes(text: str) -> str:
-    """The extended shapes named (any case; the basic A-F may be named too, as Rhubarb allows)."""
-    t = "" if text in ('""', "''") else str(text).upper()      # Spine passes a literal "" for no extended shapes
-    bad = [c for c in t if c not in "ABCDEFGHX"]
-    if bad:
-        raise VsynthError(f"{bad[0]} is not a valid Shape value.")
-    return "".join(c for c in "GHX" if c in t)
-
-
 def _dialog(path) -> str:
     p = Path(path)
     if not p.is_file():
@@ -175,27 +169,19 @@ def _log(path, level: str, message: str, fresh: bool = False) -> None:
 
 def lip_sync(args, events: Events) -> str:
     """The output text for the parsed arguments (raises VsynthError with Rhubarb-style reasons)."""
-    shapes = _shapes(args.extendedShapes)              # the arguments first: a bad one fails before the imports
-    if args.exportFormat == "dat" and not 24 <= args.datFrameRate <= 100:
-        raise VsynthError("Frame rate must be between 24 and 100 fps.")
+    # the arguments first: a bad one fails before the imports
+    opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
+                   shapes=args.extendedShapes).checked(RHUBARB_NAMES)
     if args.threads is not None and args.threads < 1:
         raise VsynthError("Thread count must be 1 or higher.")
     text = _dialog(args.dialogFile) if args.dialogFile else None
 
-    import numpy as np
-
     from common.lipsync.exporters import export_cues
-    from reports.lipsync import (
-        SILENT_PEAK,
-        NoSpeech,
-        Options,
-        absolute,
-        outputs,
-        read_speech,
-        sound_duration,
-        time_with_hint,
-    )
-    from reports.model_folder import lipsync_systems
+    from common.lipsync.recording import read_speech, silence, sound_duration
+    from reports.lipsync.batch import absolute
+    from reports.lipsync.defaults import choose
+    from reports.lipsync.outputs import output_text
+    from reports.lipsync.timing import NoSpeech, time_with_hint
 
     events.start(args.input)
     events.progress(0.0)
@@ -212,26 +198,23 @@ def lip_sync(args, events: Events) -> str:
 
     def resting(why: str) -> str:            # as Rhubarb: no speech, so the mouth rests throughout
         events.note(f"{where}: {why}: the mouth rests throughout")
-        return export_cues([(0.0, duration, "X")], args.exportFormat, sound_file=absolute(args.input),
-                           duration=duration, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
-                           shapes=shapes)
+        return export_cues([(0.0, duration, "X")], opts.fmt, sound_file=absolute(args.input), duration=duration,
+                           dat_fps=opts.dat_fps, preston_blair=opts.preston_blair, shapes=opts.shapes)
 
-    level = int(np.abs(samples.astype(np.int32)).max()) if len(samples) else 0
-    if len(samples) < 1600 or level < SILENT_PEAK:
-        return resting(f"no speech in the recording ({len(samples) / 16000:.2f} s, peak level {level})")
-    systems = lipsync_systems(args.model, events.info, Cache.from_env())   # notes never on stdout
+    why = silence(samples)
+    if why is not None:
+        return resting(f"no speech in the recording ({why})")
+    systems = choose(args.model, events.info, Cache.from_env()).load()   # notes never on stdout
     try:
-        system, utt, how = time_with_hint(samples, systems, text if text and text.strip() else None, where,
-                                          events.note, what="dialog")
+        system, timed = time_with_hint(samples, systems, text if text and text.strip() else None, where,
+                                       events.note, what="dialog")
     except NoSpeech:
         return resting("no speech found in the recording")
-    events.info(f"{where}: timing from {how}")
+    events.info(f"{where}: timing from {timed.how}")
     events.progress(0.6)
-    track = system.animate(utt)
+    track = system.animate(timed.utterance)
     events.progress(0.9)
-    opts = Options(fmt=args.exportFormat, dat_fps=args.datFrameRate, preston_blair=args.datUsePrestonBlair,
-                   shapes=shapes)
-    return outputs(system, track, utt, opts, sound_file=absolute(args.input), sound_seconds=duration)
+    return output_text(system, track, timed, opts, sound_file=absolute(args.input), sound_seconds=duration)
 
 
 def main(argv=None, prog: str = "rhubarb") -> int:

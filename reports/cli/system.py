@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from common.audio import RATE
 from common.errors import VsynthError
 
 
@@ -83,6 +84,8 @@ def _check_output(path, what: str) -> None:
 
 
 def cmd_say(args) -> int:
+    from common.lipsync.recording import read_speech
+    from reports.lipsync.timing import time_speech, time_text
     from reports.model_folder import TrainedSystem, default_model
 
     _check_output(args.output, "the video")
@@ -93,35 +96,25 @@ def cmd_say(args) -> int:
                           f"(about 17 minutes of speech): split it into parts")
     model_dir = args.model if args.model is not None else default_model(lambda m: print(m, flush=True), args.cache)
     system = TrainedSystem.load(model_dir)
-    utt, audio, timing = None, None, "the duration model (silent video)"
     if args.audio:
-        from reports.lipsync import read_speech, time_speech
-
         samples, notes = read_speech(args.audio)
         for n in notes:
             print(f"{args.audio}: {n}")
-        utt, timing = time_speech(samples, system.fps, args.text, str(args.audio))
-        audio = (samples, 16000)
+        timed = time_speech(samples, system.fps, args.text, str(args.audio))
+        audio = (samples, RATE)
     else:
-        text = args.text_arg or args.text
         if not text:
             raise VsynthError('give the text to say: vsynth say "some text" -o out.mp4')
-        if not args.silent:
-            from common.speech import espeak
-
-            if espeak.available():
-                utt, samples = espeak.utterance(text, system.fps)
-                audio, timing = (samples, 16000), "espeak-ng's own phoneme events"
-    result = system.say(args.text_arg or args.text, args.output, audio=audio, utterance=utt)
+        timed, audio = time_text(text, system.fps, speak=not args.silent)
+    result = system.say(text, args.output, audio=audio, utterance=timed.utterance)
     print(f"wrote {args.output}: {result['frames']} frames ({result['seconds_of_speech']:.2f} s) with "
-          f"{system.info['system']}, timing from {timing}; real-time factor {result['real_time_factor']:.2f}")
+          f"{system.info['system']}, timing from {timed.how}; real-time factor {result['real_time_factor']:.2f}")
     if args.export:
         _export(args.export, result, system)
     return 0
 
 
 def _export(path, result, system) -> None:
-
     from common.files import atomic_write_text
 
     track = result["track"]
@@ -130,9 +123,13 @@ def _export(path, result, system) -> None:
         rows = [f"{i},{i / system.fps:.4f}," + ",".join(f"{v:.5g}" for v in row) for i, row in enumerate(track)]
         atomic_write_text(path, head + "\n" + "\n".join(rows) + "\n")
     else:
-        from reports.lipsync import Options, outputs
+        from reports.lipsync.options import Options
+        from reports.lipsync.outputs import output_text
+        from reports.lipsync.system import LipSyncSystem
+        from reports.lipsync.timing import Timed
 
-        atomic_write_text(path, outputs(system, track, result["utterance"], Options(fmt="landmarks")))
+        atomic_write_text(path, output_text(LipSyncSystem(system), track, Timed(result["utterance"], ""),
+                                            Options(fmt="landmarks")))
     print(f"exported {path}")
 
 

@@ -19,7 +19,7 @@ at random without replacement from the study's sentences; all trials in random o
 the left is drawn per trial. ``ORIG`` is the AAM reconstruction of the real video's track (the paper's
 reference), so every stimulus, the original included, is rendered by the same AAM.
 
-:data:`DEFAULT_PAIRS` are the paper's eight pairs, in Table 8's order (``reports/paper.json`` transcribes
+:data:`DEFAULT_PAIRS` are the paper's eight pairs, in Table 8's order (``reports/experiments/paper.json`` transcribes
 the table): the real video against the HMM, DNN and LSTM systems, the three systems against one another, and
 LSTM_PH_DV against phonemes alone and against predicted dynamic visemes.
 """
@@ -274,7 +274,7 @@ def prepare(corpus, pairs, out, preset: str = "fast", n_sentences: int = 12, per
     audio where it has some) into a study folder. Systems come from the report's model cache (trained there
     if missing). ``codes``: participant codes (the study then admits only their holders)."""
     from common.corpus.cache import corpus_tracks
-    from reports.report import Report
+    from reports.experiments.report import Report
     from reports.systems import SYSTEMS
 
     systems = list(dict.fromkeys(s for p in pairs for s in p))

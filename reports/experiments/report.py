@@ -16,14 +16,14 @@ Outputs (``--out``, default ``reports/CORPUS-PRESET``), each written through a t
 =====================  ===================================================================================
 table7/3/4/5.md, .csv  the paper's Tables 7, 3, 4 and 5 (:data:`reports.systems.TABLES`): Corr / NRMSE / GV
                        on the first 5 AAM coefficients, mean (sd) over test utterances, with the paper's cell
-                       beside each of ours (``reports/paper.json``)
+                       beside each of ours (``reports/experiments/paper.json``)
 fig3_features.png      the first AAM coefficient of a test sentence: the reference, System A and System B,
                        with the phoneme boundaries
 fig4_input_length.png  NRMSE and GV against the input length K (DNN wide window, encoder-decoder LSTM; PH+DV)
 fig5_output_length.png NRMSE and GV against the output length L
 fig7_trajectories.png  the first AAM coefficient of a test sentence: the reference, LSTM_PH_DV, LSTM_PH_DV_PRED
 fig8_frames.png        rendered faces of the same three at six moments
-findings.md            every finding of the paper's Sections 6.1-7.1 (:mod:`reports.findings`): holds / fails,
+findings.md            every finding of the paper's Sections 6.1-7.1 (:mod:`reports.experiments.findings`): holds / fails,
                        with the numbers it compares
 results.json           every number above, per-utterance values, training and evaluation times
 README.md              all of it, with the paper's inconsistencies we met and which reading we implement
@@ -45,7 +45,7 @@ from common.errors import ModelFileError, VsynthError
 from common.files import atomic_write_text
 
 from .render import FIGURES, METRICS, TABLES_RUN, _finding_json, _paper, findings_table, readme, table
-from .systems import SWEEP_X, SWEEPS, TABLES, spec
+from reports.systems import SWEEP_X, SWEEPS, TABLES, spec
 
 FORMAT = 4
 """Version of a report model's key and folder (see docs/contributing.md, the version constants)."""
@@ -73,7 +73,7 @@ def is_report_folder(path) -> bool:
 def stochastic(name: str) -> bool:
     """Whether system ``name`` has a random element (a ``random_state`` anywhere in its estimator), so that
     each seed trains a model of its own; HMM_PH has none."""
-    from .systems import estimator
+    from reports.systems import estimator
 
     return any(k.endswith("random_state") for k in estimator(name).get_params(deep=True))
 
@@ -133,10 +133,10 @@ class Report:
     """One report run: ``Report(corpus, preset, out).run(tables, figures)``; ``overrides`` maps an estimator
     class name (``DNNRegressor``, ``LSTMRegressor``, ``HSMMRegressor``) to parameters that replace the
     preset's. ``seeds``: every system is trained once per seed; ``n_jobs``, ``backend`` and ``scheduler``:
-    where the (system, seed) jobs run (:mod:`reports.parallel`: worker processes here, or a dask cluster
+    where the (system, seed) jobs run (:mod:`reports.experiments.parallel`: worker processes here, or a dask cluster
     whose workers share this cache folder and see the corpus at the same path); ``cache``
     (:class:`common.files.Cache`) is where models, results and fitted steps are kept; ``seed_test``: how the
-    findings count the seeds (:mod:`reports.findings`: ``"averaged"``, the default, or ``"crossed"``)."""
+    findings count the seeds (:mod:`reports.experiments.findings`: ``"averaged"``, the default, or ``"crossed"``)."""
 
     def __init__(self, corpus, preset: str = "fast", out=None, overrides: dict | None = None, log=print,
                  progress: bool = True, device: str | None = None, seeds=(0,), n_jobs: int = 1,
@@ -177,7 +177,7 @@ class Report:
         """The trained system ``name`` of ``seed``: from the cache, or trained now."""
         from common.visemes.labelling import PredictedDVs
 
-        from .model_folder import TrainedSystem, train
+        from reports.model_folder import TrainedSystem, train
 
         if (name, seed) in self.systems:
             return self.systems[name, seed]

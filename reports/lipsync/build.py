@@ -1,28 +1,28 @@
 """The lip-sync models shipped with vsynth: motion learnt from a real speaker, GRID s1, by default.
 
-Two folders under ``reports/models``, each a trained system on GRID speaker s1 (Cooke, Barker, Cunningham
+Two folders under ``reports/lipsync/models`` (:mod:`reports.lipsync.defaults` says which use runs which), each a trained system on GRID speaker s1 (Cooke, Barker, Cunningham
 and Shao 2006; CC BY 4.0) and the shape part only of its AAM (:meth:`common.aam.AAM.shape_only`): no
 appearance model, no face image, no plate.
 
 - ``lipsync-grid-s1``: ``AUDIO_DNN_LA2`` (:data:`reports.systems.SYSTEMS`: the sound's log-mel frames to the
   AAM vector, 80 ms of lookahead), what ``vsynth lipsync`` and ``rhubarb`` use for a recording without a
-  transcript, and ``vsynth lipsync --live`` (:mod:`reports.live`);
+  transcript, and ``vsynth lipsync --live`` (:mod:`reports.lipsync.live`);
 - ``lipsync-grid-s1-text``: ``AUDIO_PH_DNN`` (the sound and the phones aligned to the transcript), what they
   use for a recording with one (where the transcript does not fit, both fall back on the first:
-  :func:`reports.lipsync.time_with_hint`).
+  :func:`reports.lipsync.timing.time_with_hint`).
 
 ``vsynth say`` keeps the built-in speaker, whose face it renders. Both are rebuilt by one command from the
 GRID folder::
 
     make lipsync-model GRID=../shared/data/grid_s1
-    # = python -m reports.shipped ../shared/data/grid_s1 [--imported CORPUS] [-o reports/models]
+    # = python -m reports.lipsync.build ../shared/data/grid_s1 [--imported CORPUS] [-o reports/lipsync/models]
 
 which imports the clips (``vsynth corpus import-grid``, into ``--work``, default a folder in the cache;
 ``--imported`` names a corpus imported before), trains each system of :data:`SHIPPED` at the fast preset
 with seed 0 (their AAM the corpus's, built once), and writes each folder: ``model.npz``, the shape-only
 ``aam.npz``, ``system.json`` (their checksums, the corpus and its licence, the motion scale measured on
-the corpus's validation split: :func:`reports.lipsync.motion_scale`, and the lip-shape classifier fitted on
-its training split: :func:`fit_lip_shapes`) and ``README.md`` (the credit).
+the corpus's validation split, and the lip-shape classifier fitted on its training split: both
+:mod:`reports.lipsync.calibration`) and ``README.md`` (the credit).
 The folders together must stay under :data:`MAX_BYTES`.
 """
 
@@ -30,18 +30,19 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from pathlib import Path
 
-import numpy as np
-
+from common.corpus import load_corpus
+from common.corpus.grid import import_grid
 from common.errors import VsynthError
+from common.files import Cache, as_cache, atomic_write_text
+from reports.lipsync.calibration import fit_lip_shapes, motion_scale
+from reports.lipsync.defaults import MODELS_DIR, SOUND_DIR, TEXT_DIR
+from reports.lipsync.system import LipSyncSystem
+from reports.model_folder import TrainedSystem, train, write_folder
 
-MODELS_DIR = Path(__file__).parent / "models"
-SHIPPED_DIR = MODELS_DIR / "lipsync-grid-s1"
-TEXT_DIR = MODELS_DIR / "lipsync-grid-s1-text"
 SYSTEM, TEXT_SYSTEM, PRESET, SEED = "AUDIO_DNN_LA2", "AUDIO_PH_DNN", "fast", 0
-SHIPPED = {SHIPPED_DIR.name: SYSTEM, TEXT_DIR.name: TEXT_SYSTEM}
+SHIPPED = {SOUND_DIR.name: SYSTEM, TEXT_DIR.name: TEXT_SYSTEM}
 """Folder name -> the system trained into it."""
 MAX_BYTES = 5_000_000
 CREDIT = ("GRID audio-visual sentence corpus, speaker s1: M. Cooke, J. Barker, S. Cunningham and X. Shao (2006), "
@@ -58,86 +59,30 @@ Made from: {credit}
 
 The model is derived from that corpus and is shared under the same licence (CC BY 4.0): credit the GRID
 corpus and its authors as above when you use or redistribute it. Rebuild it with
-`make lipsync-model GRID=path/to/grid_s1` (see `reports/shipped.py`).
+`make lipsync-model GRID=path/to/grid_s1` (see `reports/lipsync/build.py`).
 """
 
 
 ROLES = {SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording without a transcript when no `--model` "
-                 "is given, and `vsynth lipsync --live` (its lookahead is 80 ms: see `reports/live.py`).",
+                 "is given, and `vsynth lipsync --live` (its lookahead is 80 ms: see `reports/lipsync/live.py`).",
          TEXT_SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording with a transcript (`--text-dir`, "
                       "`--dialogFile`) when no `--model` is given."}
-
-
-def shipped_model(folder: Path = SHIPPED_DIR) -> Path | None:
-    """A shipped lip-sync model's folder (by default the one on the sound alone; :data:`TEXT_DIR` the one
-    with the transcript), or None where it is not installed."""
-    return folder if (folder / "system.json").is_file() else None
-
-
-def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
-    """The lip-shape classifier of a lip-sync system (:class:`common.lipsync.classifier.LipShapes`, state as
-    :meth:`~common.lipsync.classifier.LipShapes.to_dict` gives it, with what it was fitted on), fitted on ``split`` of
-    its corpus: each recording timed as lip-sync times it (:func:`reports.lipsync.time_sound`, with its
-    transcript for a system that reads phones), predicted and shown as the outputs show it
-    (:meth:`~reports.model_folder.TrainedSystem.animate`: the motion scale must be in ``system.info`` first), its
-    shapes named against what :func:`common.lipsync.shapes.frame_shapes` gives the recording's tracked lips. A
-    recording the timing refuses is left out and counted."""
-    from common.lipsync.classifier import LipShapes, lip_features
-    from common.lipsync.geometry import geometry
-
-    from .lipsync import TranscriptMismatch, modelled_groups, time_sound, tracked_shapes
-
-    ids = corpus.split(split)
-    if not ids:
-        raise VsynthError(f"{corpus.info.name}: no {split} split to fit the lip shapes on")
-    aam = system.aam
-    groups, rest = modelled_groups(aam), aam.shape_mean_.reshape(-1, 2)
-    tracked = tracked_shapes(corpus, ids, aam)
-    X, y, refused = [], [], []
-    log(f"fitting the lip shapes on {len(ids)} {split} recordings of {corpus.info.name} ...")
-    for uid in ids:
-        text = corpus.utterance(uid).text if system.needs_phones else None
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")       # a recording's notes (e.g. its alignment's) are not the fit's
-                utt, _ = time_sound(corpus.audio(uid), system, text, uid)
-        except TranscriptMismatch:
-            refused.append(uid)
-            continue
-        track = system.animate(utt)
-        g = geometry(aam.inverse_transform([track])[0], groups, rest)
-        real = tracked[uid]
-        m = min(len(track), len(real))
-        X.append(lip_features(track[:m], g))
-        y.append(np.array(real[:m]))
-    if not X:
-        raise VsynthError(f"{corpus.info.name}: the timing refused all {len(ids)} {split} recordings; no lip shapes "
-                          f"to fit (first: {refused[0]})")
-    clf = LipShapes().fit(X, y)
-    log(f"  {100 * clf.train_agreement_:.1f}% of the training frames get the tracked lips' shape "
-        f"({len(refused)} recordings refused by the timing)")
-    return {**clf.to_dict(), "split": split, "utterances": len(X), "refused": refused,
-            "frames": int(sum(len(a) for a in y))}
 
 
 def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None) -> Path:
     """Write the lip-sync folder ``out`` from the trained model folder ``model_dir``: its model, the shape
     part of its AAM, ``system.json`` with new checksums, the corpus's credit and the motion scale measured
-    on ``corpus``'s validation split (:func:`reports.lipsync.motion_scale`), and ``README.md``; refused
-    (nothing written) over ``budget`` bytes."""
-    from common.files import atomic_write_text
-
-    from .lipsync import motion_scale
-    from .model_folder import TrainedSystem, write_folder
-
-    system = TrainedSystem.load(model_dir)
+    on ``corpus``'s validation split (:func:`~reports.lipsync.calibration.motion_scale`), the lip-shape
+    classifier fitted on its training split, and ``README.md``; refused (nothing written) over ``budget``
+    bytes."""
+    system = LipSyncSystem.load(model_dir)
     system.aam.check_corpus(corpus)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     info = {**system.info, "corpus_path": "", "shipped": {"corpus": "GRID s1", "licence": "CC BY 4.0",
                                                           "credit": CREDIT, "aam": "shape part only"},
             "motion_scale": motion_scale(system, corpus, log=log, cache=cache)}
-    info["lip_shapes"] = fit_lip_shapes(TrainedSystem(info, system.model, system.aam), corpus, log=log)
+    info["lip_shapes"] = fit_lip_shapes(LipSyncSystem(TrainedSystem(info, system.model, system.aam)), corpus, log=log)
     model = system.model                # where it checkpointed while training is no one else's business
     model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
 
@@ -160,16 +105,9 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
 def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print, cache=None) -> list[Path]:
     """Import GRID s1 from ``grid_src`` (unless ``imported`` names a corpus imported before), train each
     shipped system on it (:data:`SHIPPED`), and write their lip-sync folders under ``out`` (:func:`strip`)."""
-    from common.corpus import load_corpus
-    from common.files import as_cache
-
-    from .model_folder import train
-
     work = Path(work) if work else as_cache(cache) / "shipped"
     corpus_dir = Path(imported) if imported else work / "grid_s1"
     if imported is None and not (corpus_dir / "corpus.json").is_file():
-        from common.corpus.grid import import_grid
-
         log(f"importing {grid_src} into {corpus_dir} (about 5 minutes) ...")
         import_grid(grid_src, corpus_dir)
     done, budget = [], MAX_BYTES
@@ -185,7 +123,7 @@ def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print, cache=N
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m reports.shipped",
+    p = argparse.ArgumentParser(prog="python -m reports.lipsync.build",
                                 description="Rebuild vsynth's shipped lip-sync models from GRID speaker s1.")
     p.add_argument("grid", nargs="?", help="the GRID s1 folder (../shared/data/grid_s1)")
     p.add_argument("-o", "--out", type=Path, default=MODELS_DIR, help="where the model folders go (with "
@@ -195,18 +133,14 @@ def main(argv=None) -> int:
     p.add_argument("--from-model", type=Path, help="strip this trained system's folder into -o instead of training "
                                                       "(with --imported, the corpus it was trained on)")
     args = p.parse_args(argv)
-    from common.files import Cache
-
     if not args.from_model and not args.grid and not args.imported:
         p.error("give the GRID s1 folder (or --imported CORPUS, or --from-model MODEL_DIR)")
     try:
         if args.from_model:
             if args.out == MODELS_DIR or not args.imported:
-                p.error("--from-model needs -o, the model folder to write (e.g. reports/models/lipsync-grid-s1), "
+                p.error("--from-model needs -o, the model folder to write (e.g. reports/lipsync/models/lipsync-grid-s1), "
                         "and --imported CORPUS, the corpus it was trained on (its validation split sets the "
                         "motion scale)")
-            from common.corpus import load_corpus
-
             strip(args.from_model, args.out, load_corpus(args.imported), cache=Cache.from_env())
         else:
             build(args.grid, args.out, args.imported, args.work, cache=Cache.from_env())

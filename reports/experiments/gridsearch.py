@@ -39,7 +39,7 @@ def context_search(corpus, system: str = "DNN_PH", grid: dict | None = None, pre
     from common.metrics import corr_scorer, nrmse_scorer
 
     from . import parallel
-    from .systems import estimator
+    from reports.systems import estimator
 
     parallel.check(backend, n_jobs)
     if not isinstance(cv, int) or cv < 2:

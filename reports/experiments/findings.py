@@ -54,7 +54,7 @@ import numpy as np
 from common import stats
 from common.errors import VsynthError
 
-from .systems import SWEEP_K, SWEEP_L, SWEEPS
+from reports.systems import SWEEP_K, SWEEP_L, SWEEPS
 
 ALPHA = 0.05
 SUBSTANTIAL = {"corr": ("abs", 0.005), "nrmse": ("rel", 0.02), "gv": ("rel", 0.03)}
@@ -209,7 +209,7 @@ def check(results: dict, corpus_facts: dict | None = None, alpha: float = ALPHA,
           n_boot: int = stats.BOOTSTRAP, seed_test: str = "averaged") -> list[dict]:
     """Every finding against ``results`` (per system: per-utterance ``corr``, ``nrmse``, ``gv`` averaged over
     seeds, and each seed's as ``corr_per_seed``, ... ``(n_seeds, n_utterances)``, as
-    :func:`reports.report.aggregate` gives them) and ``corpus_facts`` (``first5_share``, ``first5_ci``,
+    :func:`reports.experiments.report.aggregate` gives them) and ``corpus_facts`` (``first5_share``, ``first5_ci``,
     ``dv_ms``, ``phone_ms``): per finding ``{"finding", "verdict" ("holds" | "contradicted" | "inconclusive" |
     "not run"), "components": [...]}``, each component with its effect, CI (``n_boot`` bootstrap resamples;
     the t interval under ``crossed``), raw and Holm-adjusted p and verdict. ``seed_test``: ``"averaged"`` (per-utterance values

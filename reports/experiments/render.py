@@ -1,5 +1,5 @@
 """A report's text: its tables (Markdown and CSV, beside the paper's values), the sweeps, the findings
-table and the README that ties them together, rendered from the results :class:`reports.report.Report`
+table and the README that ties them together, rendered from the results :class:`reports.experiments.report.Report`
 computed (running and caching stay there)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .systems import EXTRA, SWEEP_X, SWEEPS, SYSTEMS, TABLES, describe
+from reports.systems import EXTRA, SWEEP_X, SWEEPS, SYSTEMS, TABLES, describe
 
 FIGURES = ("3", "4", "5", "7", "8")
 TABLES_RUN = ("table7", "table3", "table4", "table5")
@@ -128,11 +128,11 @@ def findings_table(checked, alpha: float | None = None) -> str:
                f"utterances: a t-test of the mean on the random-intercepts model, Satterthwaite's degrees of "
                f"freedom; TOST for 'similar', per-utterance Spearman per seed for trends"
                + ("; the corpus's own DV lengths by Wilcoxon, having no seeds" if lengths else "")
-               + "; reports/findings.py")
+               + "; reports/experiments/findings.py")
         ci = "95% t interval" + (" (bootstrap for the DV lengths)" if lengths else "")
     else:
         how = ("per-utterance values averaged over seeds; Wilcoxon signed-rank, TOST for 'similar', per-utterance "
-               "Spearman for trends; reports/findings.py")
+               "Spearman for trends; reports/experiments/findings.py")
         ci = "95% paired bootstrap"
     lines = [f"Of {len(checked)} findings: {counts['holds']} hold, {counts['contradicted']} are contradicted, "
              f"{counts['inconclusive']} are inconclusive, {counts['not run']} not run. Each is decided by paired "

@@ -1,0 +1,169 @@
+"""The page, the WebSocket stream and the info of live lip-sync on one local port (``vsynth lipsync --live
+--serve [HOST:]PORT``), served by the ``websockets`` library's threading server (the ``live`` extra).
+
+- ``/``: a page that draws the mouth from the frames it receives (``live_page.html``);
+- ``/info``: the stream's info as JSON;
+- ``/stream``: the frames as a WebSocket, one JSON text message per frame, the first message the stream's
+  ``info``. The library does the handshake (a wrong ``Sec-WebSocket-Version`` is refused, never upgraded),
+  answers pings and sends its own every 20 s (a client that stops answering is dropped), and closes with the
+  closing handshake: when the stream ends, each client gets its last frames, then a close frame (1000).
+
+Any number of clients; one that disconnects or falls more than :data:`CLIENT_QUEUE` frames behind is dropped
+and the stream goes on. A browser page may read the stream only if it came from this server: a request
+whose ``Origin`` is another site is refused (403; clients that send no Origin, which are not browsers,
+connect), so no page of another site the user visits can read the microphone's motion.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import socket
+import threading
+import time
+from pathlib import Path
+
+from common.errors import VsynthError
+
+CLIENT_QUEUE = 250
+"""Frames a WebSocket client may fall behind (10 s at 25 fps) before it is dropped."""
+PAGE = Path(__file__).parent / "live_page.html"
+
+
+def parse_host_port(text: str, default_host: str = "127.0.0.1") -> tuple[str, int]:
+    """``(host, port)`` of ``PORT`` or ``HOST:PORT``.
+
+    Examples
+    --------
+    >>> parse_host_port("8765"), parse_host_port("0.0.0.0:9000")
+    (('127.0.0.1', 8765), ('0.0.0.0', 9000))
+    """
+    host, _, port = text.rpartition(":")
+    try:
+        p = int(port)
+    except ValueError:
+        raise VsynthError(f"{text!r}: give PORT or HOST:PORT") from None
+    if not 0 <= p < 65536:
+        raise VsynthError(f"{text!r}: a port is 0-65535 (0: any free one)")
+    return host or default_host, p
+
+
+def _websockets():
+    try:
+        from websockets.datastructures import Headers
+        from websockets.exceptions import ConnectionClosed
+        from websockets.http11 import Response
+        from websockets.sync.server import serve
+    except ImportError:
+        raise VsynthError("--serve needs the websockets package: pip install 'vsynth[live]'") from None
+    return serve, Response, Headers, ConnectionClosed
+
+
+class FrameServer:
+    """The page, the WebSocket stream and the info of a live stream on ``host:port`` (see the module
+    docstring); ``port`` 0 picks a free one (:attr:`port`).
+
+    Parameters
+    ----------
+    info : dict, the stream's info (the first message of every client, and ``/info``)
+    host : str
+    port : int
+    """
+
+    def __init__(self, info: dict, host: str = "127.0.0.1", port: int = 0):
+        serve, self._Response, self._Headers, self._Closed = _websockets()
+        self.info = info
+        self._clients: list[queue.Queue] = []
+        self._lock = threading.Lock()
+        self._closing = False
+        self.dropped = 0
+        sock = socket.create_server((host, port))
+        self.host, self.port = host, sock.getsockname()[1]
+        names = {host, "localhost", "127.0.0.1", "[::1]"}
+        origins = [None] + sorted(f"http://{h}:{self.port}" for h in names)
+        self._server = serve(self._client, sock=sock, origins=origins, process_request=self._http,
+                             compression=None, server_header=None)
+        self._thread = threading.Thread(target=self._server.serve_forever, daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}/"
+
+    @property
+    def n_clients(self) -> int:
+        with self._lock:
+            return len(self._clients)
+
+    def _http(self, connection, request):
+        """``/`` and ``/info`` answered over plain HTTP; ``/stream`` goes on to the WebSocket handshake."""
+        path = request.path.split("?", 1)[0]
+        if path == "/stream":
+            return None
+        if path == "/":
+            body, kind, code = PAGE.read_bytes(), "text/html; charset=utf-8", 200
+        elif path == "/info":
+            body, kind, code = json.dumps(self.info).encode(), "application/json", 200
+        else:
+            body, kind, code = b"not found\n", "text/plain", 404
+        headers = self._Headers([("Content-Type", kind), ("Content-Length", str(len(body))),
+                                 ("Cache-Control", "no-store"), ("Connection", "close")])
+        return self._Response(code, "OK" if code == 200 else "Not Found", headers, body)
+
+    def _client(self, connection):
+        q: queue.Queue = queue.Queue(maxsize=CLIENT_QUEUE)
+        q.put(json.dumps({"info": self.info}))
+        with self._lock:
+            if self._closing:
+                q.put(None)
+            else:
+                self._clients.append(q)
+        try:
+            while True:
+                try:
+                    msg = q.get(timeout=0.5)
+                except queue.Empty:
+                    with self._lock:
+                        gone = q not in self._clients           # dropped for falling behind
+                    if gone or self._closing:
+                        return                                  # the library closes it (1000)
+                    continue
+                if msg is None:
+                    return
+                connection.send(msg)
+        except (self._Closed, OSError):                         # the client went: the stream goes on without it
+            return
+        finally:
+            with self._lock:
+                if q in self._clients:
+                    self._clients.remove(q)
+
+    def send(self, frame: dict):
+        """Broadcast one frame to every client (never blocks: a client too far behind is dropped)."""
+        msg = json.dumps(frame, separators=(",", ":"))
+        with self._lock:
+            clients = list(self._clients)
+        for q in clients:
+            try:
+                q.put_nowait(msg)
+            except queue.Full:
+                with self._lock:
+                    if q in self._clients:
+                        self._clients.remove(q)
+                        self.dropped += 1
+
+    def close(self, timeout: float = 2.0):
+        """Tell the clients the stream has ended (a close frame after their last frames), then stop."""
+        with self._lock:
+            self._closing = True
+            clients = list(self._clients)
+        for q in clients:
+            try:
+                q.put(None, timeout=0.1)
+            except queue.Full:
+                pass
+        deadline = time.monotonic() + timeout
+        while self.n_clients and time.monotonic() < deadline:
+            time.sleep(0.02)
+        self._server.shutdown()
+        self._thread.join(timeout=timeout)
