@@ -2,6 +2,7 @@ import os
 import random
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 # tests cache what they build (AAMs, tracks, corpora) inside the checkout, not in the
@@ -17,12 +18,16 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
         os.environ.setdefault(var, "1")
 
 GRID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "grid_s1"
+ROOT = Path(__file__).resolve().parents[1]
+"""The checkout."""
 DATA = Path(__file__).resolve().parent / "data"
 SPEECH_WAV = DATA / "speech.wav"
 """A committed recording (espeak-ng's en-us voice, 4.1 s, 16 kHz mono; 0.3 s of a quiet room either side) of
 the sentence in ``speech.txt``, with espeak's own phone timings in ``speech.phones.json``: lip-sync and live
 tests run on it whether or not espeak-ng is installed."""
-TINY = {"hidden": 16, "n_layers": 1, "max_epochs": 2}
+SPOKEN = (DATA / "speech.txt").read_text(encoding="utf-8").strip()
+"""The committed recording's line."""
+TINY = {"hidden": 16, "n_layers": 1, "max_epochs": 2, "batch_size": 128}
 """The tiny DNN_PH every test that needs a trained model folder shares (:func:`tiny_model`)."""
 
 VOCAB = ("the a cat sat on mat quickly nobody knew why seven strange birds flew over london bridge "
@@ -40,6 +45,47 @@ def random_text(rng: random.Random) -> str:
         elif r < 0.15:
             words[-1] += "."
     return " ".join(words).capitalize() + rng.choice([".", "!", "?", ""])
+
+
+MOUTH_GROUPS = {"outer_lip": [0, 12], "inner_lip": [12, 20], "jaw": [20, 31]}
+
+
+def mouth(gap=0.5, width=1.0, lower_thick=8.0, jaw=0.0, smile=0.0):
+    """A synthetic mouth (outer lip 12, inner lip 8, jaw 11 points), 40 px wide at rest, y down: ``gap`` the
+    inner-lip gap (px), ``width`` a factor on the width, ``lower_thick`` the lower lip's height (8 at rest),
+    ``jaw`` the chin's drop, ``smile`` the corners' rise (px)."""
+    W = 40.0 * width
+    a = np.linspace(0, np.pi, 7)
+    up_x, up_y = -W / 2 * np.cos(a), -(gap / 2 + 7) * np.sin(a)
+    lo_x, lo_y = W / 2 * np.cos(a[1:-1]), (gap / 2 + lower_thick) * np.sin(a[1:-1])
+    outer = np.stack([np.concatenate([up_x, lo_x]), np.concatenate([up_y, lo_y])], 1)
+    outer[[0, 6], 1] -= smile
+    b = np.linspace(0, np.pi, 5)
+    iu = np.stack([-0.4 * W * np.cos(b), -gap / 2 * np.sin(b)], 1)
+    il = np.stack([0.4 * W * np.cos(b[1:-1]), gap / 2 * np.sin(b[1:-1])], 1)
+    inner = np.concatenate([iu, il])
+    c = np.linspace(-np.pi / 2, np.pi / 2, 11)
+    jawpts = np.stack([30 * np.sin(c), 10 + (20 + jaw) * np.cos(c)], 1)
+    return np.concatenate([outer, inner, jawpts]) + [100, 100]
+
+
+def wav_bytes(samples, rate=16000, channels=1, width=2, pipe=False) -> bytes:
+    """A WAV file's bytes (``pipe``: with the unknown sizes a header written to a pipe has)."""
+    import io
+    import struct
+    import wave
+
+    buf = io.BytesIO()
+    with wave.open(buf, "wb") as w:
+        w.setnchannels(channels)
+        w.setsampwidth(width)
+        w.setframerate(rate)
+        w.writeframes(np.repeat(samples, channels).astype(np.int16 if width == 2 else np.uint8).tobytes())
+    data = bytearray(buf.getvalue())
+    if pipe:                                    # a header written before the length was known, as ffmpeg's to a pipe
+        data[4:8] = struct.pack("<I", 0xFFFFFFFF)
+        data[40:44] = struct.pack("<I", 0xFFFFFFFF)
+    return bytes(data)
 
 
 @pytest.fixture(scope="session")

@@ -29,10 +29,8 @@ def _foreign(tmp_path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def trained(small_corpus, tmp_path_factory, isolated_cache):
-    from reports.model_folder import train
-
-    return train("DNN_PH", small_corpus, "fast", tmp_path_factory.mktemp("m") / "dnn", **QUIET, **TINY)
+def trained(tiny_model):
+    return tiny_model                     # the session's tiny DNN_PH (conftest.TINY); copied where it is changed
 
 
 def test_train_into_a_folder_of_someone_elses_files_is_refused_and_keeps_them(small_corpus, tmp_path, capsys):

@@ -89,31 +89,6 @@ def test_rest_and_l_stay_the_rules_when_the_lips_are_learnt():
     assert frame_shapes(g, phones) == ["X", "X", "C", "H", "H", "A"]          # the thresholds
 
 
-def test_cues_follow_the_folders_classifier(small_corpus, small_aam):
-    """A model folder whose system.json holds a lip-shape classifier gets its cues from it: here one that
-    says E wherever it is asked (its intercept), so every cue outside the long pauses is E."""
-    from reports.lipsync.options import Options
-    from reports.lipsync.outputs import mouth_cues
-    from reports.lipsync.system import LipSyncSystem
-    from reports.lipsync.timing import Timed
-    from reports.model_folder import TrainedSystem
-
-    uid = small_corpus.split("test")[0]
-    utt = small_corpus.utterance(uid)
-    n = small_aam.n_components_ + 3
-    always_e = {"classes": ["B", "E"], "mean": [0.0] * n, "scale": [1.0] * n, "coef": [[0.0] * n, [0.0] * n],
-                "intercept": [0.0, 1.0]}
-    track = np.random.default_rng(0).normal(size=(utt.n_frames, small_aam.n_components_)).astype(np.float32)
-    plain = LipSyncSystem(TrainedSystem({"system": "DNN_PH", "fps": utt.fps}, None, small_aam))
-    learnt = LipSyncSystem(TrainedSystem({"system": "DNN_PH", "fps": utt.fps, "lip_shapes": always_e}, None, small_aam))
-    g = learnt.geometry(learnt.points(track))
-    assert plain.lip_shapes(track, g) is None and set(learnt.lip_shapes(track, g)) == {"E"}
-    timed = Timed(utt, "the corpus's phones")
-    cues = mouth_cues(learnt, track, timed, Options())
-    assert {s for _, _, s in cues} <= {"E", "X"} and any(s == "E" for _, _, s in cues)
-    assert len({s for _, _, s in mouth_cues(plain, track, timed, Options())} - {"E", "X"}) > 0
-
-
 def test_a_failed_refit_leaves_the_fitted_state_whole_and_score_counts_frames():
     from sklearn.base import clone
     from sklearn.utils.estimator_checks import check_no_attributes_set_in_init

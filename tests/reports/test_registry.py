@@ -2,9 +2,9 @@
 Tables 2, 4, 5, 6 and 8 (written from the paper, not from the registry), so an edit cannot drift."""
 
 import json
-from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from common.features.linguistic import GROUPS
 from common.visemes.labelling import DVLabeller, PredictedDVs
@@ -92,7 +92,7 @@ def test_table6_systems():
 
 def test_table8_pairs_and_the_paper_file():
     assert DEFAULT_PAIRS == TABLE8
-    paper = json.loads((Path(__file__).parents[1] / "reports" / "experiments" / "paper.json").read_text())
+    paper = json.loads((ROOT / "reports" / "experiments" / "paper.json").read_text())
     assert [(r["a"], r["b"]) for r in paper["table8"]["rows"]] == TABLE8
     # every row of the paper's objective tables names a system of the registry in the same table
     for t in ("table3", "table4", "table5", "table7"):

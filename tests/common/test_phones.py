@@ -3,8 +3,18 @@ import json
 import pytest
 
 from common.errors import VsynthError
-from common.phones import (CONSONANTS, DEFAULT_VISEME_MAP, PHONEMES, PHONES, QUESTION_NAMES, QUESTIONS, VOWELS,
-                           VisemeMap, question_vector, split_stress)
+from common.phones import (
+    CONSONANTS,
+    DEFAULT_VISEME_MAP,
+    PHONEMES,
+    PHONES,
+    QUESTION_NAMES,
+    QUESTIONS,
+    VOWELS,
+    VisemeMap,
+    question_vector,
+    split_stress,
+)
 
 
 def test_inventory_is_39_arpabet_plus_pauses():

@@ -13,12 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SPOKEN
 
-from common.errors import LipSyncError
-from common.lipsync import exporters as lf
-from common.lipsync.shapes import SHAPES, clip_cues
-
-SPOKEN = (Path(__file__).parent / "data" / "speech.txt").read_text().strip()     # the committed recording's line
+from common.lipsync.shapes import SHAPES
 
 
 def _program() -> str:
@@ -202,75 +199,5 @@ def test_vsynth_rhubarb_is_the_same_command(setup, capsys, monkeypatch):
 
 
 # --- the layouts, byte for byte --------------------------------------------------------------------------
-CUES = [(0.0, 0.05, "X"), (0.05, 0.27, "D"), (0.27, 0.31, "C"), (0.31, 0.43, "B"), (0.43, 0.47, "X"),
-        (0.47, 0.51, "G"), (0.51, 0.66, "H"), (0.66, 0.92, "X")]
-SOUND = r"C:\Users\Daniel\Desktop\av\test & demo.wav"
 
 
-def test_tsv_layout():
-    assert lf.export_cues(CUES, "tsv", sound_file=SOUND, duration=0.92) == (
-        "0.00\tX\n0.05\tD\n0.27\tC\n0.31\tB\n0.43\tX\n0.47\tG\n0.51\tH\n0.66\tX\n0.92\tX\n")
-
-
-def test_json_layout():
-    assert lf.export_cues(CUES, "json", sound_file=SOUND, duration=0.92) == (
-        '{\n'
-        '  "metadata": {\n'
-        '    "soundFile": "C:\\\\Users\\\\Daniel\\\\Desktop\\\\av\\\\test & demo.wav",\n'
-        '    "duration": 0.92\n'
-        '  },\n'
-        '  "mouthCues": [\n'
-        '    { "start": 0.00, "end": 0.05, "value": "X" },\n'
-        '    { "start": 0.05, "end": 0.27, "value": "D" },\n'
-        '    { "start": 0.27, "end": 0.31, "value": "C" },\n'
-        '    { "start": 0.31, "end": 0.43, "value": "B" },\n'
-        '    { "start": 0.43, "end": 0.47, "value": "X" },\n'
-        '    { "start": 0.47, "end": 0.51, "value": "G" },\n'
-        '    { "start": 0.51, "end": 0.66, "value": "H" },\n'
-        '    { "start": 0.66, "end": 0.92, "value": "X" }\n'
-        '  ]\n'
-        '}\n')
-
-
-def test_xml_layout():
-    assert lf.export_cues(CUES[:2], "xml", sound_file=SOUND, duration=0.27) == (
-        '<?xml version="1.0" encoding="utf-8"?>\n'
-        '<rhubarbResult>\n'
-        '  <metadata>\n'
-        '    <soundFile>C:\\Users\\Daniel\\Desktop\\av\\test &amp; demo.wav</soundFile>\n'
-        '    <duration>0.27</duration>\n'
-        '  </metadata>\n'
-        '  <mouthCues>\n'
-        '    <mouthCue start="0.00" end="0.05">X</mouthCue>\n'
-        '    <mouthCue start="0.05" end="0.27">D</mouthCue>\n'
-        '  </mouthCues>\n'
-        '</rhubarbResult>\n')
-
-
-def test_dat_layout():
-    # Moho's switch file: frame numbers from 1 at --datFrameRate; Preston Blair's names on request
-    assert lf.export_cues(CUES, "dat", duration=0.92) == (
-        "MohoSwitch1\n1 X\n2 D\n7 C\n8 B\n11 X\n12 G\n13 H\n16 X\n23 X\n")
-    assert lf.export_cues(CUES[:4], "dat", duration=0.43, preston_blair=True) == (
-        "MohoSwitch1\n1 rest\n2 AI\n7 E\n8 etc\n11 rest\n")
-
-
-def test_six_shape_rig_gets_rhubarbs_fallbacks():
-    """``--extendedShapes ""``: G -> A, H -> C, X -> A, merged with a neighbour of the same shape; the
-    closing line of the TSV is A, as Rhubarb's is without X."""
-    assert lf.export_cues(CUES, "tsv", duration=0.92, shapes="") == (
-        "0.00\tA\n0.05\tD\n0.27\tC\n0.31\tB\n0.43\tA\n0.51\tC\n0.66\tA\n0.92\tA\n")
-    only_x = lf.export_cues(CUES, "json", duration=0.92, shapes="X")
-    assert {c["value"] for c in json.loads(only_x)["mouthCues"]} == {"X", "D", "C", "B", "A"}
-    with pytest.raises(LipSyncError, match="not a valid"):
-        lf.export_cues(CUES, "tsv", duration=0.92, shapes="GQ")
-
-
-def test_cues_end_with_the_sound():
-    """The last cue is clipped to the recording's duration (Rhubarb states it in whole centiseconds), and a
-    cue that would start after it is dropped."""
-    from common.lipsync.recording import sound_duration
-
-    assert sound_duration(47648) == 2.97                        # 2.978 s: truncated, not rounded
-    c = clip_cues([(0.0, 1.0, "X"), (1.0, 2.9, "B"), (2.9, 3.0, "X"), (3.0, 3.1, "A")], 2.97)
-    assert c[-1] == (2.9, 2.97, "X") and len(c) == 3

@@ -16,17 +16,16 @@ import time
 import urllib.error
 import urllib.request
 from math import comb
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from common.errors import VsynthError
 from reports.listen.results import results
 from reports.listen.stats import binomial_p, holm, preference_table
 from reports.listen.study import Study, parse_pairs, write_study
 
-ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS = ["S0", "S1", "S2", "S3", "S4"]
 PAIRS = [("S0", "S1"), ("S0", "S2"), ("S0", "S3"), ("S0", "S4"), ("S1", "S2"), ("S1", "S3"), ("S2", "S4"),
          ("S3", "S4")]
@@ -71,9 +70,8 @@ def test_the_papers_whole_table8_at_120_judgments_per_pair():
     """All eight pairs of reports/experiments/paper.json at 30 participants x 4 sentences: the binomial tests with Holm
     over the eight at the 99% level give the paper's significance column exactly."""
     import json
-    from pathlib import Path
 
-    rows = json.loads((Path(__file__).parents[1] / "reports" / "experiments" / "paper.json").read_text())["table8"]["rows"]
+    rows = json.loads((ROOT / "reports" / "experiments" / "paper.json").read_text())["table8"]["rows"]
     n = 120
     counts = [(r["a"], r["b"], round(r["percent"][0] / 100 * n)) for r in rows]
     ours = preference_table([(a, b, k, n - k) for a, b, k in counts])

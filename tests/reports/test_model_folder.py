@@ -15,8 +15,8 @@ QUIET = {"log": lambda *a: None}
 
 
 @pytest.fixture(scope="module")
-def trained(small_corpus, tmp_path_factory, isolated_cache):
-    return train("DNN_PH", small_corpus, "fast", tmp_path_factory.mktemp("m") / "dnn", **QUIET, **TINY)
+def trained(tiny_model):
+    return tiny_model                     # the session's tiny DNN_PH (conftest.TINY); copied where it is changed
 
 
 def test_train_evaluate_say(trained, small_corpus, tmp_path):

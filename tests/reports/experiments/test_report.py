@@ -4,11 +4,10 @@ import json
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from common.errors import VsynthError
 from reports.cli import main
-from pathlib import Path
-
 from reports.experiments.report import Report, model_key, table
 from reports.systems import SWEEP_K, SWEEP_L, SYSTEMS, TABLES, estimator, is_pred, uses_dvs
 
@@ -84,7 +83,7 @@ N_UTT = 60
 
 def paper_means():
     """The paper's own mean cells (reports/experiments/paper.json), system -> {metric: (mean, sd)}."""
-    paper = json.loads((Path(__file__).parents[1] / "reports" / "experiments" / "paper.json").read_text())
+    paper = json.loads((ROOT / "reports" / "experiments" / "paper.json").read_text())
     res = {}
     for t in ("table3", "table4", "table5", "table7"):
         for name, row in paper[t]["rows"].items():

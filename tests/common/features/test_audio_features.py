@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from common.errors import VsynthError
 from common.audio import RATE
+from common.errors import VsynthError
 from common.features.audio import AudioFeatures
 from common.features.mel import log_mel, mel_filterbank, to_video_frames, windows
 

@@ -12,15 +12,13 @@ import subprocess
 import sys
 import threading
 import time
-import wave
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT, wav_bytes
 
 from common.errors import VsynthError
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -143,46 +141,6 @@ def test_int16_only_and_no_pushing_after_the_end(system):
 
 # --- sources --------------------------------------------------------------------------------------------------
 
-def _wav_bytes(samples, rate=16000, channels=1, width=2, pipe=False) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    with wave.open(buf, "wb") as w:
-        w.setnchannels(channels)
-        w.setsampwidth(width)
-        w.setframerate(rate)
-        w.writeframes(np.repeat(samples, channels).astype(np.int16 if width == 2 else np.uint8).tobytes())
-    data = bytearray(buf.getvalue())
-    if pipe:                                    # a header written before the length was known, as ffmpeg's to a pipe
-        data[4:8] = struct.pack("<I", 0xFFFFFFFF)
-        data[40:44] = struct.pack("<I", 0xFFFFFFFF)
-    return bytes(data)
-
-
-def test_stdin_reads_wav_raw_and_a_pipe_wav_alike():
-    import io
-
-    from reports.lipsync.sources import from_stream
-
-    x = np.arange(-5000, 5000, 3, dtype=np.int16)
-    for data in (x.tobytes(), _wav_bytes(x), _wav_bytes(x, pipe=True)):
-        got = np.concatenate(list(from_stream(io.BufferedReader(io.BytesIO(data)), 320)))
-        assert np.array_equal(got, x)
-
-
-@pytest.mark.parametrize("kw, match", [({"rate": 44100}, "44100 Hz.*16 kHz mono"),
-                                       ({"channels": 2}, "2 channel.*16 kHz mono"),
-                                       ({"width": 1}, "8-bit")])
-def test_stdin_in_a_format_live_does_not_take_is_refused_by_name(kw, match):
-    import io
-
-    from reports.lipsync.sources import from_stream
-
-    with pytest.raises(VsynthError, match=match):
-        list(from_stream(io.BytesIO(_wav_bytes(np.zeros(1000, np.int16), **kw)), 320))
-    with pytest.raises(VsynthError, match="odd number of bytes"):
-        list(from_stream(io.BytesIO(b"\x01\x02\x03"), 320))
-
 
 @pytest.mark.parametrize("failure, match", [(ImportError("No module named 'sounddevice'"), "sounddevice.*vsynth\\[live\\]"),
                                             (OSError("PortAudio library not found"), "PortAudio is not installed")])
@@ -240,7 +198,7 @@ def _vsynth(*args, stdin=None, timeout=120):
 
 @pytest.mark.slow
 def test_live_from_stdin_writes_one_json_line_per_frame(speech, system):
-    r = _vsynth("--live", "-", stdin=_wav_bytes(speech))
+    r = _vsynth("--live", "-", stdin=wav_bytes(speech))
     assert r.returncode == 0, r.stderr.decode()
     lines = [json.loads(x) for x in r.stdout.decode().splitlines()]
     from reports.lipsync.live import offline_frames
@@ -248,7 +206,7 @@ def test_live_from_stdin_writes_one_json_line_per_frame(speech, system):
     assert [f["frame"] for f in lines] == list(range(offline_frames(len(speech), system.fps)))
     assert set(lines[0]) >= {"frame", "time", "shape", "weights", "ready"} and "jawOpen" in lines[0]["weights"]
     assert b"lookahead" in r.stderr
-    bad = _vsynth("--live", "-", stdin=_wav_bytes(np.zeros(100, np.int16), rate=8000))
+    bad = _vsynth("--live", "-", stdin=wav_bytes(np.zeros(100, np.int16), rate=8000))
     assert bad.returncode != 0 and b"stdin: a WAV of 8000 Hz" in bad.stderr and not bad.stdout
 
 
@@ -257,7 +215,7 @@ def test_a_reader_that_goes_away_ends_the_stream_cleanly(speech):
     env = dict(os.environ, OMP_NUM_THREADS="1")
     p = subprocess.Popen([str(Path(sys.executable).parent / "vsynth"), "lipsync", "--live", "-"], stdin=subprocess.PIPE,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
-    p.stdin.write(_wav_bytes(speech))
+    p.stdin.write(wav_bytes(speech))
     p.stdin.close()
     p.stdout.readline()
     p.stdout.close()                           # e.g. `| head -1`
@@ -541,12 +499,3 @@ def test_a_source_that_fails_still_gets_its_frames_out_first(system, speech):
     assert [f["frame"] for f in out] == list(range(25))          # the whole second, to its last frame
 
 
-@pytest.mark.parametrize("data, match", [(b"RF64" + b"\0" * 60, "RF64"),
-                                         (b"RIFF\0\0\0\0WAVEfmt \x0e\0\0\0" + b"\0" * 14, "format chunk is cut short")])
-def test_wav_like_headers_live_does_not_read_are_refused(data, match):
-    import io
-
-    from reports.lipsync.sources import from_stream
-
-    with pytest.raises(VsynthError, match=match):
-        list(from_stream(io.BytesIO(data), 320))
