@@ -31,6 +31,8 @@ def cmd_report(args) -> int:
     from common.corpus import load_corpus
     from reports.experiments.report import Report
 
+    if args.render is not None:
+        return render_report(args.render, args.out)
     tables = [f"table{t.strip().removeprefix('table')}" for t in args.tables.split(",") if t.strip()]
     figures = [] if args.no_figures else [f.strip() for f in args.figures.split(",") if f.strip()]
     device = _device(args.device)
@@ -39,6 +41,34 @@ def cmd_report(args) -> int:
                  device=device, seeds=seeds, n_jobs=args.jobs, backend=args.backend,
                  scheduler=args.scheduler, cache=args.cache, seed_test=args.seed_test).run(tables, figures=figures)
     print(f"report: {out / 'README.md'}")
+    return 0
+
+
+def render_report(folder: Path, out: Path | None) -> int:
+    """``vsynth report --render DIR [--out OUT]``: a report's text files rendered again from its results.json
+    alone (in place, or into ``OUT``), no model trained or loaded."""
+    import json
+
+    from common.files import atomic_write_text, claim_output_dir
+    from reports.experiments.render import render_folder
+    from reports.experiments.report import is_report_folder
+
+    source = Path(folder) / "results.json"
+    if not is_report_folder(folder):
+        raise VsynthError(f"{source}: not a report's results (give the folder vsynth report wrote)")
+    try:
+        summary = json.loads(source.read_text(encoding="utf-8"))
+        texts = render_folder(summary)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise VsynthError(f"{source}: cannot be rendered ({type(exc).__name__}: {exc}); regenerate the report") \
+            from None
+    out = Path(out) if out is not None else Path(folder)
+    if out != Path(folder):
+        claim_output_dir(out, is_report_folder, "a report")
+        atomic_write_text(out / "results.json", source.read_text(encoding="utf-8"))
+    for name, body in texts.items():
+        atomic_write_text(out / name, body)
+    print(f"report: {out / 'README.md'} ({len(texts)} files rendered from {source})")
     return 0
 
 
@@ -112,6 +142,8 @@ def add_parsers(sub) -> None:
                     help="loky: worker processes here; dask: a dask.distributed cluster (--scheduler)")
     rp.add_argument("--scheduler", help="dask scheduler address tcp://HOST:8786 (default: a LocalCluster of --jobs "
                     "workers); the workers must share the cache folder and see the corpus at the same path")
+    rp.add_argument("--render", type=Path, metavar="DIR", help="render the text files of the report in DIR again "
+                    "from its results.json (into --out if given), training nothing")
     rp.set_defaults(func=cmd_report)
     gs = sub.add_parser("gridsearch", help="GridSearchCV over contexts (folds by utterance; joblib or dask)")
     gs.add_argument("--corpus", default="builtin")

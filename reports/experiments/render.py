@@ -12,6 +12,8 @@ import numpy as np
 from reports.systems import EXTRA, SWEEP_X, SWEEPS, SYSTEMS, TABLES, describe
 
 FIGURES = ("3", "4", "5", "7", "8")
+FIGURE_FILES = {"3": "fig3_features.png", "4": "fig4_input_length.png", "5": "fig5_output_length.png",
+                "7": "fig7_trajectories.png", "8": "fig8_frames.png"}
 TABLES_RUN = ("table7", "table3", "table4", "table5")
 METRICS = ("corr", "nrmse", "gv")
 NOTES = [
@@ -213,3 +215,30 @@ def readme(summary: dict, results: dict, tables, written, checked, paper) -> str
         lines.append(f"| {n} | {describe(n)} | {how} | {train_s} | {eval_s:.0f} |")
     lines += ["", "## Files", ""] + [f"- [{w}]({w})" for w in written] + ["- [results.json](results.json)", ""]
     return "\n".join(lines)
+
+
+def render_folder(summary: dict) -> dict[str, str]:
+    """Every text file of a report (``{name: text}``: the tables' Markdown and CSV, ``findings.md`` and
+    ``README.md``) from its ``results.json`` (``summary``, as read back from the file): the findings decided
+    again from the per-utterance values it keeps, the figures named, not drawn.
+
+    Parameters
+    ----------
+    summary : dict, a report's ``results.json``
+
+    Returns
+    -------
+    dict ``{file name: text}``
+    """
+    from . import findings as fnd
+
+    results, tables, paper = summary["results"], list(summary["tables"]), _paper()
+    texts = {}
+    for t in tables:
+        texts[f"{t}.md"], texts[f"{t}.csv"] = table(t, {n: results[n] for n in TABLES[t]}, paper)
+    checked = fnd.check(results, summary.get("corpus_facts") or {}, seed_test=summary.get("seed_test", "averaged"))
+    texts["findings.md"] = findings_table(checked)
+    written = [f"{t}.md" for t in tables] + [FIGURE_FILES[f] for f in FIGURES if f in summary["figures"]] + \
+        ["findings.md"]
+    texts["README.md"] = readme(summary, results, tables, written, checked, paper)
+    return texts

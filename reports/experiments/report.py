@@ -44,7 +44,7 @@ import numpy as np
 from common.errors import ModelFileError, VsynthError
 from common.files import atomic_write_text
 
-from .render import FIGURES, METRICS, TABLES_RUN, _finding_json, _paper, findings_table, readme, table
+from .render import FIGURES, METRICS, TABLES_RUN, _finding_json, render_folder
 from reports.systems import SWEEP_X, SWEEPS, TABLES, spec
 
 FORMAT = 4
@@ -307,18 +307,10 @@ class Report:
             per_seed[name] = {seed: self.result(name, seed) for seed in self.seeds}
         results = {name: aggregate(per_seed[name]) for name in names}
         self.out.mkdir(parents=True, exist_ok=True)
-        paper = _paper()
-        for t in tables:
-            md, csv = table(t, {n: results[n] for n in TABLES[t]}, paper)
-            atomic_write_text(self.out / f"{t}.md", md)
-            atomic_write_text(self.out / f"{t}.csv", csv)
-        written = [f"{t}.md" for t in tables]
         if figures:
-            written += self._figures(figures, results)
+            self._figures(figures, results)
         facts = corpus_facts(self.corpus, aam, cache=self.cache)
         checked = fnd.check(results, facts, seed_test=self.seed_test)
-        atomic_write_text(self.out / "findings.md", findings_table(checked))
-        written.append("findings.md")
         seconds = time.perf_counter() - t0
         timing = {}
         for (name, seed), tm in self.timing.items():
@@ -334,8 +326,10 @@ class Report:
                    "test_utterances": len(self.corpus.split("test")), "timing": timing, "corpus_facts": facts,
                    "findings": {row["finding"].key: _finding_json(row) for row in checked},
                    "results": {n: {k: v for k, v in results[n].items() if k != "ids"} for n in names}}
-        atomic_write_text(self.out / "results.json", json.dumps(summary, indent=1))
-        atomic_write_text(self.out / "README.md", readme(summary, results, tables, written, checked, paper))
+        text = json.dumps(summary, indent=1)
+        for name, body in render_folder(json.loads(text)).items():     # the text from the file's numbers alone
+            atomic_write_text(self.out / name, body)
+        atomic_write_text(self.out / "results.json", text)
         self.log(f"report written to {self.out} in {seconds / 60:.1f} min")
         return self.out
 

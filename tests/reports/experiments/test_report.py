@@ -8,7 +8,8 @@ from conftest import ROOT
 
 from common.errors import VsynthError
 from reports.cli import main
-from reports.experiments.report import Report, model_key, table
+from reports.experiments.render import table
+from reports.experiments.report import Report, model_key
 from reports.systems import SWEEP_K, SWEEP_L, SYSTEMS, TABLES, estimator, is_pred, uses_dvs
 
 TINY = {"DNNRegressor": dict(hidden=16, n_layers=1, max_epochs=2, batch_size=128),
@@ -354,3 +355,21 @@ def test_cli_report_and_gridsearch_errors(capsys):
     with pytest.raises(SystemExit):
         main(["report", "--help"])
     assert "--preset" in capsys.readouterr().out
+
+
+def test_the_committed_report_renders_again_byte_for_byte_from_its_results(tmp_path, capsys):
+    """Every text file of the committed built-in report is what its own results.json renders (the findings
+    decided again from the per-utterance values it keeps): the text says what the numbers say."""
+    from reports.cli import main
+    from reports.experiments.render import render_folder
+
+    committed = ROOT / "reports" / "builtin-fast"
+    texts = render_folder(json.loads((committed / "results.json").read_text()))
+    assert set(texts) == {p.name for p in committed.iterdir() if p.suffix in (".md", ".csv")}
+    for name, body in texts.items():
+        assert body == (committed / name).read_text(), name
+    assert main(["report", "--render", str(committed), "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again" / "README.md").read_text() == (committed / "README.md").read_text()
+    (tmp_path / "none").mkdir()
+    assert main(["report", "--render", str(tmp_path / "none")]) == 2
+    assert "not a report's results" in capsys.readouterr().err
