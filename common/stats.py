@@ -12,7 +12,7 @@ from one utterance to the next cancels out. The values come in one of two shapes
   (each variance component clamped at 0); ``mu`` is decided by a t-test with Satterthwaite's degrees of
   freedom and the interval is the t interval (:func:`crossed_mean`). This is the random-intercepts mixed
   model for a balanced crossed design; it counts how much an effect moves from one training run to the next,
-  which a test over seed-averaged values does not (see ``docs/guide.md``, "Verdicts that count the seeds").
+  which a test over seed-averaged values does not (see ``docs/lab-notebook.md``, "Verdicts that count the seeds").
   Its level, simulated (``python bench/seed_test_level.py``: 3 seeds x 60 utterances, 2000 tables a case,
   one-sided at 5%): 5.9% when the seeds dominate (the Wilcoxon over seed-averaged values: 46%), 4.9% when
   the utterances do (5.1%), 5.3% when the seed variance is a tenth of the utterances' (15.6%), 2.5% with a

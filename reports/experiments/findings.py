@@ -11,7 +11,7 @@ per-utterance values and counts the seeds as a second sample crossed with the ut
 random-intercepts model, :func:`common.stats.crossed_mean`): an inference about training the systems again
 with new seeds, which keeps its level when an effect moves from one run to the next, but which with 3
 seeds has the seed variance from two degrees of freedom: on GRID s1 it decided 22 of 44 findings against
-32.5 and reproduced its verdicts less often over disjoint seed sets (docs/guide.md, "Verdicts that count
+32.5 and reproduced its verdicts less often over disjoint seed sets (docs/lab-notebook.md, "Verdicts that count
 the seeds"). All components of all findings form one family, corrected by Holm-Bonferroni at
 :data:`ALPHA`; then
 
