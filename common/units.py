@@ -8,7 +8,7 @@ labelling gives), and the combinations ``ph+sv`` / ``ph+dv``. The linguistic fea
 
 from __future__ import annotations
 
-from common.visemes.dynamic import static_viseme_tier
+from common.visemes.tiers import static_viseme_tier
 
 from .errors import VsynthError
 from .phones import DEFAULT_VISEME_MAP, PHONES

@@ -49,12 +49,11 @@ import numpy as np
 
 from common.errors import ModelFileError, VsynthError
 from common.estimator import SequenceRegressor, init_from
-from common.features.linguistic import FeatureSequence
-from common.features.windows import OverlapStream, make_windows, overlap_average
+from common.features.windows import make_windows, overlap_average
 
 from .checkpoints import Checkpoints
 from .device import Batches, resolve_device, resolve_precision, torch
-from .numpy_forward import check_dnn_weights, numpy_forward
+from .numpy_forward import DNNStream, NumpyDNN, check_dnn_weights
 from .presets import _MAPPER_DOC, MAPPER_PARAMS, PRESETS
 
 
@@ -286,16 +285,15 @@ class _Mapper(Checkpoints, SequenceRegressor):
         list of float32 arrays ``(n_frames_i, n_dims)``
         """
         self._check_fitted()
-        use_numpy = self._numpy_path()
-        out = []
+        X = list(X)
         for x in X:
             self._check_columns(x)
+        if self._numpy_path():
+            return self._numpy().predict(X)
+        out = []
+        for x in X:
             idx, num, assemble = self._inputs(x)
-            if use_numpy:
-                y = numpy_forward(self._saved["weights"], idx, num)
-            else:
-                y = self._torch_forward(idx, num)
-            pred = assemble(y)
+            pred = assemble(self._torch_forward(idx, num))
             out.append((pred * self.y_std_ + self.y_mean_).astype(np.float32))
         return out
 
@@ -412,20 +410,30 @@ class DNNRegressor(_Mapper):
         """
         self._check_fitted()
         self._check_columns(x)
+        if self._numpy_path():
+            return self._numpy().predict_windows(x)
         idx, num, _ = self._inputs(x)
-        y = numpy_forward(self._saved["weights"], idx, num) if self._numpy_path() else self._torch_forward(idx, num)
-        return y.reshape(len(x), self.n_output_frames, self.n_dims_)
+        return self._torch_forward(idx, num).reshape(len(x), self.n_output_frames, self.n_dims_)
 
-    def stream(self) -> "DNNStream":
+    def _numpy(self) -> NumpyDNN:
+        """The saved weights' NumPy forward pass (built once per loaded state)."""
+        saved = self._saved
+        if saved.get("numpy") is None:
+            saved["numpy"] = NumpyDNN(saved["weights"], self.n_onehot_, self.n_numeric_, self.n_output_frames,
+                                      self.n_dims_, self.y_mean_, self.y_std_)
+        return saved["numpy"]
+
+    def stream(self) -> DNNStream:
         """The streaming twin of :meth:`predict` for numeric-only input rows (the sound's features of
-        :class:`common.features.mel.MelStream`): a :class:`DNNStream`.
+        :class:`common.features.mel.MelStream`): a :class:`dnn.numpy_forward.DNNStream` over this mapper's
+        :meth:`predict_windows`.
 
         Returns
         -------
         DNNStream
         """
         self._check_fitted()
-        return DNNStream(self)
+        return DNNStream(self.predict_windows, self.n_output_frames, self.y_mean_, self.y_std_)
 
     def _inputs(self, x):
         n, L, D = len(x), self.n_output_frames, self.n_dims_
@@ -434,37 +442,6 @@ class DNNRegressor(_Mapper):
             first = np.arange(n) - L // 2
             return overlap_average(out.reshape(n, L, D), first, n)
         return x.indices.astype(np.int64), np.ascontiguousarray(x.numeric, np.float32), assemble
-
-
-class DNNStream:
-    """Rows of a fitted :class:`DNNRegressor`'s input in, frames of its track out as soon as every output that
-    overlaps them is computed (:class:`common.features.windows.OverlapStream`): :meth:`DNNRegressor.predict`
-    frame by frame, the same numbers.
-
-    Parameters
-    ----------
-    mapper : DNNRegressor, fitted, on numeric columns only
-    """
-
-    def __init__(self, mapper: DNNRegressor):
-        self.mapper = mapper
-        self.L = int(mapper.n_output_frames)
-        self._average = OverlapStream(self.L)
-
-    @property
-    def n_rows(self) -> int:
-        """Rows computed so far."""
-        return self._average.n_rows
-
-    def add(self, i: int, row: np.ndarray) -> None:
-        """Row ``i`` of the input (the next one), one frame's numeric features."""
-        seq = FeatureSequence(np.zeros((1, 0), np.int32), np.ascontiguousarray(row[None], np.float32), 0)
-        self._average.add(i, self.mapper.predict_windows(seq)[0])
-
-    def frames(self, n_frames: int | None = None) -> list[tuple[int, np.ndarray]]:
-        """The track's frames ``(k, float32 (n_dims,))`` now complete, in order (``n_frames``: the stream ended)."""
-        m = self.mapper
-        return [(k, (avg * m.y_std_ + m.y_mean_).astype(np.float32)) for k, avg in self._average.frames(n_frames)]
 
 
 class LSTMRegressor(_Mapper):

@@ -106,7 +106,7 @@ def viseme_contexts(utt, tier, levels: bool = False) -> list[dict[str, str]]:
     >>> viseme_contexts(u, unit_tier(u, "sv"))[1]
     {'v1': 'x', 'v2': 'Vsil', 'v3': 'Vay', 'v4': 'Vsil', 'v5': 'x', 'vn': '1'}
     """
-    from common.visemes.dynamic import phones_spanned
+    from common.visemes.tiers import phones_spanned
 
     labels = [_symbol(iv.label) for iv in tier]
     spans = phones_spanned(utt, [iv.start for iv in tier], [iv.end for iv in tier])

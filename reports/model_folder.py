@@ -202,6 +202,21 @@ def _check_checksums(path: Path, info: dict) -> None:
                                  f"interrupted while it replaced the folder's files?); train the system again")
 
 
+def checked_folder(path: Path) -> dict:
+    """A model folder's ``system.json``, once the folder is checked: the description, both ``.npz`` files, and
+    their checksums (:func:`read_info`); what every loader of a folder checks first."""
+    meta = path / "system.json"
+    if not meta.is_file():
+        raise ModelFileError(f"{path}: not a trained system (missing system.json); train one with "
+                             f"'vsynth train SYSTEM -o {path}'")
+    info = read_info(meta)
+    for name in ("model.npz", "aam.npz"):
+        if not (path / name).is_file():
+            raise ModelFileError(f"{path}: not a trained system (missing {name}); train it again")
+    _check_checksums(path, info)
+    return info
+
+
 class TrainedSystem:
     """A trained system: its estimator, its AAM and what ``system.json`` says (see the module docstring).
     :meth:`load` reads a model folder; the report also builds them from estimators it assembled."""
@@ -215,15 +230,7 @@ class TrainedSystem:
         from common.persist import load
 
         path = Path(path)
-        meta = path / "system.json"
-        if not meta.is_file():
-            raise ModelFileError(f"{path}: not a trained system (missing system.json); train one with "
-                                 f"'vsynth train SYSTEM -o {path}'")
-        info = read_info(meta)
-        for name in ("model.npz", "aam.npz"):
-            if not (path / name).is_file():
-                raise ModelFileError(f"{path}: not a trained system (missing {name}); train it again")
-        _check_checksums(path, info)
+        info = checked_folder(path)
         return cls(info, load(path / "model.npz"), AAM.load(path / "aam.npz"), path)
 
     @property

@@ -45,7 +45,7 @@ Systems whose settings are the same are trained once (the report caches models b
 from __future__ import annotations
 
 from common.errors import VsynthError
-from common.features.linguistic import GROUPS
+from common.features.columns import GROUPS
 
 TABLE2 = {  # system: (phoneme context M, position in phoneme, frames in phoneme, acoustic class, forward span)
     "A": (1, True, True, False, False),

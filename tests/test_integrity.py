@@ -41,6 +41,7 @@ def test_train_into_a_folder_of_someone_elses_files_is_refused_and_keeps_them(sm
     assert sorted(p.name for p in d.iterdir()) == ["thesis.tex"]
 
 
+@pytest.mark.slow
 def test_retraining_into_a_model_folder_replaces_only_our_files(trained, small_corpus, tmp_path):
     import shutil
 

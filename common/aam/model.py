@@ -61,6 +61,7 @@ from .building import Building, _clip
 from .light import Light, LightModel
 from .pose import Pose, PoseRegression
 from .render import Rendering, _gray
+from .shapes import shape_points, to_image
 from .warp import Template
 
 FORMAT_VERSION = 4       # 1: vsynth-aam files; 2: never released; 3: common.persist; 4: photometric normalisation
@@ -345,11 +346,8 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
     def _shapes(self, vectors: np.ndarray, pose: Pose | None = None) -> np.ndarray:
         """Shapes (template pixels) of AAM vectors, with ``pose``'s out-of-plane effect (None: neutral)."""
         bs, _, _ = self._decoded(vectors)
-        flat = self.shape_mean_ + bs @ self.shape_components_
         D = self._pose_design(pose, len(bs))
-        if D is not None:
-            flat = flat + D @ self.pose_shape_
-        return flat.reshape(len(bs), -1, 2)
+        return shape_points(bs, self.shape_mean_, self.shape_components_, None if D is None else D @ self.pose_shape_)
 
     def _pca_appearance(self, vectors: np.ndarray, pose: Pose | None = None, light: Light | None = None) -> np.ndarray:
         """The appearance PCAs' reconstruction of AAM vectors, with ``pose``'s out-of-plane effect and under
@@ -378,9 +376,7 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
             pose = Pose.repeat(self.plate_pose_, len(vectors))
         if len(pose) != len(vectors):
             raise AAMError(f"{len(vectors)} AAM vectors but a pose of {len(pose)} frames")
-        shapes = self._shapes(vectors, pose)
-        s, R, t = pr.invert_batch(pose.s, pose.R, pose.t)
-        return pr.apply_batch(s, R, t, shapes)
+        return to_image(self._shapes(vectors, pose), pose.s, pose.R, pose.t)
 
     def reconstruct_appearance(self, frames, landmarks, vectors=None, pose: Pose | None = None,
                                light: Light | None = None):

@@ -30,12 +30,11 @@ from sklearn.base import BaseEstimator, TransformerMixin
 
 from common.audio import RATE
 from common.errors import VsynthError
-from common.features.linguistic import FeatureSequence
-from common.features.mel import MelStream, log_mel, to_video_frames, windows
+from common.features.mel import AudioColumns
 from common.persist import Persistent
 
 
-class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
+class AudioFeatures(AudioColumns, Persistent, TransformerMixin, BaseEstimator):
     """Utterances with their recordings -> log-mel windows at the video's frame rate (see the module docstring).
 
     Parameters
@@ -90,31 +89,6 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
         if not 0 <= self.fmin < self.fmax <= RATE / 2:
             raise VsynthError(f"AudioFeatures: need 0 <= fmin < fmax <= {RATE // 2} Hz, got {self.fmin}, {self.fmax}")
 
-    def frames(self, utt) -> np.ndarray:
-        """The utterance's log-mel energies per video frame ``(n_frames, n_mels)``, not standardised.
-
-        Parameters
-        ----------
-        utt : Utterance
-            With its recording (``utt.audio``).
-
-        Returns
-        -------
-        float32 array ``(n_frames, n_mels)``
-
-        Raises
-        ------
-        VsynthError
-            If the utterance carries no recording.
-        """
-        audio = getattr(utt, "audio", None)
-        if audio is None:
-            raise VsynthError(f"utterance {utt.id}: no recording to read audio features from; systems on audio "
-                              f"need utterances that carry their sound (utt.with_audio(samples), or a corpus with "
-                              f"audio through common.corpus.cache.corpus_data(..., audio=True))")
-        mel, times = log_mel(audio, self.n_mels, self.fmin, self.fmax)
-        return to_video_frames(mel, times, utt.n_frames, utt.fps)
-
     def fit(self, X, y=None):
         """Check the parameters, learn the per-band mean and deviation, fit ``phones`` (a clone) if given.
 
@@ -155,66 +129,6 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
             self.phones_ = None
         return self
 
-    def transform(self, X) -> list[FeatureSequence]:
-        """Standardised log-mel windows per video frame, after the linguistic features if ``phones`` was given.
-
-        Parameters
-        ----------
-        X : list of Utterance
-            With their recordings.
-
-        Returns
-        -------
-        list of FeatureSequence
-            One per utterance, ``n_frames`` rows: without ``phones``, no one-hot blocks and ``n_features_out_``
-            numeric columns; with them, their one-hot blocks, then their numeric columns, then the sound's.
-
-        Raises
-        ------
-        sklearn.exceptions.NotFittedError
-            Before :meth:`fit`.
-        """
-        from sklearn.utils.validation import check_is_fitted
-
-        check_is_fitted(self, "mean_", msg="AudioFeatures is not fitted: call fit(utterances) first")
-        X = list(X)
-        out = []
-        ling = self.phones_.transform(X) if self.phones_ is not None else [None] * len(X)
-        for u, lf in zip(X, ling):
-            f = (self.frames(u) - self.mean_) / self.std_
-            num = windows(f, self.left, self.right)
-            if lf is None:
-                out.append(FeatureSequence(np.zeros((len(num), 0), np.int32), np.ascontiguousarray(num, np.float32), 0))
-            else:
-                out.append(FeatureSequence(lf.indices, np.ascontiguousarray(np.hstack([lf.numeric, num]), np.float32),
-                                           lf.n_onehot))
-        return out
-
-    def stream(self, fps: float) -> MelStream:
-        """The streaming twin of :meth:`transform` for a stream of samples at video rate ``fps``: a
-        :class:`common.features.mel.MelStream` with this fit's standardisation and window (the sound's columns
-        only: a stream has no phones).
-
-        Parameters
-        ----------
-        fps : float
-
-        Returns
-        -------
-        MelStream
-
-        Raises
-        ------
-        VsynthError
-            If ``phones`` was given (a stream has no transcript to read phones from).
-        """
-        from sklearn.utils.validation import check_is_fitted
-
-        check_is_fitted(self, "mean_", msg="AudioFeatures is not fitted: call fit(utterances) first")
-        if self.phones_ is not None:
-            raise VsynthError("AudioFeatures with phones cannot stream: a live stream has no transcript")
-        return MelStream(self.n_mels, self.fmin, self.fmax, self.mean_, self.std_, self.left, self.right, fps)
-
     def get_feature_names_out(self, input_features=None):
         """Column names: ``phones0 ..`` for the linguistic features (if any), then ``mel{band}@{offset:+d}``.
 
@@ -230,11 +144,3 @@ class AudioFeatures(Persistent, TransformerMixin, BaseEstimator):
         ph = getattr(self, "phones_", None)
         ling = [] if ph is None else [f"phones{k}" for k in range(ph.n_features_)]
         return np.array(ling + sound, dtype=object)
-
-    def _get_state(self) -> dict:
-        return {"mean": self.mean_, "std": self.std_, **({"phones": self.phones_} if self.phones_ is not None else {})}
-
-    def _set_state(self, state: dict) -> None:
-        self.mean_, self.std_ = np.asarray(state["mean"], np.float32), np.asarray(state["std"], np.float32)
-        self.n_features_out_ = self.n_mels * (self.left + 1 + self.right)
-        self.phones_ = state.get("phones")

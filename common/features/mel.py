@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from common.audio import RATE
+from common.errors import VsynthError
+from common.features.columns import FeatureSequence
 
 HOP, WIN = 160, 400
 """The log-mel analysis in samples: a 25 ms window every 10 ms (the defaults of :func:`log_mel`)."""
@@ -289,3 +291,109 @@ class MelStream:
             self.n_rows = i + 1
             self._feat.pop(i - self.left, None)        # no later row reads it (keys are every frame in turn)
         return out
+
+
+class AudioColumns:
+    """The inference of :class:`~common.features.audio.AudioFeatures` with NumPy alone: a fitted instance's
+    parameters (``n_mels``, ``left``, ``right``, ``fmin``, ``fmax``) and state (``mean_``, ``std_``,
+    ``phones_``) turn utterances with their recordings into features, offline or as a stream. The estimator
+    is this plus ``fit`` and scikit-learn's contract; :mod:`reports.lipsync.runtime` builds one of these
+    from a saved model folder.
+    """
+
+    def frames(self, utt) -> np.ndarray:
+        """The utterance's log-mel energies per video frame ``(n_frames, n_mels)``, not standardised.
+
+        Parameters
+        ----------
+        utt : Utterance
+            With its recording (``utt.audio``).
+
+        Returns
+        -------
+        float32 array ``(n_frames, n_mels)``
+
+        Raises
+        ------
+        VsynthError
+            If the utterance carries no recording.
+        """
+        audio = getattr(utt, "audio", None)
+        if audio is None:
+            raise VsynthError(f"utterance {utt.id}: no recording to read audio features from; systems on audio "
+                              f"need utterances that carry their sound (utt.with_audio(samples), or a corpus with "
+                              f"audio through common.corpus.cache.corpus_data(..., audio=True))")
+        mel, times = log_mel(audio, self.n_mels, self.fmin, self.fmax)
+        return to_video_frames(mel, times, utt.n_frames, utt.fps)
+
+    def transform(self, X) -> list[FeatureSequence]:
+        """Standardised log-mel windows per video frame, after the linguistic features if ``phones`` was given.
+
+        Parameters
+        ----------
+        X : list of Utterance
+            With their recordings.
+
+        Returns
+        -------
+        list of FeatureSequence
+            One per utterance, ``n_frames`` rows: without ``phones``, no one-hot blocks and ``n_features_out_``
+            numeric columns; with them, their one-hot blocks, then their numeric columns, then the sound's.
+
+        Raises
+        ------
+        sklearn.exceptions.NotFittedError
+            Before :meth:`fit`.
+        """
+        _require_fitted(self)
+        X = list(X)
+        out = []
+        ling = self.phones_.transform(X) if self.phones_ is not None else [None] * len(X)
+        for u, lf in zip(X, ling):
+            f = (self.frames(u) - self.mean_) / self.std_
+            num = windows(f, self.left, self.right)
+            if lf is None:
+                out.append(FeatureSequence(np.zeros((len(num), 0), np.int32), np.ascontiguousarray(num, np.float32), 0))
+            else:
+                out.append(FeatureSequence(lf.indices, np.ascontiguousarray(np.hstack([lf.numeric, num]), np.float32),
+                                           lf.n_onehot))
+        return out
+
+    def stream(self, fps: float) -> MelStream:
+        """The streaming twin of :meth:`transform` for a stream of samples at video rate ``fps``: a
+        :class:`common.features.mel.MelStream` with this fit's standardisation and window (the sound's columns
+        only: a stream has no phones).
+
+        Parameters
+        ----------
+        fps : float
+
+        Returns
+        -------
+        MelStream
+
+        Raises
+        ------
+        VsynthError
+            If ``phones`` was given (a stream has no transcript to read phones from).
+        """
+        _require_fitted(self)
+        if self.phones_ is not None:
+            raise VsynthError("AudioFeatures with phones cannot stream: a live stream has no transcript")
+        return MelStream(self.n_mels, self.fmin, self.fmax, self.mean_, self.std_, self.left, self.right, fps)
+
+    def _get_state(self) -> dict:
+        return {"mean": self.mean_, "std": self.std_, **({"phones": self.phones_} if self.phones_ is not None else {})}
+
+    def _set_state(self, state: dict) -> None:
+        self.mean_, self.std_ = np.asarray(state["mean"], np.float32), np.asarray(state["std"], np.float32)
+        self.n_features_out_ = self.n_mels * (self.left + 1 + self.right)
+        self.phones_ = state.get("phones")
+
+
+def _require_fitted(est) -> None:
+    """scikit-learn's NotFittedError before ``fit`` (imported only then: the fitted path needs no scikit-learn)."""
+    if "mean_" not in est.__dict__:
+        from sklearn.exceptions import NotFittedError
+
+        raise NotFittedError("AudioFeatures is not fitted: call fit(utterances) first")

@@ -11,15 +11,12 @@ tracked lips of the same frame, fitted on a corpus's training recordings as the 
 Its lip shapes replace the thresholds' A-G decision; rest (X) and /l/ (H) stay the rules'
 (``frame_shapes(..., lips=...)``). One frame in, one shape out: no lookahead, so live lip-sync can use it.
 The fitted state is a few hundred numbers, kept in a model folder's ``system.json`` (:meth:`LipShapes.to_dict`).
+Learning it (scikit-learn) is :mod:`common.lipsync.learning`; running it (NumPy only) is here.
 """
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
-from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.utils.validation import check_is_fitted
 
 from common.errors import VsynthError
 
@@ -54,15 +51,10 @@ def lip_features(track: np.ndarray, g: dict) -> np.ndarray:
     return np.column_stack([track, *cols])
 
 
-class LipShapes(ClassifierMixin, BaseEstimator):
-    """Per-frame Rhubarb shapes from per-frame features (see the module docstring).
-
-    Parameters
-    ----------
-    C : float, default 1.0
-        Inverse strength of the logistic regression's L2 penalty (on standardised features).
-    max_iter : int, default 3000
-        Iterations of its solver.
+class LipShapeModel:
+    """A fitted lip-shape classifier's decision with NumPy alone: standardised features, linear scores, the
+    best class (:class:`common.lipsync.learning.LipShapes` learns it; this is what lip-sync runs). Read from a
+    model folder's ``system.json`` by :meth:`from_dict`.
 
     Attributes
     ----------
@@ -74,59 +66,10 @@ class LipShapes(ClassifierMixin, BaseEstimator):
 
     Examples
     --------
-    >>> X = [np.array([[0.0], [0.1], [0.2], [0.3]])]
-    >>> y = [np.array(["A", "A", "C", "C"])]
-    >>> clf = LipShapes().fit(X, y)
-    >>> [str(s) for s in clf.predict([np.array([[0.02], [0.28]])])[0]]
+    >>> d = {"classes": ["A", "C"], "mean": [0.1], "scale": [0.1], "coef": [[-1.0], [1.0]], "intercept": [0.0, 0.0]}
+    >>> LipShapeModel.from_dict(d).predict([np.array([[0.02], [0.28]])])[0].tolist()
     ['A', 'C']
-    >>> LipShapes.from_dict(clf.to_dict()).predict([np.array([[0.02]])])[0].tolist()
-    ['A']
     """
-
-    def __init__(self, C: float = 1.0, max_iter: int = 3000):
-        self.C = C
-        self.max_iter = max_iter
-
-    def fit(self, X, y):
-        """Learn the shapes ``y`` (one array of shape letters per utterance) from the features ``X`` (one
-        array ``(n_frames, n_features)`` per utterance, :func:`lip_features`); returns ``self``."""
-        from sklearn.linear_model import LogisticRegression
-
-        if isinstance(self.C, bool) or not (isinstance(self.C, numbers.Real) and self.C > 0):
-            raise VsynthError(f"LipShapes: C must be a positive number, not {self.C!r}")
-        if isinstance(self.max_iter, bool) or not (isinstance(self.max_iter, numbers.Integral) and self.max_iter >= 1):
-            raise VsynthError(f"LipShapes: max_iter must be a positive integer, not {self.max_iter!r}")
-        X, y = list(X), list(y)
-        if not X or len(X) != len(y):
-            raise VsynthError(f"need one array of shapes per utterance: {len(X)} inputs, {len(y)} shape arrays")
-        for i, (a, b) in enumerate(zip(X, y)):
-            if np.ndim(a) != 2 or len(a) != len(b):
-                raise VsynthError(f"utterance {i}: features of shape {np.shape(a)} for {len(b)} shapes; expected "
-                                  f"(n_frames, n_features) with one shape per frame")
-            bad = np.flatnonzero(~np.isfinite(np.asarray(a, np.float64)).all(1))
-            if bad.size:
-                raise VsynthError(f"utterance {i}, frame {bad[0]}: the features hold NaN or infinite values")
-        Xa, ya = np.vstack(X).astype(np.float64), np.concatenate([np.asarray(b, str) for b in y])
-        if len(set(ya)) < 2:
-            raise VsynthError(f"the training frames hold one shape only ({ya[0]}); nothing to learn")
-        mean, scale = Xa.mean(0), np.where(Xa.std(0) > 0, Xa.std(0), 1.0)     # set only once all is learnt
-        lr = LogisticRegression(C=self.C, max_iter=self.max_iter).fit((Xa - mean) / scale, ya)
-        coef, icpt = lr.coef_, lr.intercept_
-        if len(lr.classes_) == 2:              # scikit-learn keeps one row for two classes: the second's score
-            coef, icpt = np.vstack([-coef / 2, coef / 2]), np.array([-icpt[0] / 2, icpt[0] / 2])
-        self.mean_, self.scale_, self.classes_ = mean, scale, lr.classes_.astype(str)
-        self.coef_, self.intercept_ = coef, icpt
-        self.n_features_in_ = Xa.shape[1]
-        self.train_agreement_ = float(np.mean(self._decide(Xa) == ya))
-        return self
-
-    def score(self, X, y, sample_weight=None) -> float:
-        """The share of frames (over all utterances) whose shape it predicts; ``sample_weight`` one per frame."""
-        pred = np.concatenate(self.predict(X))
-        true = np.concatenate([np.asarray(b, str) for b in y])
-        if len(pred) != len(true):
-            raise VsynthError(f"{len(pred)} frames of features for {len(true)} shapes")
-        return float(np.average(pred == true, weights=sample_weight))
 
     def _decide(self, Xa: np.ndarray) -> np.ndarray:
         scores = ((Xa - self.mean_) / self.scale_) @ self.coef_.T + self.intercept_
@@ -134,7 +77,7 @@ class LipShapes(ClassifierMixin, BaseEstimator):
 
     def predict(self, X) -> list[np.ndarray]:
         """Each utterance's shapes: one array of shape letters per array of features in ``X``."""
-        check_is_fitted(self, "coef_")
+        _require_fitted(self)
         out = []
         for i, a in enumerate(X):
             a = np.asarray(a, np.float64)
@@ -146,16 +89,17 @@ class LipShapes(ClassifierMixin, BaseEstimator):
 
     def to_dict(self) -> dict:
         """The fitted state as plain lists (for ``system.json``); :meth:`from_dict` reads it back."""
-        check_is_fitted(self, "coef_")
+        _require_fitted(self)
         return {"classes": self.classes_.tolist(), "mean": self.mean_.tolist(), "scale": self.scale_.tolist(),
                 "coef": self.coef_.tolist(), "intercept": self.intercept_.tolist(),
                 "train_agreement": self.train_agreement_, "params": self.get_params()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "LipShapes":
+    def from_dict(cls, d: dict) -> "LipShapeModel":
         """A fitted classifier from :meth:`to_dict`'s output; a malformed one raises :class:`VsynthError`."""
         try:
-            clf = cls(**d.get("params", {}))
+            clf = cls.__new__(cls)
+            clf.__dict__.update(d.get("params", {}))
             clf.classes_ = np.asarray(d["classes"], str)
             clf.mean_, clf.scale_ = np.asarray(d["mean"], np.float64), np.asarray(d["scale"], np.float64)
             clf.coef_, clf.intercept_ = np.asarray(d["coef"], np.float64), np.asarray(d["intercept"], np.float64)
@@ -169,3 +113,10 @@ class LipShapes(ClassifierMixin, BaseEstimator):
                               f"{n} features, coefficients of shape {clf.coef_.shape}")
         clf.n_features_in_ = n
         return clf
+
+
+def _require_fitted(clf) -> None:
+    if "coef_" not in clf.__dict__:
+        from sklearn.exceptions import NotFittedError
+
+        raise NotFittedError("this lip-shape classifier is not fitted: call fit() first")

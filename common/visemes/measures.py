@@ -9,7 +9,8 @@ import numpy as np
 
 from common.errors import VsynthError
 from common.estimator import paired
-from common.visemes.dynamic import DynamicVisemes, phones_spanned
+from common.visemes.dynamic import DynamicVisemes
+from common.visemes.tiers import phones_spanned
 
 
 def stats(inventory: DynamicVisemes, utterances, tracks) -> dict:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from common.audio import RATE
 from common.errors import VsynthError
 from common.files import writable
 
@@ -72,7 +73,7 @@ def cmd_aam_render(args) -> int:
     aam = AAM.load(args.model)
     frames = side_by_side(aam, corpus, args.utt)
     audio = corpus.audio(args.utt)
-    write_video(args.output, frames, corpus.info.fps, audio=(audio, 16000) if audio is not None else None)
+    write_video(args.output, frames, corpus.info.fps, audio=(audio, RATE) if audio is not None else None)
     print(f"wrote {args.output} ({len(frames)} frames: original | reconstruction)")
     return 0
 

@@ -75,7 +75,7 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
     on ``corpus``'s validation split (:func:`~reports.lipsync.calibration.motion_scale`), the lip-shape
     classifier fitted on its training split, and ``README.md``; refused (nothing written) over ``budget``
     bytes."""
-    system = LipSyncSystem.load(model_dir)
+    system = LipSyncSystem.load(model_dir, runtime=False)
     system.aam.check_corpus(corpus)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -13,8 +13,9 @@ import numpy as np
 
 from common.corpus.cache import corpus_tracks
 from common.errors import VsynthError
-from common.lipsync.classifier import LipShapes, lip_features
+from common.lipsync.classifier import lip_features
 from common.lipsync.geometry import geometry
+from common.lipsync.learning import LipShapes
 from common.lipsync.shapes import frame_shapes
 from reports.lipsync.system import modelled_groups
 from reports.lipsync.timing import TranscriptMismatch, time_sound

@@ -6,7 +6,7 @@ and returns the frames that became final; :meth:`LiveLipSync.finish` ends the st
 It only composes the streaming twins of the offline steps, each beside its original so the two cannot
 drift: the features (:class:`common.features.mel.MelStream`, :meth:`AudioFeatures.stream
 <common.features.audio.AudioFeatures.stream>`), the mapper and the averaging of its overlapping outputs
-(:class:`dnn.estimators.DNNStream`, :meth:`DNNRegressor.stream <dnn.estimators.DNNRegressor.stream>`) and the
+(:class:`dnn.numpy_forward.DNNStream`, :meth:`NumpyDNN.stream <dnn.numpy_forward.NumpyDNN.stream>`) and the
 pauses (:class:`common.lipsync.pauses.PauseStream`). Frames come out in order, each exactly once, and depend
 only on the samples, not on how they were chunked, so the same samples give the same numbers bit for bit;
 for the same model the track equals the offline one (what the offline exports show,
@@ -53,11 +53,10 @@ import numpy as np
 
 from common.audio import RATE
 from common.errors import VsynthError
-from common.features.audio import AudioFeatures
+from common.features.mel import AudioColumns
 from common.lipsync.blendshapes import blendshapes
 from common.lipsync.pauses import PauseStream
 from common.lipsync.shapes import rig_shape, shape_of
-from dnn import DNNRegressor
 from reports.lipsync.options import parse_shapes
 
 MIN_HOLD = 0.06
@@ -71,11 +70,13 @@ def offline_frames(n_samples: int, fps: float) -> int:
 
 
 def _live_parts(system):
-    """``(AudioFeatures, DNNRegressor)`` of a system that can run live, or a clear error."""
+    """``(features, mapper)`` of a system that can run live (the sound's features and a feedforward mapper, as
+    the runtime or as estimators: a mapper with a streaming twin), or a clear error."""
+
     steps = getattr(system.model, "steps", None) or []
     feats, mapper = (steps[0][1], steps[-1][1]) if len(steps) == 2 else (None, None)
-    if not (system.needs_audio and not system.needs_phones) or not isinstance(mapper, DNNRegressor) or \
-            not isinstance(feats, AudioFeatures):
+    if not (system.needs_audio and not system.needs_phones) or not callable(getattr(mapper, "stream", None)) or \
+            not isinstance(feats, AudioColumns):
         where = f" ({system.path})" if getattr(system, "path", None) else ""
         raise VsynthError(f"{system.name}{where} cannot run live: live lip-sync needs a system on the sound "
                           f"itself with a feedforward mapper (AUDIO_DNN or AUDIO_DNN_LA0-4), not one on "
@@ -89,7 +90,7 @@ class LiveLipSync:
     Parameters
     ----------
     system : reports.lipsync.system.LipSyncSystem
-        A system on the sound itself whose mapper is a :class:`dnn.DNNRegressor`.
+        A system on the sound itself whose mapper is a feedforward DNN (its runtime, or a :class:`dnn.DNNRegressor`).
     shapes : str
         The extended shapes the rig has (Rhubarb's ``--extendedShapes``); the others take Rhubarb's fallbacks.
     lips : bool

@@ -1,7 +1,9 @@
 """A trained system as lip-sync runs it: :class:`LipSyncSystem`, the one object that owns a system's
 calibration for the outputs animators read.
 
-A model folder (:class:`reports.model_folder.TrainedSystem`) predicts AAM tracks. Lip-sync shows them through
+A model folder predicts AAM tracks: read as the NumPy runtime (:class:`reports.lipsync.runtime.RuntimeSystem`,
+what :meth:`LipSyncSystem.load` gives: no scikit-learn, torch or pandas) or with its estimators
+(:class:`reports.model_folder.TrainedSystem`, for calibrating and measuring). Lip-sync shows them through
 what its folder's ``system.json`` adds (fitted by :mod:`reports.lipsync.calibration` when the shipped models
 are built): the motion scale (each AAM coefficient's deviation from the speaker's mean widened to the real
 face's spread, a mapper's output being smoother than a face), the lip-shape classifier (the Rhubarb shape
@@ -16,10 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
+from common.audio import RATE
 from common.errors import ModelFileError, VsynthError
-from common.lipsync.classifier import LipShapes, lip_features
+from common.lipsync.classifier import LipShapeModel, lip_features
 from common.lipsync.geometry import geometry
 from common.speech.recognise import utterance_from_phones
+from reports.lipsync.runtime import RuntimeSystem
 from reports.model_folder import TrainedSystem
 
 
@@ -44,7 +48,7 @@ class LipSyncSystem:
 
     Parameters
     ----------
-    trained : reports.model_folder.TrainedSystem
+    trained : reports.lipsync.runtime.RuntimeSystem or reports.model_folder.TrainedSystem
 
     Attributes
     ----------
@@ -61,9 +65,10 @@ class LipSyncSystem:
         self._classifier = None          # (info's lip_shapes, its classifier), read when first used
 
     @classmethod
-    def load(cls, path) -> "LipSyncSystem":
-        """The system of a model folder (:meth:`reports.model_folder.TrainedSystem.load`)."""
-        return cls(TrainedSystem.load(path))
+    def load(cls, path, runtime: bool = True) -> "LipSyncSystem":
+        """The system of a model folder: its NumPy runtime (:meth:`reports.lipsync.runtime.RuntimeSystem.load`),
+        or with ``runtime=False`` its estimators and full AAM (:meth:`reports.model_folder.TrainedSystem.load`)."""
+        return cls(RuntimeSystem.load(path) if runtime else TrainedSystem.load(path))
 
     name = property(lambda self: self.trained.name, doc="The system's name (``system.json``'s ``system``).")
     fps = property(lambda self: self.trained.fps, doc="Its frame rate.")
@@ -110,7 +115,7 @@ class LipSyncSystem:
             return None
         if self._classifier is None or self._classifier[0] is not state:   # read again if info was given another
             try:
-                self._classifier = (state, LipShapes.from_dict(state))
+                self._classifier = (state, LipShapeModel.from_dict(state))
             except VsynthError as exc:
                 raise ModelFileError(f"{self.path or self.name}/system.json: its lip_shapes: {exc}; rebuild the "
                                      f"folder (python -m reports.lipsync.build --from-model)") from None
@@ -124,7 +129,7 @@ class LipSyncSystem:
         if self._rest is None:
             utt = utterance_from_phones([("sil", 0.0, 1.0)], self.fps, id="rest")
             if self.needs_audio:          # a quiet room (RMS 100 of 32767), not digital zeros, which no corpus has
-                noise = np.random.default_rng(0).normal(0.0, 100.0, 16000)
+                noise = np.random.default_rng(0).normal(0.0, 100.0, RATE)
                 utt = utt.with_audio(np.round(noise).astype(np.int16))
             track = self.animate(utt)
             self._rest = self.points(track[len(track) // 2][None])[0].reshape(-1, 2)

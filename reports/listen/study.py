@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from common.audio import RATE
 from common.errors import VsynthError
 from common.files import atomic_write_text
 
@@ -324,4 +325,4 @@ def _audio(corpus, uid):
         samples = corpus.audio(uid)
     except (VsynthError, OSError):
         return None
-    return None if samples is None or len(samples) == 0 else (samples, 16000)
+    return None if samples is None or len(samples) == 0 else (samples, RATE)

@@ -61,6 +61,7 @@ def test_indexed_linear_gradients_equal_the_dense_linears():
         assert lin.numeric.weight.grad is not None
 
 
+@pytest.mark.slow
 def test_dnn_fits_and_predicts(data):
     X, y = data
     pipe = Pipeline([("features", LinguisticFeatures(context=5)), ("model", DNNRegressor(**TINY))])

@@ -106,6 +106,7 @@ def test_hmm_systems_train_evaluate_say(small_corpus, tmp_path, isolated_cache, 
         dv.predict([small_corpus.utterance("vs0001")])
 
 
+@pytest.mark.slow
 def test_pred_system_chains_its_stages(small_corpus, tmp_path, isolated_cache):
     """DNN_PH_DV_PRED: DNN_PH synthesises, the synthesised track is labelled with DVs, DNN_PH_DV runs on
     them; it can therefore speak text, which DNN_PH_DV alone cannot."""

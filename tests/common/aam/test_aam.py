@@ -255,6 +255,7 @@ def synthetic():
     return clips, truth, fitted
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_pose_regression_recovers_the_opening_independent_of_rotation(synthetic):
     clips, (opening, yaw, pitch), fitted = synthetic
     r = lambda a, b: abs(np.corrcoef(a, b)[0, 1])  # noqa: E731
@@ -267,6 +268,7 @@ def test_pose_regression_recovers_the_opening_independent_of_rotation(synthetic)
     assert max(r(lead["similarity"], yaw), r(lead["similarity"], pitch)) > 0.4
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_rendering_with_the_stored_pose_reproduces_the_landmarks(synthetic):
     clips, _, fitted = synthetic
     aam = fitted["fine"]
@@ -282,6 +284,7 @@ def test_rendering_with_the_stored_pose_reproduces_the_landmarks(synthetic):
     assert imgs.shape == (4, 160, 160) and imgs.dtype == np.uint8
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_pose_bad_reference_points(synthetic):
     clips, _, fitted = synthetic
     aam = fitted["regression"]
@@ -405,6 +408,7 @@ def lit():
     return clips, (opening, gain, offset), fitted
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_light_normalisation_leaves_the_mouth_in_the_leading_appearance_mode(lit):
     clips, (opening, gain, offset), fitted = lit
     r = lambda a, b: abs(np.corrcoef(a, b)[0, 1])  # noqa: E731
@@ -424,6 +428,7 @@ def test_light_normalisation_leaves_the_mouth_in_the_leading_appearance_mode(lit
     assert r(v1, opening) > 0.95 and r(v1, gain) < 0.1
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_rendering_with_the_stored_light_reproduces_a_frames_intensity(lit):
     clips, (_, gain, _), fitted = lit
     aam = fitted["cootes"]
@@ -446,6 +451,7 @@ def test_rendering_with_the_stored_light_reproduces_a_frames_intensity(lit):
     assert np.isfinite(v).all()
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_light_bad_frames(lit):
     clips, _, fitted = lit
     aam = fitted["cootes"]
@@ -464,6 +470,7 @@ def test_light_bad_frames(lit):
         AAM(photometric="retinex").fit(clips[:2], landmark_groups=SYN_GROUPS, fps=25.0)
 
 
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
 def test_models_saved_before_light_normalisation_still_load(lit, tmp_path):
     """A format-3 model (no light state) loads and works as the un-normalised model it is."""
     from common.npzfile import load_checked, save_checked

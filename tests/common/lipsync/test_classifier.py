@@ -8,7 +8,8 @@ import pytest
 from sklearn.exceptions import NotFittedError
 
 from common.errors import VsynthError
-from common.lipsync.classifier import LipShapes, lip_features
+from common.lipsync.classifier import lip_features
+from common.lipsync.learning import LipShapes
 from common.lipsync.shapes import frame_shapes, shape_of
 
 

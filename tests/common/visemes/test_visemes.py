@@ -5,7 +5,8 @@ import pytest
 
 from common.errors import VsynthError
 from common.phones import DEFAULT_VISEME_MAP
-from common.visemes.dynamic import DynamicVisemes, segment, static_viseme_tier
+from common.visemes.dynamic import DynamicVisemes, segment
+from common.visemes.tiers import static_viseme_tier
 from common.visemes.measures import frame_labels, noise_stability, resynthesis_corr, stats
 
 

@@ -120,12 +120,15 @@ def test_the_quiet_room_around_the_line_is_rest(system, line):
     assert all(0.0 <= w <= 1.0 for f in frames for w in f["weights"].values())
 
 
-def test_a_system_on_phones_cannot_run_live(tiny_model):
+def test_a_system_on_phones_cannot_run_live(system):
     from reports.lipsync.live import LiveLipSync
     from reports.lipsync.system import LipSyncSystem
+    from reports.model_folder import TrainedSystem
+    from reports.systems import estimator
 
+    on_phones = TrainedSystem({"system": "DNN_PH", "fps": 25.0}, estimator("DNN_PH"), system.aam)
     with pytest.raises(VsynthError, match="cannot run live.*sound"):
-        LiveLipSync(LipSyncSystem.load(tiny_model))
+        LiveLipSync(LipSyncSystem(on_phones))
 
 
 def test_int16_only_and_no_pushing_after_the_end(system):
@@ -357,6 +360,7 @@ def test_vmc_messages_are_osc_bundles_of_blendshapes():
                                         ("/VMC/Ext/Blend/Val", ["mouthClose", 0.25]), ("/VMC/Ext/Blend/Apply", [])]
 
 
+@pytest.mark.slow
 def test_the_page_draws_frames_it_receives_over_the_local_socket_in_chromium(system, speech, chromium):
     browser, driver = chromium
     from selenium import webdriver

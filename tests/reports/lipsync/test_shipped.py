@@ -111,7 +111,8 @@ def test_the_shipped_models_widen_the_motion_by_their_validation_measurement():
 def test_the_shipped_models_name_their_shapes_with_a_classifier_fitted_on_the_training_split():
     """Each shipped folder carries the lip-shape classifier (common.lipsync.classifier) fitted on GRID's 633 training
     clips as lip-sync predicts them (never the test split), and its cues come from it."""
-    from common.lipsync.classifier import GEOMETRY, LipShapes
+    from common.lipsync.classifier import GEOMETRY
+    from common.lipsync.classifier import LipShapeModel as LipShapes
     for folder in (SHIPPED_DIR, TEXT_DIR):
         system = LipSyncSystem.load(folder)
         state = system.info["lip_shapes"]

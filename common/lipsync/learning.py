@@ -1,0 +1,89 @@
+"""Learning the mouth shape of each frame from a real face's tracked lips: :class:`LipShapes`, a multinomial
+logistic regression (scikit-learn's) from each frame's predicted AAM vector and geometry
+(:func:`common.lipsync.classifier.lip_features`) to the Rhubarb shape its speaker's tracked lips make; what it
+learns runs without scikit-learn as :class:`common.lipsync.classifier.LipShapeModel` (see that module)."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+
+from common.errors import VsynthError
+from common.lipsync.classifier import LipShapeModel, lip_features  # noqa: F401  (the examples use it)
+
+
+class LipShapes(LipShapeModel, ClassifierMixin, BaseEstimator):
+    """Per-frame Rhubarb shapes from per-frame features (see the module docstring).
+
+    Parameters
+    ----------
+    C : float, default 1.0
+        Inverse strength of the logistic regression's L2 penalty (on standardised features).
+    max_iter : int, default 3000
+        Iterations of its solver.
+
+    Attributes
+    ----------
+    classes_ : array of str, the shapes seen in training
+    mean_, scale_ : arrays ``(n_features,)``, the standardisation of the features
+    coef_ : array ``(n_classes, n_features)``, intercept_ : array ``(n_classes,)``, the linear scores
+    n_features_in_ : int
+    train_agreement_ : float, the share of training frames whose shape it predicts
+
+    Examples
+    --------
+    >>> X = [np.array([[0.0], [0.1], [0.2], [0.3]])]
+    >>> y = [np.array(["A", "A", "C", "C"])]
+    >>> clf = LipShapes().fit(X, y)
+    >>> [str(s) for s in clf.predict([np.array([[0.02], [0.28]])])[0]]
+    ['A', 'C']
+    >>> LipShapes.from_dict(clf.to_dict()).predict([np.array([[0.02]])])[0].tolist()
+    ['A']
+    """
+
+    def __init__(self, C: float = 1.0, max_iter: int = 3000):
+        self.C = C
+        self.max_iter = max_iter
+
+    def fit(self, X, y):
+        """Learn the shapes ``y`` (one array of shape letters per utterance) from the features ``X`` (one
+        array ``(n_frames, n_features)`` per utterance, :func:`lip_features`); returns ``self``."""
+        from sklearn.linear_model import LogisticRegression
+
+        if isinstance(self.C, bool) or not (isinstance(self.C, numbers.Real) and self.C > 0):
+            raise VsynthError(f"LipShapes: C must be a positive number, not {self.C!r}")
+        if isinstance(self.max_iter, bool) or not (isinstance(self.max_iter, numbers.Integral) and self.max_iter >= 1):
+            raise VsynthError(f"LipShapes: max_iter must be a positive integer, not {self.max_iter!r}")
+        X, y = list(X), list(y)
+        if not X or len(X) != len(y):
+            raise VsynthError(f"need one array of shapes per utterance: {len(X)} inputs, {len(y)} shape arrays")
+        for i, (a, b) in enumerate(zip(X, y)):
+            if np.ndim(a) != 2 or len(a) != len(b):
+                raise VsynthError(f"utterance {i}: features of shape {np.shape(a)} for {len(b)} shapes; expected "
+                                  f"(n_frames, n_features) with one shape per frame")
+            bad = np.flatnonzero(~np.isfinite(np.asarray(a, np.float64)).all(1))
+            if bad.size:
+                raise VsynthError(f"utterance {i}, frame {bad[0]}: the features hold NaN or infinite values")
+        Xa, ya = np.vstack(X).astype(np.float64), np.concatenate([np.asarray(b, str) for b in y])
+        if len(set(ya)) < 2:
+            raise VsynthError(f"the training frames hold one shape only ({ya[0]}); nothing to learn")
+        mean, scale = Xa.mean(0), np.where(Xa.std(0) > 0, Xa.std(0), 1.0)     # set only once all is learnt
+        lr = LogisticRegression(C=self.C, max_iter=self.max_iter).fit((Xa - mean) / scale, ya)
+        coef, icpt = lr.coef_, lr.intercept_
+        if len(lr.classes_) == 2:              # scikit-learn keeps one row for two classes: the second's score
+            coef, icpt = np.vstack([-coef / 2, coef / 2]), np.array([-icpt[0] / 2, icpt[0] / 2])
+        self.mean_, self.scale_, self.classes_ = mean, scale, lr.classes_.astype(str)
+        self.coef_, self.intercept_ = coef, icpt
+        self.n_features_in_ = Xa.shape[1]
+        self.train_agreement_ = float(np.mean(self._decide(Xa) == ya))
+        return self
+
+    def score(self, X, y, sample_weight=None) -> float:
+        """The share of frames (over all utterances) whose shape it predicts; ``sample_weight`` one per frame."""
+        pred = np.concatenate(self.predict(X))
+        true = np.concatenate([np.asarray(b, str) for b in y])
+        if len(pred) != len(true):
+            raise VsynthError(f"{len(pred)} frames of features for {len(true)} shapes")
+        return float(np.average(pred == true, weights=sample_weight))
