@@ -26,6 +26,12 @@ from common.errors import LipSyncError
 from common.lipsync.shapes import BASIC, limit_shapes
 
 
+def _xml_escaped(text: str) -> str:
+    """XML text as Rhubarb's exporter (boost's property tree) escapes it: ``& < > " '`` all as entities."""
+    return (text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+            .replace("'", "&apos;"))
+
+
 def _t(x: float) -> str:
     return f"{int(x * 100 + 1e-6) / 100:.2f}"
 
@@ -87,13 +93,14 @@ def export_cues(cue_list, fmt: str, sound_file: str = "", duration: float | None
     if fmt == "xml":
         root = ElementTree.Element("rhubarbResult")
         meta = ElementTree.SubElement(root, "metadata")
-        ElementTree.SubElement(meta, "soundFile").text = str(sound_file)
+        ElementTree.SubElement(meta, "soundFile").text = "\0"      # set below, with boost's escapes
         ElementTree.SubElement(meta, "duration").text = _t(duration)
         mc = ElementTree.SubElement(root, "mouthCues")
         for a, b, s in cue_list:
             ElementTree.SubElement(mc, "mouthCue", start=_t(a), end=_t(b)).text = s
         ElementTree.indent(root)
-        return '<?xml version="1.0" encoding="utf-8"?>\n' + ElementTree.tostring(root, encoding="unicode") + "\n"
+        body = ElementTree.tostring(root, encoding="unicode").replace("\0", _xml_escaped(str(sound_file)), 1)
+        return '<?xml version="1.0" encoding="utf-8"?>\n' + body + "\n"
     if fmt == "dat":
         if not 24 <= dat_fps <= 100:
             raise LipSyncError(f"the .dat frame rate must be between 24 and 100 fps (Moho's), got {dat_fps:g}")

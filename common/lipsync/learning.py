@@ -87,3 +87,78 @@ class LipShapes(LipShapeModel, ClassifierMixin, BaseEstimator):
         if len(pred) != len(true):
             raise VsynthError(f"{len(pred)} frames of features for {len(true)} shapes")
         return float(np.average(pred == true, weights=sample_weight))
+
+
+THRESHOLDS = tuple(np.round(np.arange(0.1, 0.91, 0.05), 2))
+"""The closure probabilities a detector's threshold is chosen among."""
+MAX_FALSE_CLOSURES = 0.015
+"""The share of speech frames away from any bilabial (more than 40 ms) a chosen threshold may close."""
+
+
+def fit_closures(train, val, analysis: dict, left: int = 7, right: int = 7, C: float = 0.1) -> dict:
+    """A closure detector's state (:class:`common.lipsync.closures.ClosureDetector`): a logistic regression
+    from each 10 ms frame's window of standardised log-mel frames to whether it lies inside an m, b or p,
+    fitted on ``train``; its threshold the lowest of :data:`THRESHOLDS` whose false closures on ``val`` stay
+    within :data:`MAX_FALSE_CLOSURES`.
+
+    Parameters
+    ----------
+    train, val : lists of ``(samples, phones)``, each recording's 16 kHz samples and its phones ``(label,
+        start s, end s)`` (from forced alignment)
+    analysis : dict, ``n_mels``, ``fmin``, ``fmax``, ``mean``, ``std``: the sound model's log-mel analysis
+    left, right : int, mel frames of context
+    C : float, the inverse strength of the L2 penalty
+
+    Returns
+    -------
+    dict, the detector's state, with what it was chosen on (``val_hits``, ``val_false``)
+    """
+    from sklearn.linear_model import LogisticRegression
+
+    from common.lipsync.closures import BILABIALS, ClosureDetector, context, mel_frames
+
+    def frames_of(data):
+        X, y, times = [], [], []
+        for samples, phones in data:
+            mel = mel_frames(samples, analysis["n_mels"], analysis["fmin"], analysis["fmax"], analysis["mean"],
+                             analysis["std"])
+            t = (np.arange(len(mel)) * 160 + 200) / 16000
+            lab = np.zeros(len(t), bool)
+            for p, a, b in phones:
+                if p in BILABIALS:
+                    lab |= (t >= a) & (t < b)
+            X.append(context(mel, left, right))
+            y.append(lab)
+            times.append(t)
+        return X, y, times
+    X, y, _ = frames_of(train)
+    if not X or np.concatenate(y).all() or not np.concatenate(y).any():
+        raise VsynthError("fitting a closure detector needs recordings with and without bilabials")
+    lr = LogisticRegression(C=C, max_iter=1000).fit(np.concatenate(X), np.concatenate(y))
+    state = dict(analysis, left=left, right=right, coef=lr.coef_[0].tolist(), intercept=float(lr.intercept_[0]),
+                 threshold=0.5)
+    detector = ClosureDetector(**state)
+    Xv, _, tv = frames_of(val)
+    probs = [1.0 / (1.0 + np.exp(-(x.astype(np.float64) @ detector.coef + detector.intercept))) for x in Xv]
+    chosen = None
+    for tau in THRESHOLDS:
+        hit = total = false = far = 0
+        for p, t, (_, phones) in zip(probs, tv, val):
+            on = p > tau
+            near, speech = np.zeros(len(t), bool), np.zeros(len(t), bool)
+            for lab, a, b in phones:
+                if lab in BILABIALS:
+                    total += 1
+                    hit += bool(on[(t >= a - 0.02) & (t < b + 0.02)].any())
+                    near |= (t >= a - 0.04) & (t < b + 0.04)
+                if lab not in ("sil", "sp"):
+                    speech |= (t >= a) & (t < b)
+            false += int(on[speech & ~near].sum())
+            far += int((speech & ~near).sum())
+        if false / max(far, 1) <= MAX_FALSE_CLOSURES:
+            chosen = (float(tau), hit / max(total, 1), false / max(far, 1))
+            break
+    if chosen is None:
+        chosen = (float(THRESHOLDS[-1]), float("nan"), float("nan"))
+    state.update(threshold=chosen[0], val_hits=round(chosen[1], 4), val_false=round(chosen[2], 4))
+    return state

@@ -43,13 +43,12 @@ clips: 3 dB put 95.9% of the frames of pauses of 0.2 s or more in a pause (91.3%
 13.2% of the speech frames (11.2%: mostly stop closures and quiet fricatives); 6 dB 97.6% and 14.8%."""
 
 
-def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
-    """An utterance that only places the pauses of a recording, from its energy: runs of 10 ms frames
-    :data:`PAUSE_SHARE` quiet (with the loud runs between them that never rise :data:`PAUSE_PEAK_DB` above
-    the threshold), lasting at least :data:`common.lipsync.shapes.REST_PAUSE`, are ``sil``, the rest one speech
-    span each (labelled ``ah``, no phones: for the systems on the sound itself, whose features are the
-    recording, not the labels); :class:`common.errors.NoSpeech` if all of it is pause. Its causal twin, for
-    a stream, is :class:`PauseStream`."""
+def pause_segments(samples, where: str) -> list[tuple[str, float, float]]:
+    """The pauses of a recording from its energy, as contiguous ``(label, start s, end s)`` segments: runs of
+    10 ms frames :data:`PAUSE_SHARE` quiet (with the loud runs between them that never rise
+    :data:`PAUSE_PEAK_DB` above the threshold), lasting at least :data:`common.lipsync.shapes.REST_PAUSE`, are
+    ``sil``, the rest one speech span each (labelled ``ah``: no phones); :class:`common.errors.NoSpeech` if all
+    of it is pause. Its causal twin, for a stream, is :class:`PauseStream`."""
     x = np.asarray(samples, dtype=np.float64)
     hop = HOP
     n = max(1, len(x) // hop)
@@ -74,7 +73,13 @@ def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
     segs[-1] = (segs[-1][0], segs[-1][1], len(x) / RATE)
     if all(lab == "sil" for lab, _, _ in segs):
         raise NoSpeech(f"{where}: no speech found in the recording")
-    return utterance_from_phones(segs, fps, id=id)
+    return segs
+
+
+def pauses_from_energy(samples, fps: float, where: str, id: str = "audio"):
+    """An utterance at ``fps`` that only places the pauses of a recording (:func:`pause_segments`): for the
+    systems on the sound itself, whose features are the recording, not the labels."""
+    return utterance_from_phones(pause_segments(samples, where), fps, id=id)
 
 
 HISTORY = 20.0

@@ -48,8 +48,27 @@ OPENNESS = {"X": 0, "A": 0, "G": 0, "B": 1, "H": 2, "F": 1, "E": 2, "C": 2, "D":
 
 
 
+RULES = {"m": "A", "b": "A", "p": "A", "f": "G", "v": "G", "w": "F", "uw": "F", "ow": "F"}
+"""The phones whose mouth shape is not in doubt, whatever a motion model predicts: lips closed on the
+bilabials (A), the upper teeth on the lower lip for the labiodentals (G), lips rounded and pushed out for /w/
+and the rounded back vowels (F): the shapes Rhubarb's rules give them and animators look for first."""
+L_MIN = 0.06
+"""Seconds of /l/ from which its frames can show H (the tongue behind the teeth)."""
+
+
+def rule_shapes(phones) -> list:
+    """Each frame's shape by :data:`RULES` (None where its phone has none).
+
+    Examples
+    --------
+    >>> rule_shapes(["sil", "m", "aa", "f", "uw1"])
+    [None, 'A', None, 'G', 'F']
+    """
+    return [RULES.get(str(p).rstrip("012")) for p in phones]
+
+
 def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | None = None,
-                 fps: float | None = None, lips=None) -> list[str]:
+                 fps: float | None = None, lips=None, rules: bool = False) -> list[str]:
     """The Rhubarb shape of every frame (see the module docstring and :func:`shape_of`).
 
     Parameters
@@ -57,8 +76,11 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     g : dict, :func:`geometry`'s output (``opening``, ``width`` and ``lower_thick`` are used)
     phones : list of str, optional, each frame's phone for X (:data:`PAUSES`) and H (runs of ``l``); None: neither
     thresholds : dict, optional, values that replace those of :data:`THRESHOLDS`
-    fps : float, optional; with it (and ``phones``) a pause of :data:`REST_PAUSE` or more is X whatever the lips do
+    fps : float, optional; with it (and ``phones``) a pause of :data:`REST_PAUSE` or more is X whatever the lips
+        do, and an /l/ needs :data:`L_MIN` seconds for H (without it, 2 frames)
     lips : sequence of str, optional, each frame's lip shape from :mod:`common.lipsync.classifier` (``shape_of``'s ``lip``)
+    rules : bool, whether the phones of :data:`RULES` give their frames their shape (with ``phones``), in place
+        of the lips' or the thresholds'
 
     Returns
     -------
@@ -69,18 +91,22 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     >>> g = {"opening": [0.0, 0.05, 0.05, 0.05, 0.2], "width": [1.0] * 5, "lower_thick": [1.0] * 5}
     >>> frame_shapes(g), frame_shapes(g, ["sil", "sil", "l", "l", "aa"]), frame_shapes(g, ["sil"] * 5, fps=50)
     (['A', 'B', 'B', 'B', 'D'], ['X', 'X', 'H', 'H', 'D'], ['X', 'X', 'X', 'X', 'X'])
+    >>> frame_shapes(g, ["sil", "b", "b", "uw", "aa"], rules=True)
+    ['X', 'A', 'A', 'F', 'D']
     """
     t = {**THRESHOLDS, **(thresholds or {})}
     n = len(g["opening"])
     l_run = _runs_of(phones, "l") if phones is not None else np.zeros(n, int)
     pause_run = _pause_runs(phones) if phones is not None else np.zeros(n, int)
     long_pause = pause_run >= (REST_PAUSE * fps - 1e-9) if fps else np.zeros(n, bool)
+    l_min = max(2, int(np.ceil(L_MIN * fps - 1e-9))) if fps else 2
+    forced = rule_shapes(phones) if rules and phones is not None else [None] * n
     return [shape_of(g["opening"][k], g["width"][k], g["lower_thick"][k], bool(long_pause[k]), pause_run[k] > 0,
-                     int(l_run[k]), t, None if lips is None else str(lips[k])) for k in range(n)]
+                     int(l_run[k]), t, forced[k] or (None if lips is None else str(lips[k])), l_min) for k in range(n)]
 
 
 def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool = False, pause: bool = False,
-             l_run: int = 0, thresholds: dict | None = None, lip: str | None = None) -> str:
+             l_run: int = 0, thresholds: dict | None = None, lip: str | None = None, l_min: int = 2) -> str:
     """One frame's Rhubarb shape (the table of the module docstring).
 
     Parameters
@@ -88,9 +114,10 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
     opening, width, lower_thick : float, the frame's geometry (:func:`geometry`)
     long_pause, pause : bool
         Whether it is in a pause of at least :data:`REST_PAUSE` (X), of any length (X if opening < ``open``).
-    l_run : int, the length of the /l/ run it is in (0 outside one); 2 or more can make it H
+    l_run : int, the length of the /l/ run it is in (0 outside one); ``l_min`` or more can make it H
     thresholds : dict, optional, all six keys of :data:`THRESHOLDS` (the default), not merged with it
     lip : str, optional, the lips' shape (A-G) from :mod:`common.lipsync.classifier`, not the thresholds' (X, H the rules')
+    l_min : int, the frames of /l/ that H needs
 
     Returns
     -------
@@ -108,7 +135,7 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
         return "X"
     if lip is None:
         lip = _lips_of(opening, width, lower_thick, t)
-    return "H" if lip in "BC" and l_run >= 2 else lip        # an /l/ with the lips apart, not rounded or wide
+    return "H" if lip in "BC" and l_run >= l_min else lip    # an /l/ with the lips apart, not rounded or wide
 
 
 def _lips_of(opening: float, width: float, lower_thick: float, t: dict) -> str:
@@ -174,16 +201,21 @@ def _runs(labels):
     return runs
 
 
-def cues(shapes: list[str], fps: float, min_cue: float = 0.06) -> list[tuple[float, float, str]]:
+def cues(shapes: list[str], fps: float, min_cue: float = 0.06, keep=None,
+         min_closure: float = 0.03) -> list[tuple[float, float, str]]:
     """Frame shapes -> ``(start s, end s, shape)`` cues with the hold rule (see the module docstring): a run
-    shorter than ``min_cue`` that is no closure (A, G) joins the neighbour nearer to it in :data:`OPENNESS` (on a
-    tie the longer, then the earlier), one at a time from the start, until every short run left is a closure.
+    shorter than ``min_cue`` that is no closure (A, G) and holds no ``keep`` frame joins the neighbour nearer
+    to it in :data:`OPENNESS` (on a tie the longer, then the earlier), one at a time from the start, until
+    every short run left is a closure or kept; then a closure or kept run shorter than ``min_closure`` but the
+    last is lengthened to it, from its neighbours (the one after first: the release) where they can spare it.
 
     Parameters
     ----------
     shapes : list of str, one shape per frame (:func:`frame_shapes`)
     fps : float, frame k starts at ``k / fps``
     min_cue : float, seconds: the shortest run kept as it is
+    keep : sequence of bool, optional, frames whose runs are never merged away (the shapes of :data:`RULES`)
+    min_closure : float, seconds: the shortest closure or kept cue but the last
 
     Returns
     -------
@@ -193,16 +225,19 @@ def cues(shapes: list[str], fps: float, min_cue: float = 0.06) -> list[tuple[flo
     --------
     >>> cues(list("AAABCCCCX"), fps=50, min_cue=0.04)           # B and X last one frame: merged
     [(0.0, 0.06, 'A'), (0.06, 0.18, 'C')]
+    >>> cues(list("CCCCCCCACCCCCCC"), fps=100)                # a 10 ms closure held 30 ms, from the release
+    [(0.0, 0.07, 'C'), (0.07, 0.1, 'A'), (0.1, 0.15, 'C')]
     """
     if not shapes:
         return []
     min_frames = max(1, int(np.ceil(min_cue * fps - 1e-9)))
+    kept = np.zeros(len(shapes), bool) if keep is None else np.asarray(keep, bool)
     runs = _runs(list(shapes))
     changed = True
     while changed and len(runs) > 1:
         changed = False
         for i, (s, a, b) in enumerate(runs):
-            if b - a >= min_frames or s in ("A", "G"):
+            if b - a >= min_frames or s in ("A", "G") or kept[a:b].any():
                 continue
             nbrs = [j for j in (i - 1, i + 1) if 0 <= j < len(runs)]
             j = min(nbrs, key=lambda j: (abs(OPENNESS[runs[j][0]] - OPENNESS[s]), -(runs[j][2] - runs[j][1])))
@@ -220,7 +255,31 @@ def cues(shapes: list[str], fps: float, min_cue: float = 0.06) -> list[tuple[flo
             runs = merged
             changed = True
             break
+    _hold_closures(runs, kept, max(1, int(np.ceil(min_closure * fps - 1e-9))))
     return [(a / fps, b / fps, s) for s, a, b in runs]
+
+
+def _hold_closures(runs: list, kept: np.ndarray, need: int) -> None:
+    """Lengthen, in place, each closure or kept run (but the last) to ``need`` frames from its neighbours,
+    the one after first, each giving what it has beyond ``need`` frames of its own."""
+    for i in range(len(runs) - 1):
+        s, a, b = runs[i]
+        if b - a >= need or not (s in ("A", "G") or kept[a:b].any()):
+            continue
+        for j in (i + 1, i - 1):
+            if not 0 <= j < len(runs):
+                continue
+            short = need - (runs[i][2] - runs[i][1])
+            spare = max(0, (runs[j][2] - runs[j][1]) - need)
+            give = min(short, spare)
+            if give <= 0:
+                continue
+            if j > i:
+                runs[i][2] += give
+                runs[j][1] += give
+            else:
+                runs[i][1] -= give
+                runs[j][2] -= give
 
 
 # --- the rig's shapes -----------------------------------------------------------------------------------------

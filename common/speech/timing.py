@@ -53,13 +53,22 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     >>> utt.n_frames == int(np.ceil(len(x) / 16000 * 25)), [p.stress for p in utt.phones if p.label == "ow"]
     (True, [1])
     """
-    from common.labels import utterance_from_times
+    from common.audio import RATE
+
+    phones, words = align_transcript(samples, text, id)
+    return utterance_from_alignment(phones, words, len(samples) / RATE, fps, id, text), "forced alignment"
+
+
+def align_transcript(samples: np.ndarray, text: str, id: str = "audio"):
+    """The transcript's words and phones timed by forced alignment, in seconds: ``(phones, words)``, each a
+    list of ``(start, end, label, None)`` (phone labels with the front end's stress digit, ``sil`` closing
+    any time after the last phone; a gap between them is silence). :func:`utterance_from_audio` is these on
+    a frame grid; lip-sync reads them at 10 ms as well."""
     from common.audio import RATE
     from common.speech.align import force_align
     from common.text.frontend import FrontEnd
 
-    fe = FrontEnd(fps=fps)
-    words = [w for phrase, _ in fe.analyse(text) for w in phrase]
+    words = [w for phrase, _ in FrontEnd().analyse(text) for w in phrase]
     aligned = force_align(samples, [(w.word.text, [p for p, _ in w.phones]) for w in words], where=id)
     phones, word_iv = [], []
     for w, a in zip(words, aligned):
@@ -69,6 +78,13 @@ def utterance_from_audio(samples: np.ndarray, text: str, fps: float, id: str = "
     duration = len(samples) / RATE
     if phones[-1][1] < duration - 1e-3:
         phones.append((phones[-1][1], duration, "sil", None))
+    return phones, word_iv
+
+
+def utterance_from_alignment(phones, words, duration: float, fps: float, id: str, text: str = ""):
+    """The timed Utterance of aligned phones and words (:func:`align_transcript`) at ``fps``, ``ceil(duration
+    * fps)`` frames long."""
+    from common.labels import utterance_from_times
+
     n_frames = int(np.ceil(duration * fps))
-    utt = utterance_from_times(id, fps, phones, word_iv, id, text=text, n_frames=n_frames, balanced=True)
-    return utt, "forced alignment"
+    return utterance_from_times(id, fps, phones, words, id, text=text, n_frames=n_frames, balanced=True)

@@ -114,10 +114,12 @@ class Events:
             print(f"Generating lip sync data for {path}.", file=self.stream, flush=True)
 
     def progress(self, value: float) -> None:
+        """Progress up to ``value`` (0-1), in Rhubarb's 1% steps: every percent not yet reported."""
         pct = int(value * 100 + 1e-9)
-        if self.machine and pct > self.percent:
-            self.percent = pct
-            self._emit({"type": "progress", "value": float(value)}, "Trace", f"Progress: {pct}%")
+        if self.machine:
+            for step in range(self.percent + 1, pct + 1):
+                self._emit({"type": "progress", "value": step / 100}, "Trace", f"Progress: {step}%")
+        self.percent = max(self.percent, pct)
 
     def info(self, message: str) -> None:
         """A routine note: on standard error for people, not among the machine-readable events (Rhubarb logs
@@ -175,6 +177,8 @@ def lip_sync(args, events: Events) -> str:
     if args.threads is not None and args.threads < 1:
         raise VsynthError("Thread count must be 1 or higher.")
     text = _dialog(args.dialogFile) if args.dialogFile else None
+    events.start(args.input)             # before the imports: a tool sees the run begin at once
+    events.progress(0.0)
 
     from common.lipsync.exporters import export_cues
     from common.lipsync.recording import read_speech, silence, sound_duration
@@ -183,8 +187,6 @@ def lip_sync(args, events: Events) -> str:
     from reports.lipsync.outputs import output_text
     from reports.lipsync.timing import NoSpeech, time_with_hint
 
-    events.start(args.input)
-    events.progress(0.0)
     where = str(args.input)
     try:
         samples, notes = read_speech(args.input, where, quiet_ok=True)
@@ -230,6 +232,8 @@ def main(argv=None, prog: str = "rhubarb") -> int:
     except ValueError:                  # not the main thread: leave signals alone
         previous_term = None
     started = []                        # the run's Events, once it has them
+    if hasattr(sys.stderr, "reconfigure"):       # a console that cannot show a file's name still gets the rest
+        sys.stderr.reconfigure(errors="backslashreplace")
     old_show = warnings.showwarning
     try:
         with warnings.catch_warnings():
@@ -282,12 +286,16 @@ def _main(argv, prog: str, keep_events) -> int:
         _log(args.logFile, "Fatal", "Application terminating with error: Invalid command line.")
         return 1
     try:
+        if args.output and not Path(args.output).resolve().parent.is_dir():
+            raise VsynthError(f"Error processing file {args.input}. Could not open output file {args.output}: its "
+                              f"folder {Path(args.output).resolve().parent} does not exist.")
         out = lip_sync(args, events)
         if args.output:
             atomic_write_text(args.output, out)
-        else:
-            sys.stdout.write(out)
+        else:                       # UTF-8 whatever the console's encoding, as Rhubarb writes it
             sys.stdout.flush()
+            sys.stdout.buffer.write(out.encode("utf-8"))
+            sys.stdout.buffer.flush()
     except BrokenPipeError:
         raise
     except Exception as exc:  # noqa: BLE001 - Rhubarb's contract: a failure event and exit 1, never a traceback

@@ -29,6 +29,7 @@ The folders together must stay under :data:`MAX_BYTES`.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -36,7 +37,7 @@ from common.corpus import load_corpus
 from common.corpus.grid import import_grid
 from common.errors import VsynthError
 from common.files import Cache, as_cache, atomic_write_text
-from reports.lipsync.calibration import fit_lip_shapes, motion_scale
+from reports.lipsync.calibration import closure_detector, fit_lip_shapes, motion_scale
 from reports.lipsync.defaults import MODELS_DIR, SOUND_DIR, TEXT_DIR
 from reports.lipsync.system import LipSyncSystem
 from reports.model_folder import TrainedSystem, train, write_folder
@@ -83,6 +84,8 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
                                                           "credit": CREDIT, "aam": "shape part only"},
             "motion_scale": motion_scale(system, corpus, log=log, cache=cache)}
     info["lip_shapes"] = fit_lip_shapes(LipSyncSystem(TrainedSystem(info, system.model, system.aam)), corpus, log=log)
+    if system.needs_audio and not system.needs_phones:
+        info["closures"] = closure_detector(system, corpus, log=log)
     model = system.model                # where it checkpointed while training is no one else's business
     model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
 
@@ -100,6 +103,20 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
                                                        n_train=info.get("train_utterances"), credit=CREDIT))
     log(f"wrote {out} ({sum(p.stat().st_size for p in out.iterdir() if p.is_file()) / 1e6:.2f} MB)")
     return out
+
+
+def add_closures(folder, corpus, log=print) -> Path:
+    """Fit the closure detector of the lip-sync folder ``folder`` (a system on the sound alone) on ``corpus``
+    (the one it was trained on: :func:`reports.lipsync.calibration.closure_detector`) and write it into its
+    ``system.json``, the rest of the folder as it was."""
+    folder = Path(folder)
+    system = LipSyncSystem.load(folder)
+    if not (system.needs_audio and not system.needs_phones):
+        raise VsynthError(f"{folder}: {system.name} reads phones; a closure detector is for a system on the sound alone")
+    info = {**system.info, "closures": closure_detector(system, corpus, log=log)}
+    atomic_write_text(folder / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+    log(f"wrote {folder / 'system.json'}")
+    return folder
 
 
 def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print, cache=None) -> list[Path]:
@@ -132,7 +149,18 @@ def main(argv=None) -> int:
     p.add_argument("--work", type=Path, help="where the import and the trained model go (default: the cache)")
     p.add_argument("--from-model", type=Path, help="strip this trained system's folder into -o instead of training "
                                                       "(with --imported, the corpus it was trained on)")
+    p.add_argument("--add-closures", type=Path, metavar="FOLDER", help="fit only the closure detector of this lip-sync "
+                   "folder (with --imported, the corpus it was trained on), the rest as it is")
     args = p.parse_args(argv)
+    if args.add_closures:
+        if not args.imported:
+            p.error("--add-closures needs --imported CORPUS, the corpus the folder was trained on")
+        try:
+            add_closures(args.add_closures, load_corpus(args.imported))
+        except VsynthError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        return 0
     if not args.from_model and not args.grid and not args.imported:
         p.error("give the GRID s1 folder (or --imported CORPUS, or --from-model MODEL_DIR)")
     try:

@@ -1,7 +1,8 @@
 """What a lip-sync system learns about its speaker after training, for the outputs animators read: the
-motion scale (:func:`motion_scale`, from the validation split) and the lip-shape classifier
+motion scale (:func:`motion_scale`, from the validation split), the lip-shape classifier
 (:func:`fit_lip_shapes`, from the training split, fitted to the shapes of the speaker's tracked lips,
-:func:`tracked_shapes`). Both are kept in the model folder's ``system.json`` and applied by
+:func:`tracked_shapes`) and, for a system on the sound alone, the closure detector (:func:`closure_detector`:
+the lips shut for m, b, p, heard without a transcript). Both are kept in the model folder's ``system.json`` and applied by
 :class:`reports.lipsync.system.LipSyncSystem`; :mod:`reports.lipsync.build` calls them when it builds the
 shipped models."""
 
@@ -15,8 +16,9 @@ from common.corpus.cache import corpus_tracks
 from common.errors import VsynthError
 from common.lipsync.classifier import lip_features
 from common.lipsync.geometry import geometry
-from common.lipsync.learning import LipShapes
+from common.lipsync.learning import LipShapes, fit_closures
 from common.lipsync.shapes import frame_shapes
+from common.speech.timing import align_transcript
 from reports.lipsync.system import modelled_groups
 from reports.lipsync.timing import TranscriptMismatch, time_sound
 
@@ -98,3 +100,30 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
         f"({len(refused)} recordings refused by the timing)")
     return {**clf.to_dict(), "split": split, "utterances": len(X), "refused": refused,
             "frames": int(sum(len(a) for a in y))}
+
+
+def closure_detector(system, corpus, log=print) -> dict:
+    """The closure detector of a system on the sound alone (:class:`common.lipsync.closures.ClosureDetector`'s
+    state, :func:`common.lipsync.learning.fit_closures`): fitted on ``corpus``'s training recordings against
+    the m, b and p of our forced alignment of each to its transcript, its threshold chosen on the validation
+    recordings (the test split is not looked at), on the log-mel analysis of the system's own features."""
+    feats = system.model.steps[0][1]
+    analysis = {"n_mels": int(feats.n_mels), "fmin": float(feats.fmin), "fmax": float(feats.fmax),
+                "mean": np.asarray(feats.mean_).tolist(), "std": np.asarray(feats.std_).tolist()}
+
+    def recordings(split):
+        out = []
+        for uid in corpus.split(split):
+            samples = corpus.audio(uid)
+            try:
+                phones, _ = align_transcript(samples, corpus.utterance(uid).text, uid)
+            except VsynthError:
+                continue
+            out.append((samples, [(lab.rstrip("012"), a, b) for a, b, lab, _ in phones]))
+        return out
+    log(f"fitting the closure detector on the {corpus.info.name} training recordings ...")
+    train, val = recordings("train"), recordings("val")
+    state = fit_closures(train, val, analysis)
+    log(f"  threshold {state['threshold']}: on the validation recordings {100 * state['val_hits']:.1f}% of m, b, p "
+        f"closed, {100 * state['val_false']:.1f}% of the speech frames away from them")
+    return {**state, "train_utterances": len(train), "val_utterances": len(val)}

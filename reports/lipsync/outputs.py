@@ -19,7 +19,7 @@ import numpy as np
 
 from common.lipsync import exporters
 from common.lipsync.blendshapes import blendshapes
-from common.lipsync.shapes import clip_cues, cues, frame_shapes
+from common.lipsync.shapes import clip_cues, cues, frame_shapes, rule_shapes
 from reports.lipsync.options import Options
 from reports.lipsync.system import LipSyncSystem
 from reports.lipsync.timing import Timed
@@ -36,12 +36,48 @@ def rest_shape(system: LipSyncSystem, points: np.ndarray, timed: Timed) -> np.nd
     return system.rest_pose
 
 
+CUE_RATE = 100.0
+"""Frames per second the mouth cues are decided at: Rhubarb's 10 ms grid, so that a cue lands within a
+frame of where it belongs at any animation frame rate."""
+
+
+CLOSURE_REACH = 0.1
+"""Seconds from speech within which a closure heard in a pause still closes the lips (a stop's closure is
+silent: the energy can read the start of a word's b or p as the pause before it)."""
+
+
+def _near(mask: np.ndarray, reach: int) -> np.ndarray:
+    """Frames within ``reach`` frames of a True frame of ``mask``."""
+    if not mask.any():
+        return mask
+    idx = np.flatnonzero(mask)
+    k = np.arange(len(mask))
+    pos = np.clip(np.searchsorted(idx, k), 1, len(idx) - 1) if len(idx) > 1 else np.zeros(len(k), int)
+    dist = np.minimum(np.abs(k - idx[pos]), np.abs(k - idx[pos - 1])) if len(idx) > 1 else np.abs(k - idx[0])
+    return dist <= reach
+
+
 def mouth_cues(system: LipSyncSystem, track, timed: Timed, opts: Options, sound_seconds: float | None = None):
     """The mouth cues ``(start s, end s, shape)`` of a track as the outputs show it, within the sound's
-    duration (default the utterance's)."""
-    g = system.geometry(system.points(track))
-    lips = system.lip_shapes(track, g)
-    cue_list = cues(frame_shapes(g, timed.phones, fps=system.fps, lips=lips), system.fps, opts.min_cue)
+    duration (default the utterance's): the track interpolated to :data:`CUE_RATE`, each 10 ms frame's shape
+    from its geometry, the system's classifier and the phone the timing puts there, the phones of
+    :data:`common.lipsync.shapes.RULES` giving their own shape (closed lips on m, b, p; G on f, v; F on
+    w, uw, ow), which the hold rule keeps (at least 30 ms). Where the timing knows only the pauses (the
+    sound alone, no transcript), the frames the system's closure detector hears the lips shut in
+    (:meth:`~reports.lipsync.system.LipSyncSystem.closures`) are closed as a bilabial's are."""
+    fine = exporters.interpolate_frames(track, system.fps, CUE_RATE)
+    g = system.geometry(system.points(fine))
+    lips = system.lip_shapes(fine, g)
+    phones = timed.labels_at(CUE_RATE, len(fine))
+    audio = getattr(timed.utterance, "audio", None)
+    speech = np.array([p not in ("sil", "sp") for p in phones])
+    closed = None if timed.heard or audio is None else system.closures(audio, CUE_RATE, len(fine), speech)
+    if closed is not None:          # no phones, but the lips heard shut: an m, b or p's closure (a stop's silence
+        near = _near(speech, int(CLOSURE_REACH * CUE_RATE))     # may read as a pause: those next to speech count)
+        phones = ["m" if c and n else p for c, n, p in zip(closed, near, phones)]
+    shapes = frame_shapes(g, phones, fps=CUE_RATE, lips=lips, rules=True)
+    keep = [r is not None for r in rule_shapes(phones)]
+    cue_list = cues(shapes, CUE_RATE, opts.min_cue, keep=keep)
     return clip_cues(cue_list, timed.utterance.duration if sound_seconds is None else sound_seconds)
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from common.audio import RATE
 from common.errors import ModelFileError, VsynthError
 from common.lipsync.classifier import LipShapeModel, lip_features
+from common.lipsync.closures import ClosureDetector
 from common.lipsync.geometry import geometry
 from common.speech.recognise import utterance_from_phones
 from reports.lipsync.runtime import RuntimeSystem
@@ -63,6 +64,7 @@ class LipSyncSystem:
         self.groups = modelled_groups(self.aam)
         self._rest = None
         self._classifier = None          # (info's lip_shapes, its classifier), read when first used
+        self._closures = None            # (info's closures, its detector), likewise
 
     @classmethod
     def load(cls, path, runtime: bool = True) -> "LipSyncSystem":
@@ -120,6 +122,21 @@ class LipSyncSystem:
                 raise ModelFileError(f"{self.path or self.name}/system.json: its lip_shapes: {exc}; rebuild the "
                                      f"folder (python -m reports.lipsync.build --from-model)") from None
         return self._classifier[1].predict([lip_features(track, g)])[0]
+
+    def closures(self, samples, rate: float, n: int, speech=None):
+        """Each of ``n`` frames at ``rate``: whether the folder's closure detector (``system.json``'s
+        ``closures``, :mod:`common.lipsync.closures`) hears the lips shut for an m, b or p there (``speech``: the
+        frames that are not pauses, whose share it may close is bounded); None where the folder has none."""
+        state = self.info.get("closures")
+        if not state:
+            return None
+        if self._closures is None or self._closures[0] is not state:
+            try:
+                self._closures = (state, ClosureDetector(**state))
+            except VsynthError as exc:
+                raise ModelFileError(f"{self.path or self.name}/system.json: its closures: {exc}; rebuild the "
+                                     f"folder (python -m reports.lipsync.build)") from None
+        return self._closures[1].frames(samples, rate, n, speech)
 
     @property
     def rest_pose(self) -> np.ndarray:

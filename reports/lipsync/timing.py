@@ -8,8 +8,10 @@ recognition). A transcript is a hint, as Rhubarb treats its dialog: one that doe
 said, and the sound times it instead. Text without a recording (:func:`time_text`): espeak-ng's speech with
 its own phone events where espeak-ng is installed, else the front end's duration model (a silent video).
 
-Each returns a :class:`Timed`: the utterance, how it was timed, and its phones per frame (read from the
-utterance once, for the pauses and the /l/ runs the mouth shapes need).
+Each returns a :class:`Timed`: the utterance (on the system's frame grid), how it was timed, its phones per
+frame (read from the utterance once, for the pauses and the /l/ runs the mouth shapes need), and the phone
+segments in seconds where the timing gives them (the aligner's and recogniser's 10 ms, the energy's pauses),
+which the mouth cues are decided at (:meth:`Timed.labels_at`, Rhubarb's 10 ms grid).
 """
 
 from __future__ import annotations
@@ -21,12 +23,13 @@ import numpy as np
 
 from common.audio import RATE
 from common.errors import NoSpeech, VsynthError
-from common.lipsync.pauses import pauses_from_energy
+from common.lipsync.pauses import pause_segments
 from common.lipsync.shapes import REST_PAUSE, long_pauses
+from common.phones import split_stress
 from common.speech import espeak
 from common.speech.align import AlignmentError
 from common.speech.recognise import NoSpeechRecognised, recognise_phones, utterance_from_phones
-from common.speech.timing import utterance_from_audio
+from common.speech.timing import align_transcript, utterance_from_alignment
 from common.text.frontend import FrontEnd
 
 
@@ -42,16 +45,30 @@ class Timed:
     ----------
     utterance : common.labels.Utterance
     how : str, what timed it (said in the outputs' notes)
+    segments : list of ``(label, start s, end s)`` or None, the timing's own phone segments
+    heard : bool, whether the phones are speech's phones (False where only the pauses are known: the energy's)
     phones : list of str, each frame's phone label (``sil`` and ``sp`` in pauses)
     """
 
     utterance: object
     how: str
+    segments: list | None = None
+    heard: bool = True
     phones: list = field(init=False)
 
     def __post_init__(self):
         utt = self.utterance
         self.phones = [utt.phones[i].label for i in utt.phone_at_frame]
+
+    def labels_at(self, rate: float, n: int) -> list[str]:
+        """The phone of each of ``n`` frames at ``rate`` (frame k from ``k / rate``), by the phone segment
+        holding the frame's middle: the timing's own segments where it gave them, else the utterance's phones
+        (on its frame grid)."""
+        utt = self.utterance
+        segs = self.segments or [(p.label, p.start / utt.fps, p.end / utt.fps) for p in utt.phones]
+        ends = np.array([b for _, _, b in segs])
+        at = np.minimum(np.searchsorted(ends, (np.arange(n) + 0.5) / rate, side="right"), len(segs) - 1)
+        return [split_stress(segs[k][0])[0] for k in at]
 
     def long_pauses(self, min_pause: float = REST_PAUSE) -> np.ndarray:
         """Per frame, whether it is in a pause of at least ``min_pause`` seconds
@@ -67,21 +84,35 @@ def _naming(exc: VsynthError, where: str) -> VsynthError:
 def time_speech(samples, fps: float, text: str | None, where: str) -> Timed:
     """A recording timed by forced alignment to ``text`` if given (:class:`TranscriptMismatch` if it does not
     fit), else by phone recognition (:class:`common.errors.NoSpeech` if none is recognised)."""
+    uid = Path(where).stem
     if text:
         try:
-            utt, how = utterance_from_audio(samples, text, fps, id=Path(where).stem)
+            phones, words = align_transcript(samples, text, id=uid)
+            utt = utterance_from_alignment(phones, words, len(samples) / RATE, fps, uid, text)
         except AlignmentError as exc:
             raise TranscriptMismatch(f"{where}: the transcript does not match the recording ({exc})") from None
         except VsynthError as exc:                       # e.g. a transcript with nothing speakable
             raise TranscriptMismatch(_naming(exc, where)) from None
-        return Timed(utt, how)
+        return Timed(utt, "forced alignment", _contiguous([(lab, a, b) for a, b, lab, _ in phones]))
     try:
-        utt = utterance_from_phones(recognise_phones(samples, where), fps, id=Path(where).stem)
+        segments = recognise_phones(samples, where)
+        utt = utterance_from_phones(segments, fps, id=uid)
     except NoSpeechRecognised as exc:
         raise NoSpeech(_naming(exc, where)) from None
     except VsynthError as exc:
         raise _naming(exc, where) from None
-    return Timed(utt, "phone recognition (no transcript)")
+    return Timed(utt, "phone recognition (no transcript)", _contiguous(segments))
+
+
+def _contiguous(segments) -> list:
+    """Phone segments ``(label, start, end)`` with any gap between them (and before the first) as ``sil``."""
+    out, t = [], 0.0
+    for lab, a, b in segments:
+        if a > t + 1e-6:
+            out.append(("sil", t, a))
+        out.append((lab, a, b))
+        t = b
+    return out
 
 
 def time_sound(samples, system, text: str | None, where: str) -> Timed:
@@ -89,8 +120,9 @@ def time_sound(samples, system, text: str | None, where: str) -> Timed:
     where the system reads it: from its energy for a system on the sound alone without a transcript, else
     :func:`time_speech`."""
     if system.needs_audio and not text and not system.needs_phones:
-        utt = pauses_from_energy(samples, system.fps, where, id=Path(where).stem)
-        return Timed(utt.with_audio(samples), "the sound itself (pauses from its energy)")
+        segments = pause_segments(samples, where)
+        utt = utterance_from_phones(segments, system.fps, id=Path(where).stem)
+        return Timed(utt.with_audio(samples), "the sound itself (pauses from its energy)", segments, heard=False)
     timed = time_speech(samples, system.fps, text, where)
     if system.needs_audio:
         timed.utterance = timed.utterance.with_audio(samples)

@@ -165,3 +165,9 @@ def test_cues_end_with_the_sound():
     assert sound_duration(47648) == 2.97                        # 2.978 s: truncated, not rounded
     c = clip_cues([(0.0, 1.0, "X"), (1.0, 2.9, "B"), (2.9, 3.0, "X"), (3.0, 3.1, "A")], 2.97)
     assert c[-1] == (2.9, 2.97, "X") and len(c) == 3
+
+
+def test_xml_escapes_quotes_in_the_sound_file_as_boost_does():
+    xml = lf.export_cues([(0.0, 0.1, "A")], "xml", sound_file="it's \"q\" & <b>.wav", duration=0.1)
+    assert "<soundFile>it&apos;s &quot;q&quot; &amp; &lt;b&gt;.wav</soundFile>" in xml
+    assert lf.read_cues(xml, "xml") == [(0.0, 0.1, "A")]

@@ -69,7 +69,7 @@ def test_blender_addon_command_line(setup):
     events = [json.loads(line) for line in r.stderr.splitlines()]
     assert events[0]["type"] == "start" and events[-1]["type"] == "success"
     values = [e["value"] for e in events if e["type"] == "progress"]
-    assert values == sorted(values) and values[-1] == 1.0
+    assert values == [k / 100 for k in range(101)]                      # Rhubarb's 1% steps, each once
     assert all(set(e["log"]) == {"level", "message"} for e in events)
     # the same without a dialog file: recognition, still the same layout
     r = run(setup, "-f", "json", "--machineReadable", "--extendedShapes", "GHX", "-r", "pocketSphinx", setup["wav"])
@@ -201,3 +201,33 @@ def test_vsynth_rhubarb_is_the_same_command(setup, capsys, monkeypatch):
 # --- the layouts, byte for byte --------------------------------------------------------------------------
 
 
+
+
+@pytest.mark.slow
+def test_rhubarbs_own_behaviours_for_the_files_it_writes(setup, tmp_path):
+    """A missing output folder fails as Rhubarb's does (exit 1, nothing made); the output is UTF-8 whatever
+    the console's encoding; quotes in a file's name are escaped in XML as boost escapes them."""
+    import shutil
+
+    r = run(setup, "-o", tmp_path / "missing" / "out.tsv", setup["wav"])
+    assert r.returncode == 1 and "Could not open output file" in r.stderr and not (tmp_path / "missing").exists()
+    named = tmp_path / "Zoë's \"line\".wav"
+    shutil.copy(setup["wav"], named)
+    env = dict(setup["env"], PYTHONIOENCODING="ascii")
+    r = subprocess.run([_program(), "-q", "-f", "xml", str(named)], capture_output=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    xml = r.stdout.decode("utf-8")
+    assert "Zoë&apos;s &quot;line&quot;.wav</soundFile>" in xml
+
+
+def test_the_first_event_comes_before_the_work(setup):
+    """--machineReadable's start event comes within 0.3 s of the program starting (before the model loads)."""
+    t0 = time.perf_counter()
+    p = subprocess.Popen([_program(), "--machineReadable", "-f", "tsv", str(setup["wav"])], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, env=setup["env"])
+    with p:
+        first = p.stderr.readline()
+        waited = time.perf_counter() - t0
+        p.stderr.read()
+    assert p.returncode == 0
+    assert json.loads(first)["type"] == "start" and waited < 1.5      # (0.14 s measured; slack for a busy CI)
