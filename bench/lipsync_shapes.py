@@ -7,8 +7,9 @@ transcript (forced alignment) and without (the sound alone), its cues made by
 (on the model's frame grid, no phone rules), from the same track, for a paired comparison. A reference
 phone is hit when a cue of its shape overlaps it, 20 ms either side. The references: our own forced
 alignment of every recording to its transcript, and for synthetic voices the engine's own phone timings.
-Also: A on speech frames more than 40 ms from any m/b/p (speech: not a pause in the reference), and the
-shortest cue but the last::
+Also: A on speech frames more than 40 ms from any m/b/p (speech: not a pause in the reference), the
+shortest cue but the last, and on the corpus's own recordings the aperture r (per recording, the predicted
+mouth opening against the tracked lips', averaged; the measure of ``bench/lipsync_grid.py``)::
 
     python bench/lipsync_shapes.py GRID_CORPUS [--split test] [--n 30] [--voices grid,espeak:en-us,flite:slt]
                                    [--model DIR] [--legacy]
@@ -76,6 +77,18 @@ def legacy_cues(system, track, timed, duration: float):
     return clip_cues(cues(shapes, system.fps, 0.06, min_closure=0.0), duration)
 
 
+def _aperture_r(system, track, corpus, uid) -> float:
+    from common.lipsync.geometry import lip_aperture
+
+    pred = lip_aperture(system.points(track), system.groups)
+    real = lip_aperture(corpus.landmarks(uid), corpus.info.landmark_groups)
+    m = min(len(pred), len(real))
+    ok = np.isfinite(real[:m])
+    if ok.sum() < 3 or np.std(pred[:m][ok]) == 0 or np.std(real[:m][ok]) == 0:
+        return float("nan")
+    return float(np.corrcoef(pred[:m][ok], real[:m][ok])[0, 1])
+
+
 def _voice(voice: str, text: str, work: Path, uid: str):
     """``(16 kHz samples, the engine's phones (label, start, end))`` of a synthetic voice saying ``text``."""
     from common.audio import read_audio
@@ -112,7 +125,7 @@ def measure(corpus_dir, split="test", n=30, voices=("grid",), model=None, legacy
     work = Path(tempfile.mkdtemp(prefix="vsynth-shapes-"))
     rows = {}
     for voice in voices:
-        per, unaligned = {}, []
+        per, unaligned, aperture = {}, [], {}
         for uid in ids:
             text = corpus.utterance(uid).text
             if voice == "grid":
@@ -134,26 +147,35 @@ def measure(corpus_dir, split="test", n=30, voices=("grid",), model=None, legacy
                 except NoSpeech:
                     continue
                 track = system.animate(timed.utterance)
+                if voice == "grid":
+                    aperture.setdefault(dialog, []).append(_aperture_r(system, track, corpus, uid))
                 made = {"new": mouth_cues(system, track, timed, Options(), duration)}
                 if legacy:
                     made["legacy"] = legacy_cues(system, track, timed, duration)
                 for version, cue_list in made.items():
                     for ref, phones in refs.items():
-                        d = per.setdefault((dialog, version, ref), {"A": [], "G": [], "F": [], "false": [], "short": []})
+                        d = per.setdefault((dialog, version, ref),
+                                           {"A": [], "G": [], "F": [], "false": [], "short": []})
                         for shape in TARGETS:
                             d[shape].append(hits(cue_list, phones, shape))
                         d["false"].append(false_closures(cue_list, phones, duration))
                         d["short"].append(shortest(cue_list))
         rows[voice] = per
-        log(f"{voice}: {len(ids)} recordings of {corpus.info.name} {split} ({'their own sound' if voice == 'grid' else 'its transcripts'}); "
+        source = "their own sound" if voice == "grid" else "its transcripts"
+        log(f"{voice}: {len(ids)} recordings of {corpus.info.name} {split} ({source}); "
             f"our alignment failed on {len(unaligned)}")
         for (dialog, version, ref), d in sorted(per.items(), key=lambda kv: (not kv[0][0], kv[0][1], kv[0][2])):
             share = {s: 100 * sum(h for h, _ in d[s]) / max(sum(t for _, t in d[s]), 1) for s in TARGETS}
             total = {s: sum(t for _, t in d[s]) for s in TARGETS}
             fa = 100 * sum(a for a, _ in d["false"]) / max(sum(b for _, b in d["false"]), 1)
-            log(f"  {'dialog   ' if dialog else 'no dialog'} {version:6s} vs {ref:6s}: A {share['A']:5.1f}% of {total['A']} m/b/p, "
+            log(f"  {'dialog   ' if dialog else 'no dialog'} {version:6s} vs {ref:6s}: "
+                f"A {share['A']:5.1f}% of {total['A']} m/b/p, "
                 f"G {share['G']:5.1f}% of {total['G']} f/v, F {share['F']:5.1f}% of {total['F']} w/uw/ow; "
                 f"A on {fa:4.1f}% of speech frames far from m/b/p; shortest cue {1000 * min(d['short']):.0f} ms")
+        for dialog, rs in aperture.items():
+            log(f"  aperture r against the tracked lips, {'dialog' if dialog else 'no dialog'}: "
+                f"mean {np.nanmean(rs):.3f}, "
+                f"median {np.nanmedian(rs):.3f} ({len(rs)} recordings)")
         if legacy:
             _paired(per, log)
     return rows
@@ -174,7 +196,8 @@ def _paired(per, log):
                 continue
             r = directional([a[k] for k in keep], [b[k] for k in keep], what=shape)
             log(f"    {'dialog' if dialog else 'no dialog'} vs {ref}: {shape} hit share new - legacy "
-                f"{100 * r['effect']:+.1f} points [{100 * r['ci'][0]:+.1f}, {100 * r['ci'][1]:+.1f}], Wilcoxon p {r['p']:.2g} "
+                f"{100 * r['effect']:+.1f} points [{100 * r['ci'][0]:+.1f}, {100 * r['ci'][1]:+.1f}], "
+                f"Wilcoxon p {r['p']:.2g} "
                 f"({len(keep)} recordings)")
 
 

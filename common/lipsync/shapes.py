@@ -22,11 +22,20 @@ B      slightly open, clenched teeth (most consonants, EE)          otherwise
 
 H and X need the tongue and the pauses, which geometry does not show: they come from the utterance's phones.
 A lip-sync system fitted with one (:mod:`common.lipsync.classifier`) decides A-G by a classifier learnt from a
-real face. A pause of at least :data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's
-mouth drifts in silence; a character's should be at rest), a shorter one only with the lips not apart
-(opening < 0.075). Hold rule: a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the
-neighbouring run nearer to it in openness, except closures (A, G), which are kept (a bilabial that the mouth
-never closes for looks wrong, however short).
+real face. Where the phones are known (a transcript aligned, or phones recognised), the phones whose shape is
+not in doubt give it whatever the lips were predicted to do (:data:`RULES`, with ``rules=True``: A on m, b, p,
+G on f, v, F on w, uw, ow, as Rhubarb's animation rules give them): a mapper trained on squared error
+predicts the mean mouth around a bilabial, which never quite closes, and animators judge lip-sync by its
+closures first. Where they disagree the order is: X in a long pause, then the phone rule, then the
+classifier (or the thresholds); H only over an /l/ with the lips apart. The motion model keeps the rest:
+the timing and opening of every other shape, and the co-articulation between them. A pause of at least
+:data:`REST_PAUSE` (0.1 s) is X whatever the predicted lips do (a mapper's mouth drifts in silence; a
+character's should be at rest), a shorter one only with the lips not apart (opening < 0.075).
+
+Hold rule: a run of one shape shorter than ``min_cue`` (0.06 s) is merged into the neighbouring run nearer
+to it in openness, except closures (A, G) and the shapes the phone rules give, which are kept (a bilabial
+that the mouth never closes for looks wrong, however short) and held at least 30 ms (taken from the release
+after them first).
 
 A rig's shapes (:func:`check_shapes`, :func:`rig_shape`, :func:`limit_shapes`): the extended shapes a rig
 lacks take Rhubarb's fallbacks (:data:`BASIC`). File layouts: :mod:`common.lipsync.exporters`.
@@ -78,7 +87,8 @@ def frame_shapes(g: dict, phones: list[str] | None = None, thresholds: dict | No
     thresholds : dict, optional, values that replace those of :data:`THRESHOLDS`
     fps : float, optional; with it (and ``phones``) a pause of :data:`REST_PAUSE` or more is X whatever the lips
         do, and an /l/ needs :data:`L_MIN` seconds for H (without it, 2 frames)
-    lips : sequence of str, optional, each frame's lip shape from :mod:`common.lipsync.classifier` (``shape_of``'s ``lip``)
+    lips : sequence of str, optional, each frame's lip shape from :mod:`common.lipsync.classifier`
+        (``shape_of``'s ``lip``)
     rules : bool, whether the phones of :data:`RULES` give their frames their shape (with ``phones``), in place
         of the lips' or the thresholds'
 
@@ -116,7 +126,8 @@ def shape_of(opening: float, width: float, lower_thick: float, long_pause: bool 
         Whether it is in a pause of at least :data:`REST_PAUSE` (X), of any length (X if opening < ``open``).
     l_run : int, the length of the /l/ run it is in (0 outside one); ``l_min`` or more can make it H
     thresholds : dict, optional, all six keys of :data:`THRESHOLDS` (the default), not merged with it
-    lip : str, optional, the lips' shape (A-G) from :mod:`common.lipsync.classifier`, not the thresholds' (X, H the rules')
+    lip : str, optional, the lips' shape (A-G) from :mod:`common.lipsync.classifier`, not the thresholds'
+        (X, H the rules')
     l_min : int, the frames of /l/ that H needs
 
     Returns

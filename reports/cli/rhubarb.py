@@ -243,7 +243,8 @@ def main(argv=None, prog: str = "rhubarb") -> int:
         _quiet_stdout()
         return 0
     except KeyboardInterrupt as exc:
-        (started[-1] if started else Events(False, False)).failure("terminated" if isinstance(exc, Terminated) else "interrupted")
+        why = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        (started[-1] if started else Events(False, False)).failure(why)
         return 1
     finally:
         warnings.showwarning = old_show
@@ -251,10 +252,43 @@ def main(argv=None, prog: str = "rhubarb") -> int:
             signal.signal(signal.SIGTERM, previous_term)
 
 
+def _information(args, parser) -> None:
+    """--version or --help, as Rhubarb prints them."""
+    if args.version:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            ours = version("vsynth")
+        except PackageNotFoundError:
+            ours = "dev"
+        print(f"\nRhubarb Lip Sync version {RHUBARB_VERSION}-vsynth.{ours}\n")
+    else:
+        print("\n" + parser.format_help() + "\n" + (__doc__ or ""))
+
+
+def _write(output, text: str) -> None:
+    """The cues to the output file (atomically) or to standard output."""
+    if output:
+        from common.files import atomic_write_text
+
+        atomic_write_text(output, text)
+    else:                       # UTF-8 whatever the console's encoding, as Rhubarb writes it
+        sys.stdout.flush()
+        sys.stdout.buffer.write(text.encode("utf-8"))
+        sys.stdout.buffer.flush()
+
+
+def _reason(exc: Exception, input_path) -> str:
+    """A failure's one-line reason, naming the file."""
+    if isinstance(exc, VsynthError):
+        return str(exc)
+    if isinstance(exc, OSError):
+        return f"{exc.filename or input_path}: {exc.strerror or exc}"
+    return f"{input_path}: failed ({type(exc).__name__}: {exc})"
+
+
 def _main(argv, prog: str, keep_events) -> int:
     import warnings
-
-    from common.files import atomic_write_text
 
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(prog)
@@ -264,17 +298,8 @@ def _main(argv, prog: str, keep_events) -> int:
         print(f"Invalid command-line arguments. {exc}\n\nShort usage:\n{parser.format_usage()}\nFor complete usage "
               f"and help, type `{prog} --help`\n", file=sys.stderr)
         return 1
-    if args.version:
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            ours = version("vsynth")
-        except PackageNotFoundError:
-            ours = "dev"
-        print(f"\nRhubarb Lip Sync version {RHUBARB_VERSION}-vsynth.{ours}\n")
-        return 0
-    if args.help:
-        print("\n" + parser.format_help() + "\n" + (__doc__ or ""))
+    if args.version or args.help:
+        _information(args, parser)
         return 0
     events = Events(args.machineReadable, args.quiet)
     keep_events(events)
@@ -289,22 +314,11 @@ def _main(argv, prog: str, keep_events) -> int:
         if args.output and not Path(args.output).resolve().parent.is_dir():
             raise VsynthError(f"Error processing file {args.input}. Could not open output file {args.output}: its "
                               f"folder {Path(args.output).resolve().parent} does not exist.")
-        out = lip_sync(args, events)
-        if args.output:
-            atomic_write_text(args.output, out)
-        else:                       # UTF-8 whatever the console's encoding, as Rhubarb writes it
-            sys.stdout.flush()
-            sys.stdout.buffer.write(out.encode("utf-8"))
-            sys.stdout.buffer.flush()
+        _write(args.output, lip_sync(args, events))
     except BrokenPipeError:
         raise
     except Exception as exc:  # noqa: BLE001 - Rhubarb's contract: a failure event and exit 1, never a traceback
-        if isinstance(exc, VsynthError):
-            reason = str(exc)
-        elif isinstance(exc, OSError):
-            reason = f"{exc.filename or args.input}: {exc.strerror or exc}"
-        else:
-            reason = f"{args.input}: failed ({type(exc).__name__}: {exc})"
+        reason = _reason(exc, args.input)
         events.failure(reason)
         _log(args.logFile, "Fatal", f"Application terminating with error: {reason}")
         return 1

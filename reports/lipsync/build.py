@@ -1,8 +1,8 @@
 """The lip-sync models shipped with vsynth: motion learnt from a real speaker, GRID s1, by default.
 
-Two folders under ``reports/lipsync/models`` (:mod:`reports.lipsync.defaults` says which use runs which), each a trained system on GRID speaker s1 (Cooke, Barker, Cunningham
-and Shao 2006; CC BY 4.0) and the shape part only of its AAM (:meth:`common.aam.AAM.shape_only`): no
-appearance model, no face image, no plate.
+Two folders under ``reports/lipsync/models`` (:mod:`reports.lipsync.defaults` says which use runs which),
+each a trained system on GRID speaker s1 (Cooke, Barker, Cunningham and Shao 2006; CC BY 4.0) and the
+shape part only of its AAM (:meth:`common.aam.AAM.shape_only`): no appearance model, no face image, no plate.
 
 - ``lipsync-grid-s1``: ``AUDIO_DNN_LA2`` (:data:`reports.systems.SYSTEMS`: the sound's log-mel frames to the
   AAM vector, 80 ms of lookahead), what ``vsynth lipsync`` and ``rhubarb`` use for a recording without a
@@ -65,7 +65,9 @@ corpus and its authors as above when you use or redistribute it. Rebuild it with
 
 
 ROLES = {SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording without a transcript when no `--model` "
-                 "is given, and `vsynth lipsync --live` (its lookahead is 80 ms: see `reports/lipsync/live.py`).",
+                 "is given, and `vsynth lipsync --live` (its lookahead is 80 ms: see `reports/lipsync/live.py`). "
+                 "Its `system.json` also holds the closure detector that closes the lips on m, b, p without a "
+                 "transcript (`common/lipsync/closures.py`), learnt from the same clips.",
          TEXT_SYSTEM: "`vsynth lipsync` and `rhubarb` use it for a recording with a transcript (`--text-dir`, "
                       "`--dialogFile`) when no `--model` is given."}
 
@@ -112,7 +114,8 @@ def add_closures(folder, corpus, log=print) -> Path:
     folder = Path(folder)
     system = LipSyncSystem.load(folder)
     if not (system.needs_audio and not system.needs_phones):
-        raise VsynthError(f"{folder}: {system.name} reads phones; a closure detector is for a system on the sound alone")
+        raise VsynthError(f"{folder}: {system.name} reads phones; a closure detector is for a system on the "
+                          "sound alone")
     info = {**system.info, "closures": closure_detector(system, corpus, log=log)}
     atomic_write_text(folder / "system.json", json.dumps(info, indent=1, default=str) + "\n")
     log(f"wrote {folder / 'system.json'}")
@@ -166,9 +169,9 @@ def main(argv=None) -> int:
     try:
         if args.from_model:
             if args.out == MODELS_DIR or not args.imported:
-                p.error("--from-model needs -o, the model folder to write (e.g. reports/lipsync/models/lipsync-grid-s1), "
-                        "and --imported CORPUS, the corpus it was trained on (its validation split sets the "
-                        "motion scale)")
+                p.error("--from-model needs -o, the model folder to write (e.g. "
+                        "reports/lipsync/models/lipsync-grid-s1), and --imported CORPUS, the corpus it was "
+                        "trained on (its validation split sets the motion scale)")
             strip(args.from_model, args.out, load_corpus(args.imported), cache=Cache.from_env())
         else:
             build(args.grid, args.out, args.imported, args.work, cache=Cache.from_env())
