@@ -44,14 +44,14 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
     import torch
 
     torch.set_num_threads(1)
+    from common.audio import write_wav
     from common.corpus import load_corpus
     from common.corpus.cache import corpus_tracks
     from common.files import Cache
     from common.lipsync.blendshapes import blendshapes
     from common.lipsync.geometry import geometry, lip_aperture
-    from common.lipsync.shapes import frame_shapes
-    from common.audio import write_wav
     from common.lipsync.recording import read_speech
+    from common.lipsync.shapes import frame_shapes
     from reports.lipsync.calibration import tracked_shapes
     from reports.lipsync.outputs import rest_shape
     from reports.lipsync.system import LipSyncSystem
@@ -93,7 +93,7 @@ def main(model_dir=None, corpus_dir=None, n=None, split="test"):
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    timed = time_sound(samples, system, text, uid)
+                    timed = time_sound(samples, system, text, uid, id=uid)
             except Exception as exc:  # noqa: BLE001 - a clip the timing refuses is counted, not fatal
                 r["failed"].append(f"{uid}: {exc}")
                 continue

@@ -143,7 +143,8 @@ def measure(corpus_dir, split="test", n=30, voices=("grid",), model=None, legacy
                 continue
             for dialog in (True, False):
                 try:
-                    system, timed = time_with_hint(samples, systems, text if dialog else None, uid, lambda m: None)
+                    system, timed = time_with_hint(samples, systems, text if dialog else None, uid, lambda m: None,
+                                                   id=uid)
                 except NoSpeech:
                     continue
                 track = system.animate(timed.utterance)

@@ -68,7 +68,7 @@ def accuracy(corpus, offline, lives):
     for uid in ids:
         samples = corpus.audio(uid)
         real_ap = lip_aperture(corpus.landmarks(uid), corpus.info.landmark_groups)
-        utt = time_sound(samples, offline, None, uid).utterance
+        utt = time_sound(samples, offline, None, uid, id=uid).utterance
         r["offline"].append(_aperture_r(offline, offline.predict([utt])[0], real_ap))
         r["offline_live"].append(_aperture_r(offline, _live_track(offline, samples), real_ap))
         for s in lives:

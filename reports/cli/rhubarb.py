@@ -209,7 +209,7 @@ def lip_sync(args, events: Events) -> str:
     systems = choose(args.model, events.info, Cache.from_env()).load()   # notes never on stdout
     try:
         system, timed = time_with_hint(samples, systems, text if text and text.strip() else None, where,
-                                       events.note, what="dialog")
+                                       events.note, what="dialog", id=Path(args.input).stem)
     except NoSpeech:
         return resting("no speech found in the recording")
     events.info(f"{where}: timing from {timed.how}")

@@ -100,7 +100,7 @@ def cmd_say(args) -> int:
         samples, notes = read_speech(args.audio)
         for n in notes:
             print(f"{args.audio}: {n}")
-        timed = time_speech(samples, system.fps, args.text, str(args.audio))
+        timed = time_speech(samples, system.fps, args.text, str(args.audio), id=Path(args.audio).stem)
         audio = (samples, RATE)
     else:
         if not text:

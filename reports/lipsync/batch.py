@@ -91,7 +91,8 @@ def process(path, out_path, text, opts: Options, system=None) -> dict:
     if isinstance(text, Path):
         text = _transcript(text)
     samples, notes = read_speech(path, where)
-    system, timed = time_with_hint(samples, _worker.get("systems"), text, where, notes.append, given=system)
+    system, timed = time_with_hint(samples, _worker.get("systems"), text, where, notes.append, given=system,
+                                   id=Path(path).stem)
     track = system.animate(timed.utterance)
     atomic_write_text(out_path, output_text(system, track, timed, opts, sound_file=absolute(path),
                                             sound_seconds=sound_duration(len(samples))))

@@ -2,8 +2,8 @@
 motion scale (:func:`motion_scale`, from the validation split), the lip-shape classifier
 (:func:`fit_lip_shapes`, from the training split, fitted to the shapes of the speaker's tracked lips,
 :func:`tracked_shapes`) and, for a system on the sound alone, the closure detector (:func:`closure_detector`:
-the lips shut for m, b, p, heard without a transcript). Both are kept in the model folder's ``system.json`` and applied by
-:class:`reports.lipsync.system.LipSyncSystem`; :mod:`reports.lipsync.build` calls them when it builds the
+the lips shut for m, b, p, heard without a transcript). Both are kept in the model folder's ``system.json``
+and applied by :class:`reports.lipsync.system.LipSyncSystem`; :mod:`reports.lipsync.build` calls them when it builds the
 shipped models."""
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def motion_scale(system, corpus, split: str = "val", log=print, cache=None) -> d
     pred, ref = [], []
     for uid in ids:
         text = corpus.utterance(uid).text if system.needs_phones else None
-        timed = time_sound(corpus.audio(uid), system, text, uid)
+        timed = time_sound(corpus.audio(uid), system, text, uid, id=uid)
         p, r = system.predict([timed.utterance])[0], real[uid]
         m = min(len(p), len(r))
         pred.append(p[:m])
@@ -82,7 +82,7 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")       # a recording's notes (e.g. its alignment's) are not the fit's
-                timed = time_sound(corpus.audio(uid), system, text, uid)
+                timed = time_sound(corpus.audio(uid), system, text, uid, id=uid)
         except TranscriptMismatch:
             refused.append(uid)
             continue

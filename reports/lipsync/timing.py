@@ -17,7 +17,6 @@ which the mouth cues are decided at (:meth:`Timed.labels_at`, Rhubarb's 10 ms gr
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -81,10 +80,12 @@ def _naming(exc: VsynthError, where: str) -> VsynthError:
     return VsynthError(str(exc) if where in str(exc) else f"{where}: {exc}")
 
 
-def time_speech(samples, fps: float, text: str | None, where: str) -> Timed:
+def time_speech(samples, fps: float, text: str | None, where: str, id: str = "audio") -> Timed:
     """A recording timed by forced alignment to ``text`` if given (:class:`TranscriptMismatch` if it does not
-    fit), else by phone recognition (:class:`common.errors.NoSpeech` if none is recognised)."""
-    uid = Path(where).stem
+    fit), else by phone recognition (:class:`common.errors.NoSpeech` if none is recognised). ``where`` names
+    the recording in errors and notes; ``id`` is its utterance's id (the caller's: a file's stem, a corpus
+    id)."""
+    uid = id
     if text:
         try:
             phones, words = align_transcript(samples, text, id=uid)
@@ -115,21 +116,22 @@ def _contiguous(segments) -> list:
     return out
 
 
-def time_sound(samples, system, text: str | None, where: str) -> Timed:
+def time_sound(samples, system, text: str | None, where: str, id: str = "audio") -> Timed:
     """A recording timed for ``system`` (a :class:`~reports.lipsync.system.LipSyncSystem`), carrying the sound
     where the system reads it: from its energy for a system on the sound alone without a transcript, else
     :func:`time_speech`."""
     if system.needs_audio and not text and not system.needs_phones:
         segments = pause_segments(samples, where)
-        utt = utterance_from_phones(segments, system.fps, id=Path(where).stem)
+        utt = utterance_from_phones(segments, system.fps, id=id)
         return Timed(utt.with_audio(samples), "the sound itself (pauses from its energy)", segments, heard=False)
-    timed = time_speech(samples, system.fps, text, where)
+    timed = time_speech(samples, system.fps, text, where, id=id)
     if system.needs_audio:
         timed.utterance = timed.utterance.with_audio(samples)
     return timed
 
 
-def time_with_hint(samples, systems, text: str | None, where: str, note, given=None, what: str = "transcript"):
+def time_with_hint(samples, systems, text: str | None, where: str, note, given=None, what: str = "transcript",
+                   id: str = "audio"):
     """``(system, Timed)`` of a recording, its transcript ``text`` (or None) a hint, as Rhubarb treats its
     dialog: the system for it (``given``, else :meth:`LipSyncSystems.for_transcript
     <reports.lipsync.defaults.LipSyncSystems.for_transcript>` of ``systems``) times it with the transcript;
@@ -138,12 +140,12 @@ def time_with_hint(samples, systems, text: str | None, where: str, note, given=N
     is the caller's."""
     system = given or systems.for_transcript(bool(text))
     try:
-        return system, time_sound(samples, system, text, where)
+        return system, time_sound(samples, system, text, where, id=id)
     except TranscriptMismatch as exc:
         system = given or systems.sound
         instead = "its phones are recognised instead" if system.needs_phones else "the sound alone times it"
         note(f"the {what} does not fit the recording ({str(exc).split(': ', 1)[-1][:160]}); {instead}")
-        return system, time_sound(samples, system, None, where)
+        return system, time_sound(samples, system, None, where, id=id)
 
 
 def time_text(text: str, fps: float, speak: bool = True, id: str = "say"):
