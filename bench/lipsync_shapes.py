@@ -121,7 +121,7 @@ def measure(corpus_dir, split="test", n=30, voices=("grid",), model=None, legacy
 
     corpus = load_corpus(corpus_dir)
     ids = corpus.split(split)[: int(n) if n and n != "all" else None]
-    systems = choose(model, log=lambda m: None).load()
+    systems = choose(model).load()
     work = Path(tempfile.mkdtemp(prefix="vsynth-shapes-"))
     rows = {}
     for voice in voices:

@@ -2,9 +2,9 @@
 
     python bench/say_latency.py [N_RUNS] [TEXT]
 
-Runs ``vsynth say TEXT -o tmp.mp4`` (default "hello world") N times (default 5) with the default model (the
-fast DNN_PH on the built-in corpus, trained first if it is not there), speech from espeak-ng when it is
-installed, and prints the wall time of each run and their median, then where the time of one run goes
+Runs ``vsynth say TEXT -o tmp.mp4`` (default "hello world") N times (default 5), after one run to warm the
+disk cache, with the default model (the shipped fast DNN_PH of the built-in speaker), speech from
+espeak-ng when it is installed, and prints the wall time of each run and their median, then where the time of one run goes
 (imports, loading the model, speech and timing, prediction, rendering and encoding) from ``-X importtime``
 and the command's own report. A long text (about 60 s of speech) is run once for its peak memory.
 """
@@ -24,13 +24,9 @@ def _vsynth():
 
 
 def main(n=5, text="hello world"):
-    from common.files import Cache
-    from reports.model_folder import default_model_dir
-
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "x.mp4")
-        if not (default_model_dir(Cache.from_env()) / "system.json").is_file():
-            subprocess.run(_vsynth() + ["say", "warm up", "-o", out], check=True, capture_output=True)
+        subprocess.run(_vsynth() + ["say", "warm up", "-o", out], check=True, capture_output=True)
         walls = []
         for _ in range(int(n)):
             t0 = time.perf_counter()

@@ -224,6 +224,45 @@ def read_audio(path, rate: int = RATE) -> np.ndarray:
     return np.round(np.clip(x, -1.0, 32767 / 32768) * 32768).astype(np.int16)
 
 
+def resample(samples, rate: int, to: int = RATE, chunk: int = 1 << 16) -> np.ndarray:
+    """``samples`` at ``rate`` Hz resampled to ``to`` Hz (float64): the polyphase FIR resampling of
+    :func:`scipy.signal.resample_poly` with its default filter (a Kaiser-windowed sinc, beta 5, 10 zero
+    crossings of the lower rate either side), in NumPy, so that speaking a text (``vsynth say``) does not
+    import :mod:`scipy.signal` (half a second). Output sample ``n`` is ``sum_i x[i] h(n * down - i * up)``,
+    ``h`` centred, for ``up / down = to / rate`` in lowest terms; ``ceil(len(samples) * up / down)`` samples.
+    ``chunk`` output samples are computed at a time (memory: ``chunk`` times the taps per phase).
+
+    Examples
+    --------
+    >>> y = resample(np.ones(2205), 22050)
+    >>> len(y), round(float(y[len(y) // 2]), 4)
+    (1600, 1.0)
+    """
+    from math import gcd
+
+    x = np.asarray(samples, dtype=np.float64)
+    g = gcd(int(rate), int(to))
+    up, down = int(to) // g, int(rate) // g
+    if up == down:
+        return x.copy()
+    n_out = -(-len(x) * up // down)
+    top = max(up, down)
+    half = 10 * top
+    k = np.arange(2 * half + 1) - half
+    h = np.sinc(k / top) / top * np.kaiser(2 * half + 1, 5.0)
+    h = h / h.sum() * up                         # unit gain at DC, times the zeros the upsampling put in
+    taps = -(-(2 * half + 1) // up) + 1
+    out = np.empty(n_out)
+    for a in range(0, n_out, chunk):
+        n = np.arange(a, min(a + chunk, n_out))
+        i = (n * down + half) // up                      # the latest input sample each output sample reaches
+        idx = i[:, None] - np.arange(taps)[None, :]
+        tap = n[:, None] * down + half - idx * up        # where in h each of them falls
+        ok = (idx >= 0) & (idx < len(x)) & (tap < len(h))
+        out[n] = (np.where(ok, h[np.where(ok, tap, 0)], 0.0) * x[np.clip(idx, 0, len(x) - 1)]).sum(1)
+    return out
+
+
 def write_wav(path, samples, rate: int) -> None:
     """Mono 16-bit wav; float samples are taken to lie in [-1, 1].
 

@@ -159,3 +159,26 @@ class FrontendWarning(VsynthWarning):
     >>> issubclass(FrontendWarning, VsynthWarning)
     True
     """
+
+
+EXTRAS = {"sklearn": "train", "torch": "train", "pandas": "train", "hmmlearn": "train", "matplotlib": "train",
+          "PIL": "train", "flask": "study", "waitress": "study", "sounddevice": "live", "websockets": "live",
+          "mediapipe": "track", "espeakng_loader": "speech", "dask": "cluster"}
+"""The packages of vsynth's optional extras (``pyproject.toml``), by the name they are imported as."""
+
+
+def missing_extra(exc: ImportError) -> str | None:
+    """What to install for a package an optional extra brings that is not installed (None: not one of them).
+
+    Examples
+    --------
+    >>> missing_extra(ModuleNotFoundError("No module named 'torch'", name="torch"))
+    "this needs torch, which vsynth's base install leaves out: pip install 'vsynth[train]'"
+    >>> missing_extra(ModuleNotFoundError("No module named 'numpy'", name="numpy")) is None
+    True
+    """
+    top = (getattr(exc, "name", None) or "").split(".")[0]
+    extra = EXTRAS.get(top)
+    if extra is None:
+        return None
+    return f"this needs {top}, which vsynth's base install leaves out: pip install 'vsynth[{extra}]'"

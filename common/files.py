@@ -202,16 +202,60 @@ def atomic_path(path, suffix: str | None = None, mode: int | None = None):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
-                               suffix=".tmp" + (path.suffix if suffix is None else suffix))
-    os.close(fd)
+    tmp = None
     try:
+        with signals_held():             # a Ctrl-C or SIGTERM lands after tmp is named, so it is removed
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                                       suffix=".tmp" + (path.suffix if suffix is None else suffix))
+            os.close(fd)
         yield Path(tmp)
         os.chmod(tmp, file_mode() if mode is None else mode)
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+@contextmanager
+def signals_held():
+    """Hold SIGINT and SIGTERM back for a block that must not be cut in two (naming a temporary, a pair of
+    renames): one that arrives meanwhile is handled as it would have been (its handler run, or the default
+    action taken) when the block ends. Python runs signal handlers in the main thread only, so the handlers are
+    swapped for one that notes the signal; in another thread, where no handler runs, the block runs as it is.
+
+    Examples
+    --------
+    >>> import os, signal
+    >>> with signals_held():
+    ...     print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+    False
+    >>> signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    True
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if handler not in (signal.SIG_IGN, None):
+            previous[sig] = handler
+            signal.signal(sig, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(caught):
+            handler = previous[sig]
+            if callable(handler):
+                handler(sig, None)
+            else:                                    # SIG_DFL: what the signal would have done
+                os.kill(os.getpid(), sig)
 
 
 def claim_output_dir(path, is_ours, what: str) -> Path:
@@ -335,11 +379,14 @@ def staging_dir(dest):
     """
     dest = Path(dest)
     dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
+    tmp = None
     try:
+        with signals_held():
+            tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
         yield tmp
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def atomic_write_text(path, text: str, mode: int | None = None) -> None:
@@ -395,8 +442,10 @@ def atomic_dir(path):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
+    tmp = None
     try:
+        with signals_held():
+            tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp"))
         yield tmp
         fmode = file_mode()
         for d, _, files in os.walk(tmp):
@@ -407,11 +456,12 @@ def atomic_dir(path):
             old = path.with_name(f".{path.name}.old")
             if old.exists():
                 shutil.rmtree(old)
-            os.replace(path, old)
-            os.replace(tmp, path)
+            with signals_held():         # never the old folder moved away and the new one not in its place
+                os.replace(path, old)
+                os.replace(tmp, path)
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, path)
     finally:
-        if tmp.exists():
+        if tmp is not None and tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)

@@ -23,13 +23,15 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import ModelFileError, VsynthError
-from common.files import as_cache, atomic_write_text, claim_output_dir, replace_files, staging_dir
+from common.files import atomic_write_text, claim_output_dir, replace_files, staging_dir
 
 from .systems import describe, estimator, is_pred, spec, uses_audio
 
 FORMAT = "vsynth-system"
 FORMAT_VERSION = 2
 FILES = ("model.npz", "aam.npz", "system.json")
+SAY_DIR = Path(__file__).parent / "models" / "builtin-dnn-ph"
+"""The shipped default of ``vsynth say`` (:func:`default_model`; built by :mod:`reports.speaker`)."""
 
 
 def is_model_folder(path) -> bool:
@@ -283,41 +285,37 @@ class TrainedSystem:
         return evaluate(y, self.predict(X), ids=[u.id for u in X])
 
     def say(self, text: str, out, scale: float | None = None, audio=None, utterance=None) -> dict:
-        """Text (or a given timed utterance) -> rendered face mp4; returns timing figures and the track."""
-        from common.text.frontend import FrontEnd
-
-        if self.needs_reference:
-            raise VsynthError(f"{self.name} runs on dynamic-viseme labels read from video; to speak text, use a "
-                              f"phoneme system or a _PRED system")
-        t0 = time.perf_counter()
-        utt = utterance if utterance is not None else FrontEnd(fps=self.fps)(text, id="say")
-        if self.needs_audio:
-            if audio is None:
-                raise VsynthError(f"{self.name} maps speech sound to motion: give a recording (vsynth say --audio "
-                                  f"F), or text with espeak-ng installed to speak it")
-            utt = utt.with_audio(np.asarray(audio[0], np.int16))
-        track = self.predict([utt])[0]
-        self.aam.write_video(track, out, self.fps, scale=scale, audio=audio)
-        dt = time.perf_counter() - t0
-        return {"frames": utt.n_frames, "seconds_of_speech": utt.duration, "seconds": dt,
-                "real_time_factor": dt / utt.duration, "track": track, "utterance": utt}
+        """Text (or a given timed utterance) -> rendered face mp4 (:func:`say`)."""
+        return say(self, text, out, scale=scale, audio=audio, utterance=utterance)
 
 
-def default_model_dir(cache=None) -> Path:
-    """Where :func:`default_model` keeps the default system in ``cache`` (:class:`common.files.Cache`)."""
-    return as_cache(cache) / "models" / f"DNN_PH-fast-builtin-v{FORMAT_VERSION}"
+def say(system, text: str, out, scale: float | None = None, audio=None, utterance=None) -> dict:
+    """Text (or a given timed utterance) -> the face of ``system`` (a :class:`TrainedSystem`, or its runtime,
+    :class:`reports.lipsync.runtime.RuntimeSystem` with its renderer) saying it, as an mp4 at ``out``; returns
+    the timing figures, the track and the utterance."""
+    from common.text.frontend import FrontEnd
+
+    if system.needs_reference:
+        raise VsynthError(f"{system.name} runs on dynamic-viseme labels read from video; to speak text, use a "
+                          f"phoneme system or a _PRED system")
+    t0 = time.perf_counter()
+    utt = utterance if utterance is not None else FrontEnd(fps=system.fps)(text, id="say")
+    if system.needs_audio:
+        if audio is None:
+            raise VsynthError(f"{system.name} maps speech sound to motion: give a recording (vsynth say --audio "
+                              f"F), or text with espeak-ng installed to speak it")
+        utt = utt.with_audio(np.asarray(audio[0], np.int16))
+    track = system.predict([utt])[0]
+    system.aam.write_video(track, out, system.fps, scale=scale, audio=audio)
+    dt = time.perf_counter() - t0
+    return {"frames": utt.n_frames, "seconds_of_speech": utt.duration, "seconds": dt,
+            "real_time_factor": dt / utt.duration, "track": track, "utterance": utt}
 
 
-def default_model(log=print, cache=None) -> Path:
-    """The default system of ``vsynth say``: the fast DNN_PH of the built-in speaker, trained into ``cache`` on
-    first use."""
-    model_dir = default_model_dir(cache)
-    if not (model_dir / "system.json").is_file():
-        from common.corpus import load_corpus
-        from common.corpus.builtin import default_path
-
-        log("no --model given: training the default fast DNN_PH on the built-in corpus (once) ...")
-        if not (default_path(cache=cache) / "corpus.json").is_file():
-            log(f"generating the built-in corpus into {default_path(cache=cache)} (once, about a minute) ...")
-        train("DNN_PH", load_corpus("builtin", cache), preset="fast", out=model_dir, log=log, cache=cache)
-    return model_dir
+def default_model() -> Path:
+    """The default system of ``vsynth say``: the built-in speaker's DNN_PH, shipped in :data:`SAY_DIR`
+    (:mod:`reports.speaker` builds it)."""
+    if not (SAY_DIR / "system.json").is_file():
+        raise VsynthError(f"{SAY_DIR}: the default model of vsynth say is not installed; rebuild it with "
+                          f"'make default-model' (python -m reports.speaker), or give --model DIR")
+    return SAY_DIR

@@ -211,3 +211,26 @@ def test_a_training_killed_before_its_model_was_written_can_be_run_again(small_c
     (out / "checkpoints" / "notes.txt").write_text("mine")
     with pytest.raises(VsynthError, match="files vsynth did not write"):
         claim(out)
+
+
+def test_a_signal_during_a_held_block_lands_after_it():
+    """common.files.signals_held: a SIGTERM while a temporary is being named (or a folder swapped) is delivered
+    when the block ends, so the writer's cleanup always knows the temporary's name."""
+    from common.files import signals_held
+
+    steps = []
+
+    def raise_it(signum, frame):
+        raise RuntimeError("delivered")
+
+    previous = signal.signal(signal.SIGTERM, raise_it)
+    try:
+        with pytest.raises(RuntimeError, match="delivered"):
+            with signals_held():
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(1000):        # bytecode enough for a handler to have run
+                    steps.append(1)
+                steps.append("done")
+        assert steps[-1] == "done"
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -35,7 +35,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from ..errors import AAMError, VsynthWarning
 
@@ -319,6 +318,8 @@ class LightModel:
         return Light(self._smooth(gain), self._smooth(offset))
 
     def _smooth(self, x: np.ndarray) -> np.ndarray:
+        from scipy.ndimage import gaussian_filter1d  # here: rendering a saved model never needs it
+
         sigma = self.smoothing * self.fps
         return gaussian_filter1d(x, sigma, mode="nearest") if sigma > 0 and len(x) > 1 else x
 

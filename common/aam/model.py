@@ -58,16 +58,15 @@ from ..persist import Persistent, loaded
 from . import pose as posemod
 from . import procrustes as pr
 from .building import Building, _clip
-from .light import Light, LightModel
-from .pose import Pose, PoseRegression
+from .decoding import Decoding
+from .light import Light
+from .pose import Pose
 from .render import Rendering, _gray
-from .shapes import shape_points, to_image
-from .warp import Template
 
 FORMAT_VERSION = 4       # 1: vsynth-aam files; 2: never released; 3: common.persist; 4: photometric normalisation
 
 
-class AAM(Building, Rendering, Persistent, BaseEstimator):
+class AAM(Building, Decoding, Rendering, Persistent, BaseEstimator):
     """Active appearance model of the lower face (see the module docstring).
 
     Parameters
@@ -168,14 +167,6 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
             raise AAMError(f"{where}: frames are {size[0]}x{size[1]}, the model was built on "
                            f"{self.image_size_[0]}x{self.image_size_[1]} frames")
 
-    def _groups(self, n_points, landmark_groups):
-        groups = {k: list(v) for k, v in (landmark_groups or {"all": [0, n_points]}).items()}
-        modelled = sorted({i for name, (a, b) in groups.items() if name != "reference" for i in range(a, b)})
-        ref = list(range(*groups["reference"])) if "reference" in groups else []
-        inner = list(range(*groups["inner_lip"])) if "inner_lip" in groups else []
-        pos = {p: i for i, p in enumerate(modelled)}
-        return groups, modelled, ref, [pos[i] for i in inner]
-
     def _appearance_sigma(self) -> float:
         """``appearance_sigma``, with ``"auto"``: 2 template pixels for tracked real video (a corpus with reference
         points), none otherwise (see the module docstring)."""
@@ -234,11 +225,6 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
         feats = self.pose_model_.features(resid) if self.head_pose_ == "regression" else None
         return Pose(s, R, t, feats), pr.apply_batch(s, R, t, lm[:, self.modelled_])
 
-    def _design(self, pose: Pose | None, n: int) -> np.ndarray | None:
-        if self.head_pose_ != "regression":
-            return None
-        return self.pose_model_.design(None if pose is None else pose.features, n)
-
     # --- fitting --------------------------------------------------------------------------------------------
     def _parts(self, tshape_flat: np.ndarray, app: np.ndarray) -> np.ndarray:
         """``[r b_s, b_mouth, b_jaw]`` per frame (pose-free shapes and appearances)."""
@@ -249,10 +235,6 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
             if len(mean_a):
                 out.append((app[:, mask].astype(np.float64) - mean_a) @ comp.T)
         return np.concatenate(out, 1)
-
-    def _split(self, parts: np.ndarray):
-        ks, km = len(self.shape_var_), len(self.app_["mouth"][2])
-        return parts[:, :ks] / self.shape_weight_, parts[:, ks:ks + km], parts[:, ks + km:]
 
     # --- projection (frames with landmarks) -------------------------------------------------------------
     def _require_fitted(self):
@@ -333,51 +315,6 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
         return {"mouth": bm, "jaw": bj}
 
     # --- inverse ------------------------------------------------------------------------------------------
-    def _pose_design(self, pose: Pose | None, n: int) -> np.ndarray | None:
-        """The design matrix of ``pose``'s out-of-plane effect, None for the neutral pose (``pose`` None or
-        without features) or a model without pose regression."""
-        return None if pose is None or pose.features is None else self._design(pose, n)
-
-    def _decoded(self, vectors: np.ndarray):
-        """``(b_s, b_mouth, b_jaw)`` of AAM vectors (the inverse of :meth:`_parts` and the combined PCA)."""
-        vectors = np.atleast_2d(np.asarray(vectors, dtype=np.float64))
-        return self._split(vectors @ self.comb_components_ + self.comb_mean_)
-
-    def _shapes(self, vectors: np.ndarray, pose: Pose | None = None) -> np.ndarray:
-        """Shapes (template pixels) of AAM vectors, with ``pose``'s out-of-plane effect (None: neutral)."""
-        bs, _, _ = self._decoded(vectors)
-        D = self._pose_design(pose, len(bs))
-        return shape_points(bs, self.shape_mean_, self.shape_components_, None if D is None else D @ self.pose_shape_)
-
-    def _pca_appearance(self, vectors: np.ndarray, pose: Pose | None = None, light: Light | None = None) -> np.ndarray:
-        """The appearance PCAs' reconstruction of AAM vectors, with ``pose``'s out-of-plane effect and under
-        ``light`` (None: neutral)."""
-        _, bm, bj = self._decoded(vectors)
-        app = np.empty((len(bm), self.template_.n_pixels))
-        for name, b, mask in (("mouth", bm, self.template_.mouth), ("jaw", bj, ~self.template_.mouth)):
-            mean_a, comp, _ = self.app_[name]
-            if len(mean_a):
-                app[:, mask] = mean_a + b @ comp
-        D = self._pose_design(pose, len(bm))
-        app = app if D is None else app + D @ self.pose_app_
-        return app if light is None else light.apply(app)
-
-    def inverse_transform(self, Y) -> list[np.ndarray]:
-        """Shapes ``(n_frames, n_modelled, 2)`` in template pixels, neutral pose, for each AAM track."""
-        self._require_fitted()
-        return [self._shapes(np.asarray(y)) for y in Y]
-
-    def shapes_in_image(self, vectors, pose: Pose | None = None) -> np.ndarray:
-        """Reconstructed modelled landmarks in image pixels, with each frame's pose (from :meth:`pose`; None:
-        the neutral pose placed where the plate's face is)."""
-        self._require_fitted()
-        vectors = np.atleast_2d(vectors)
-        if pose is None:
-            pose = Pose.repeat(self.plate_pose_, len(vectors))
-        if len(pose) != len(vectors):
-            raise AAMError(f"{len(vectors)} AAM vectors but a pose of {len(pose)} frames")
-        return to_image(self._shapes(vectors, pose), pose.s, pose.R, pose.t)
-
     def reconstruct_appearance(self, frames, landmarks, vectors=None, pose: Pose | None = None,
                                light: Light | None = None):
         """Warped luminance of frames and what the model renders of it from its AAM vector (with the frames' own
@@ -408,17 +345,13 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
         m.shape_only_ = True
         return m
 
-    def _refuse_shape_only(self, what: str) -> None:
-        if getattr(self, "shape_only_", False):
-            raise AAMError(f"this AAM of {self.corpus_name_!r} is its shape part only (a lip-sync model's): it cannot "
-                           f"{what}; use the full AAM (vsynth aam build, or a model folder from vsynth train)")
-
     # --- persistence (common.persist) ---------------------------------------------------------------------------
     def _get_state(self) -> dict:
         state = {"shape_mean": self.shape_mean_, "shape_components": self.shape_components_,
                  "shape_var": self.shape_var_, "align_mean": self.align_mean_,
                  "template_mean": self.template_.mean_shape, "template_size": list(self.template_.size),
-                 "template_top": self.template_.top, "comb_mean": self.comb_mean_,
+                 "template_top": self.template_.top, "template_saved": self.template_.saved(),
+                 "comb_mean": self.comb_mean_,
                  "comb_components": self.comb_components_, "comb_var": self.comb_var_,
                  "t_offset": np.asarray(self.t_offset_), "t_scale": self.t_scale_, "plate": self.plate_,
                  "plate_pose": [self.plate_pose_.s, self.plate_pose_.R, self.plate_pose_.t],
@@ -438,39 +371,6 @@ class AAM(Building, Rendering, Persistent, BaseEstimator):
             state["skin"] = self.skin_
             state["plate_light"] = [self.plate_light_.gain, self.plate_light_.offset]
         return state
-
-    def _set_state(self, st: dict) -> None:
-        self.head_pose_ = st["head_pose"]
-        self.n_points_ = st["n_points"]
-        self.landmark_groups_, self.modelled_, self.reference_, self.inner_lip_ = self._groups(
-            self.n_points_, st["landmark_groups"])
-        self.image_size_, self.channels_ = tuple(st["image_size"]), st["channels"]
-        self.t_scale_, self.t_offset_, self.shape_weight_ = st["t_scale"], st["t_offset"], st["shape_weight"]
-        self.source_scale_, self.dims_, self.explained_ = st["source_scale"], st["dims"], st["explained"]
-        self.corpus_name_ = st["corpus"]
-        self.shape_mean_, self.shape_components_, self.shape_var_ = (st["shape_mean"], st["shape_components"],
-                                                                     st["shape_var"])
-        self.align_mean_ = st["align_mean"]
-        if self.reference_:
-            self.ref_mean_ = st["ref_mean"]
-        self.app_ = {n: tuple(v) for n, v in st["app"].items()}
-        self.comb_mean_, self.comb_components_, self.comb_var_ = (st["comb_mean"], st["comb_components"],
-                                                                  st["comb_var"])
-        self.template_ = Template(st["template_mean"], tuple(st["template_size"]), self.inner_lip_, st["template_top"])
-        if self.head_pose_ == "regression":
-            self.pose_model_ = PoseRegression.from_saved(*st["pose_model"])
-            self.pose_shape_, self.pose_app_ = st["pose_shape"], st["pose_app"]
-        self.decoder_, self.plate_ = st["decoder"], st["plate"]
-        self.plate_pose_ = Pose(*st["plate_pose"], None)
-        # models saved before photometric normalisation (format 3) have none, and work as they did
-        self.photometric_ = st.get("photometric", "none")
-        self.plate_light_ = Light.neutral(1)
-        if self.photometric_ == "cootes":
-            self.light_model_ = LightModel.from_saved(*st["light_model"])
-            self.skin_ = np.asarray(st["skin"], dtype=bool)
-            self.plate_light_ = Light(*(np.asarray(x, dtype=np.float64) for x in st["plate_light"]))
-        self.shape_only_ = bool(st.get("shape_only", False))
-        self.n_components_ = len(self.comb_var_)
 
     @classmethod
     def load(cls, path) -> "AAM":

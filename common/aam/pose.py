@@ -36,7 +36,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from ..errors import VsynthError
 from . import procrustes as pr
@@ -278,6 +277,8 @@ class PoseRegression:
         return self
 
     def _smoothed(self, residual: np.ndarray) -> np.ndarray:
+        from scipy.ndimage import gaussian_filter1d  # here: rendering a saved model never needs it
+
         f = (residual.reshape(len(residual), -1) - self.mean) @ self.components.T
         sigma = self.smoothing * self.fps
         return gaussian_filter1d(f, sigma, axis=0, mode="nearest") if sigma > 0 and len(f) > 1 else f

@@ -9,7 +9,6 @@ lookup, vectorised over pixels.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import Delaunay
 
 
 def _barycentric(tri_pts: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -111,16 +110,28 @@ class Template:
     True
     """
 
-    def __init__(self, mean_shape: np.ndarray, size: tuple[int, int], inner_lip: list[int], top: float = 0.0):
+    def __init__(self, mean_shape: np.ndarray, size: tuple[int, int], inner_lip: list[int], top: float = 0.0,
+                 saved: dict | None = None):
         self.mean_shape = np.asarray(mean_shape, dtype=np.float64)
         self.size = (int(size[0]), int(size[1]))
         self.top = float(top)
-        delaunay = Delaunay(self.mean_shape)
-        self.triangles = delaunay.simplices.astype(np.int32)
         w, h = self.size
         yy, xx = np.mgrid[0:h, 0:w]
         grid = np.stack([xx.ravel(), yy.ravel()], 1).astype(np.float64)
-        simplex = delaunay.find_simplex(grid)
+        if saved is None:
+            from scipy.spatial import Delaunay  # here: a saved template (saved=) is drawn without SciPy's
+
+            delaunay = Delaunay(self.mean_shape)
+            self.triangles = delaunay.simplices.astype(np.int32)
+            simplex = delaunay.find_simplex(grid)
+        else:
+            self.triangles = np.asarray(saved["triangles"], dtype=np.int32)
+            simplex = np.asarray(saved["simplex"], dtype=np.int64)
+            self._nearest = np.asarray(saved["nearest"], dtype=np.int64)
+            if simplex.shape != (h * w,) or self._nearest.shape != (h, w):
+                raise ValueError(f"a saved template of {w}x{h} pixels holds a grid of {simplex.shape} and "
+                                 f"{self._nearest.shape}")
+        self._simplex = simplex
         keep = (simplex >= 0) & (grid[:, 1] >= self.top)
         self.pixels = grid[keep]                                     # (n_pix, 2) x, y
         self.pixel_index = (yy.ravel()[keep], xx.ravel()[keep])      # rows, cols into the template image
@@ -131,6 +142,12 @@ class Template:
         inner = point_in_polygon(self.mean_shape[inner_lip], centroids) if inner_lip else np.zeros(len(centroids), bool)
         self.triangle_is_mouth = inner
         self.mouth = inner[self.pixel_triangle]                      # (n_pix,) bool
+
+    def saved(self) -> dict:
+        """What rebuilds this template without the triangulation (``Template(..., saved=...)``): the triangles,
+        each pixel's triangle (-1 outside) and :meth:`nearest_pixel`."""
+        return {"triangles": self.triangles, "simplex": self._simplex.astype(np.int32),
+                "nearest": self.nearest_pixel().astype(np.int32)}
 
     @property
     def n_pixels(self) -> int:
@@ -376,7 +393,36 @@ def feathered(mask: np.ndarray, sigma: float = 1.5) -> np.ndarray:
     >>> float(soft[15, 15]), float(soft[0, 0]), bool(0 < soft[5, 15] < 1)
     (1.0, 0.0, True)
     """
-    from scipy.ndimage import gaussian_filter
-
-    soft = gaussian_filter(mask.astype(np.float32), sigma)
+    soft = _blurred(mask, sigma)
     return np.clip(2 * soft - 1, 0, 1) * mask
+
+
+def _blurred(mask: np.ndarray, sigma: float) -> np.ndarray:
+    """``scipy.ndimage.gaussian_filter(mask.astype(np.float32), sigma)`` where ``mask`` is true, in NumPy (the
+    same kernel, 4 sd either side, edges reflected, float32 between the two passes, the symmetric kernel's
+    sums in its order): the same values, without importing SciPy's image module for every rendered video.
+    Computed over the mask's bounding box widened by the kernel (the values beyond are zeros, whose
+    reflections are zeros), 0 elsewhere."""
+    r = int(4.0 * sigma + 0.5)
+    k = np.arange(-r, r + 1)
+    wts = np.exp(-0.5 / sigma ** 2 * k.astype(np.float64) ** 2)
+    wts /= wts.sum()
+    out = np.zeros(mask.shape, dtype=np.float32)
+    rows, cols = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    if not len(rows):
+        return out
+    box = (slice(max(rows[0] - r, 0), rows[-1] + r + 1), slice(max(cols[0] - r, 0), cols[-1] + r + 1))
+    x = mask[box].astype(np.float64)
+    for axis in (0, 1):
+        n = x.shape[axis]
+        p = np.pad(x, [(r, r) if a == axis else (0, 0) for a in (0, 1)], mode="symmetric")
+
+        def at(j):
+            return p[j:j + n] if axis == 0 else p[:, j:j + n]
+
+        acc = wts[r] * at(r)
+        for j in range(1, r + 1):
+            acc = acc + wts[r + j] * (at(r + j) + at(r - j))
+        x = acc.astype(np.float32).astype(np.float64)
+    out[box] = x
+    return out

@@ -304,14 +304,13 @@ def from_events(text: str, samples, rate: int, events, fps: float, id: str = "sa
     >>> len(audio), [(p.label, p.start, p.end) for p in utt.phones], [(w.label, w.start, w.end) for w in utt.words]
     (8000, [('hh', 0, 2), ('ay', 2, 10), ('sil', 10, 13)], [('hi', 0, 10)])
     """
-    from scipy.signal import resample_poly
-
+    from common.audio import resample
     from common.labels import utterance_from_times
 
     if not len(samples):
         raise EspeakError(f"espeak-ng made no sound for {text[:40]!r}")
     duration = len(samples) / rate
-    audio = resample_poly(samples.astype(np.float32), RATE, rate)
+    audio = resample(samples, rate, RATE)
     audio = np.clip(np.round(audio), -32768, 32767).astype(np.int16)
     phones, words = [], []
     ph = [(t, name) for kind, t, name in events if kind == "phoneme"]

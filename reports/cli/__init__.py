@@ -25,7 +25,7 @@ import signal
 import sys
 import warnings
 
-from common.errors import VsynthError
+from common.errors import VsynthError, missing_extra
 from common.files import Cache
 
 from . import corpus, experiments, face, lipsync, listen, system, text
@@ -102,6 +102,11 @@ def main(argv=None) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return 0
+    except ModuleNotFoundError as exc:
+        hint = missing_extra(exc)
+        if hint is None:
+            raise
+        print(f"vsynth: error: {hint}", file=sys.stderr)
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         print(f"vsynth: error: {where}{exc.strerror or exc}; check the path and its permissions", file=sys.stderr)

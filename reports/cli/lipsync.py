@@ -26,7 +26,7 @@ def cmd_lipsync(args) -> int:
                           "to stdout)")
     opts = Options(fmt=args.format, fps=args.fps, dat_fps=args.dat_fps, preston_blair=args.preston_blair,
                    shapes=args.extended_shapes).checked()
-    choice = defaults.choose(args.model, lambda m: print(m, flush=True), args.cache)   # trained here (and said)
+    choice = defaults.choose(args.model)
     results = batch.run(args.audio, choice, Path(args.output), opts, text_dir=args.text_dir, jobs=args.jobs,
                         progress=not args.no_progress)
     failed = 0

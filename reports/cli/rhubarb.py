@@ -41,8 +41,7 @@ import sys
 import time
 from pathlib import Path
 
-from common.errors import VsynthError
-from common.files import Cache
+from common.errors import VsynthError, missing_extra
 from reports.lipsync.options import CUE_FORMATS, Options
 
 RHUBARB_VERSION = "1.13.0"
@@ -206,7 +205,7 @@ def lip_sync(args, events: Events) -> str:
     why = silence(samples)
     if why is not None:
         return resting(f"no speech in the recording ({why})")
-    systems = choose(args.model, events.info, Cache.from_env()).load()   # notes never on stdout
+    systems = choose(args.model).load()
     try:
         system, timed = time_with_hint(samples, systems, text if text and text.strip() else None, where,
                                        events.note, what="dialog", id=Path(args.input).stem)
@@ -282,6 +281,8 @@ def _reason(exc: Exception, input_path) -> str:
     """A failure's one-line reason, naming the file."""
     if isinstance(exc, VsynthError):
         return str(exc)
+    if isinstance(exc, ModuleNotFoundError) and missing_extra(exc):
+        return f"{input_path}: {missing_extra(exc)}"
     if isinstance(exc, OSError):
         return f"{exc.filename or input_path}: {exc.strerror or exc}"
     return f"{input_path}: failed ({type(exc).__name__}: {exc})"

@@ -83,10 +83,23 @@ def _check_output(path, what: str) -> None:
     writable(path)
 
 
+def _speaker(model_dir):
+    """The system that says it: the folder's runtime where it has one (no scikit-learn or torch to import),
+    else the trained system itself (an LSTM, the HSMM)."""
+    from reports.lipsync.runtime import NoRuntime, RuntimeSystem
+
+    try:
+        return RuntimeSystem.load(model_dir, render=True)
+    except NoRuntime:
+        from reports.model_folder import TrainedSystem
+
+        return TrainedSystem.load(model_dir)
+
+
 def cmd_say(args) -> int:
     from common.lipsync.recording import read_speech
     from reports.lipsync.timing import time_speech, time_text
-    from reports.model_folder import TrainedSystem, default_model
+    from reports.model_folder import default_model
 
     _check_output(args.output, "the video")
     _check_output(args.export, "the export")
@@ -94,8 +107,8 @@ def cmd_say(args) -> int:
     if text and len(text.split()) > MAX_SAY_WORDS:
         raise VsynthError(f"the text has {len(text.split())} words; vsynth say takes at most {MAX_SAY_WORDS} at once "
                           f"(about 17 minutes of speech): split it into parts")
-    model_dir = args.model if args.model is not None else default_model(lambda m: print(m, flush=True), args.cache)
-    system = TrainedSystem.load(model_dir)
+    model_dir = args.model if args.model is not None else default_model()
+    system = _speaker(model_dir)
     if args.audio:
         samples, notes = read_speech(args.audio)
         for n in notes:

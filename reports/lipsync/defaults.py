@@ -4,7 +4,7 @@ vsynth ships two lip-sync models (:data:`MODELS_DIR`, built by :mod:`reports.lip
 :data:`SOUND_DIR` (``AUDIO_DNN_LA2``, the sound alone) for a recording without a transcript and for live
 lip-sync, and :data:`TEXT_DIR` (``AUDIO_PH_DNN``, the sound and the phones aligned to the transcript) for
 one with. ``--model DIR`` replaces both. Where the shipped ones are not installed, the default of ``vsynth
-say`` (:func:`reports.model_folder.default_model`, the built-in speaker's DNN_PH) stands in for both.
+say`` (:func:`reports.model_folder.default_model`, the built-in speaker's DNN_PH, shipped) stands in for both.
 
 :func:`choose` names the folders (once, in the command); :func:`load` reads them (in each worker process of a
 batch, which cannot share loaded models), the text model only when a recording with a transcript asks for it.
@@ -44,10 +44,9 @@ class Choice:
         return LipSyncSystems(self)
 
 
-def choose(model=None, log=print, cache=None) -> Choice:
+def choose(model=None) -> Choice:
     """The folders a lip-sync command uses (see the module docstring): ``model`` for both when given (refused
-    now if it holds no trained system), else the shipped pair, else the default of ``vsynth say`` (trained
-    into ``cache`` on first use, its notes to ``log``)."""
+    now if it holds no trained system), else the shipped pair, else the default of ``vsynth say``."""
     if model is not None:
         if not (Path(model) / "system.json").is_file():
             raise VsynthError(f"{model}: no trained system there; train one (vsynth train DNN_PH --corpus CORPUS "
@@ -55,7 +54,7 @@ def choose(model=None, log=print, cache=None) -> Choice:
         return Choice(Path(model), Path(model))
     sound = shipped_model()
     if sound is None:
-        fallback = default_model(log, cache)
+        fallback = default_model()
         return Choice(fallback, fallback)
     return Choice(sound, shipped_model(TEXT_DIR) or sound)
 

@@ -23,12 +23,17 @@ from common.features.mel import AudioColumns
 from common.npzfile import load_checked
 from common.persist import FORMAT, FORMAT_VERSION, current_name, own_packages
 from dnn.numpy_forward import NumpyDNN
-from reports.model_folder import checked_folder
+from reports.model_folder import checked_folder, say
 
 RUNTIME = {"common.features.audio:AudioFeatures": AudioColumns,
            "common.features.linguistic:LinguisticFeatures": LinguisticColumns,
            "dnn.estimators:DNNRegressor": NumpyDNN}
 """The estimator classes of lip-sync systems -> their NumPy halves."""
+
+
+class NoRuntime(ModelFileError):
+    """A model folder whose estimator has no runtime here (an LSTM, the HSMM, dynamic visemes): it loads with
+    :meth:`reports.model_folder.TrainedSystem.load`, which needs the training stack."""
 
 
 class _Tree:
@@ -64,7 +69,7 @@ class _Tree:
         name = current_name(d.get("class", ""))
         cls = RUNTIME.get(name)
         if cls is None:
-            raise ModelFileError(f"{self.where}: {name} has no lip-sync runtime (lip-sync runs systems on the sound "
+            raise NoRuntime(f"{self.where}: {name} has no lip-sync runtime (lip-sync runs systems on the sound "
                                  f"and phones with a feedforward mapper); load it with TrainedSystem.load")
         params, state = self.value(d.get("params", {})), d.get("state")
         try:
@@ -104,14 +109,20 @@ def load_model(path):
     return _Tree(arrays, path).value(cfg["estimator"])
 
 
-def load_shapes(path) -> ShapeDecoder:
-    """The shape part of a saved AAM (``aam.npz``)."""
+def load_shapes(path, render: bool = False):
+    """The shape part of a saved AAM (``aam.npz``), a :class:`~common.aam.shapes.ShapeDecoder`; with ``render``
+    all of it that draws a face, a :class:`~common.aam.decoding.AAMRenderer`."""
     cfg, arrays = load_checked(path, "AAM", "build it again")
     try:
         saved = cfg["estimator"]["$estimator"]
         if current_name(saved["class"]) != "common.aam.model:AAM" or saved.get("state") is None:
             raise KeyError("a fitted common.aam.model:AAM")
-        return ShapeDecoder.from_state(_Tree(arrays, path).value(saved["state"]))
+        state = _Tree(arrays, path).value(saved["state"])
+        if render:
+            from common.aam.decoding import AAMRenderer
+
+            return AAMRenderer.from_state(state)
+        return ShapeDecoder.from_state(state)
     except (KeyError, TypeError) as exc:
         raise ModelFileError(f"{path}: not a fitted AAM ({exc!r}); build it again") from None
 
@@ -125,10 +136,12 @@ class RuntimeSystem:
         self.info, self.model, self.aam, self.path = info, model, aam, path
 
     @classmethod
-    def load(cls, path) -> "RuntimeSystem":
+    def load(cls, path, render: bool = False) -> "RuntimeSystem":
+        """A model folder's runtime; ``render``: with all of its AAM that draws the face (for :meth:`say`), not
+        only its shapes. :class:`NoRuntime` for a system with no runtime here."""
         path = Path(path)
         info = checked_folder(path)
-        return cls(info, load_model(path / "model.npz"), load_shapes(path / "aam.npz"), path)
+        return cls(info, load_model(path / "model.npz"), load_shapes(path / "aam.npz", render=render), path)
 
     name = property(lambda self: self.info["system"])
     fps = property(lambda self: float(self.info["fps"]))
@@ -149,3 +162,8 @@ class RuntimeSystem:
     def predict(self, utterances) -> list:
         """AAM tracks of timed utterances."""
         return self.model.predict(list(utterances))
+
+    def say(self, text: str, out, scale: float | None = None, audio=None, utterance=None) -> dict:
+        """Text (or a given timed utterance) -> rendered face mp4 (:func:`reports.model_folder.say`; loaded with
+        ``render``)."""
+        return say(self, text, out, scale=scale, audio=audio, utterance=utterance)

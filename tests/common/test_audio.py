@@ -70,3 +70,20 @@ def test_wav_like_headers_live_does_not_read_are_refused(data, match):
 
     with pytest.raises(VsynthError, match=match):
         list(stream_chunks(io.BytesIO(data), 320))
+
+
+@pytest.mark.parametrize("rate, to", [(22050, 16000), (44100, 16000), (8000, 16000), (48000, 16000), (16000, 16000)])
+def test_resampling_is_scipys_polyphase_resampling(rate, to):
+    """common.audio.resample (NumPy, so speaking a text imports no scipy.signal) gives resample_poly's samples,
+    to float32 rounding (resample_poly computes float32 input in float32), whatever the length."""
+    from scipy.signal import resample_poly
+
+    from common.audio import resample
+
+    rng = np.random.default_rng(rate)
+    for n in (1, 7, 2205, 30011):
+        x = (rng.standard_normal(n) * 3000).astype(np.float32)
+        got, want = resample(x, rate, to), resample_poly(x, to, rate)
+        assert got.shape == want.shape
+        assert np.abs(got - want).max() <= 1e-6 * 3000 * 10
+    assert resample(np.zeros(0), rate, to).shape == (0,)

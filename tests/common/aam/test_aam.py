@@ -501,3 +501,64 @@ def test_the_aam_defaults_are_pinned_to_its_format_version():
         "appearance_sigma": "auto", "face_region": "auto", "head_pose": "auto", "light_smoothing": 1.0,
         "photometric": "auto", "pose_components": 2, "pose_smoothing": 0.1, "template_shape": "mean",
         "template_width": 80, "variance": 0.98})
+
+
+def test_a_saved_aam_renders_the_same_without_the_estimator(small_aam, small_corpus, tmp_path):
+    """The renderer read from a saved AAM's state (what ``vsynth say`` draws with, no scikit-learn) draws what
+    the AAM draws; the saved triangulation rebuilds the template exactly, and a model saved before the template
+    kept it triangulates again to the same."""
+    from common.aam.decoding import AAMRenderer
+    from common.npzfile import load_checked, save_checked
+    from reports.lipsync.runtime import load_shapes
+
+    small_aam.save(tmp_path / "aam.npz")
+    renderer = load_shapes(tmp_path / "aam.npz", render=True)
+    assert isinstance(renderer, AAMRenderer)
+    uid = small_corpus.split("test")[0]
+    v = small_aam.transform([(small_corpus.frames(uid), small_corpus.landmarks(uid))])[0][:5]
+    assert np.array_equal(renderer.render_frames(v), small_aam.render_frames(v))
+    assert np.array_equal(renderer.render(v, scale=1.5), small_aam.render(v, scale=1.5))
+    assert np.array_equal(renderer.shapes_in_image(v), small_aam.shapes_in_image(v))
+    for name in ("triangles", "pixels", "pixel_triangle", "bary", "mouth"):
+        assert np.array_equal(getattr(renderer.template_, name), getattr(small_aam.template_, name)), name
+    assert np.array_equal(renderer.template_.nearest_pixel(), small_aam.template_.nearest_pixel())
+    cfg, arrays = load_checked(tmp_path / "aam.npz", "AAM", "")
+    del cfg["estimator"]["$estimator"]["state"]["template_saved"]
+    save_checked(tmp_path / "before.npz", cfg, arrays)
+    assert np.array_equal(load_shapes(tmp_path / "before.npz", render=True).render_frames(v),
+                          small_aam.render_frames(v))
+
+
+@pytest.mark.slow              # its fixture fits an AAM on synthetic heads (10-20 s)
+def test_a_saved_aam_with_pose_and_light_renders_the_same_without_the_estimator(lit, tmp_path):
+    from reports.lipsync.runtime import load_shapes
+
+    clips, _, fitted = lit
+    aam = fitted["cootes"]
+    aam.save(tmp_path / "aam.npz")
+    renderer = load_shapes(tmp_path / "aam.npz", render=True)
+    frames, lm, _ = clips[1]
+    v = aam.project(frames[:4], lm[:4])
+    light = aam.light(frames[:4], lm[:4])
+    assert np.array_equal(renderer.render_frames(v, light=light), aam.render_frames(v, light=light))
+    assert np.array_equal(renderer.render_frames(v), aam.render_frames(v))     # the plate's light
+
+
+def test_feathering_is_scipys_gaussian_blur():
+    """The face's soft edge, blurred in NumPy (so rendering needs no scipy.ndimage): SciPy's values exactly."""
+    from scipy.ndimage import gaussian_filter
+
+    from common.aam.warp import _blurred, feathered
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        h, w = rng.integers(3, 120, 2)
+        mask = np.zeros((h, w), bool)
+        y0, x0 = rng.integers(0, h), rng.integers(0, w)
+        mask[y0:rng.integers(y0, h + 1), x0:rng.integers(x0, w + 1)] = True
+        mask[rng.random(mask.shape) < 0.03] ^= True
+        sigma = float(rng.choice([0.6, 1.5, 2.2]))
+        assert np.array_equal(_blurred(mask, sigma) * mask, gaussian_filter(mask.astype(np.float32), sigma) * mask)
+        want = np.clip(2 * gaussian_filter(mask.astype(np.float32), 1.5) - 1, 0, 1) * mask
+        assert np.array_equal(feathered(mask), want)
+    assert not feathered(np.zeros((4, 5), bool)).any()

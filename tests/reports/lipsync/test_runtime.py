@@ -1,6 +1,6 @@
-"""Lip-sync's runtime (reports.lipsync.runtime): a model folder read into NumPy objects predicts what its
-estimators predict, bit for bit, and ``rhubarb``, ``vsynth lipsync`` and ``--live`` import neither
-scikit-learn nor torch nor pandas."""
+"""Lip-sync's runtime (reports.lipsync.runtime): a model folder read into NumPy objects predicts (and, for
+``vsynth say``, draws) what its estimators predict, bit for bit, and ``rhubarb``, ``vsynth lipsync``,
+``--live`` and ``vsynth say`` import neither scikit-learn nor torch nor pandas."""
 
 import subprocess
 import sys
@@ -62,8 +62,35 @@ def _utterance():
     return FrontEnd(fps=25.0)("Bob made maps for Pam.", id="bob")
 
 
+def test_the_runtime_says_what_the_trained_system_says(tiny_model, tmp_path):
+    """``vsynth say``'s runtime (the model's NumPy halves and the AAM's renderer): the same track and the same
+    frames as the trained system's."""
+    from common.video import read_video
+
+    runtime, trained = RuntimeSystem.load(tiny_model, render=True), TrainedSystem.load(tiny_model)
+    a = runtime.say("Bob made maps.", tmp_path / "runtime.mp4")
+    b = trained.say("Bob made maps.", tmp_path / "trained.mp4")
+    _same(a["track"], b["track"])
+    track = b["track"][:6]
+    assert np.array_equal(runtime.aam.render_frames(track), trained.aam.render_frames(track))
+    assert np.array_equal(runtime.aam.render(track, scale=2), trained.aam.render(track, scale=2))
+    assert read_video(tmp_path / "runtime.mp4").shape == read_video(tmp_path / "trained.mp4").shape
+
+
+def test_the_shipped_default_of_say_is_the_built_in_speakers_and_runs_without_training(speech):
+    from reports.model_folder import SAY_DIR, default_model
+
+    assert default_model() == SAY_DIR
+    runtime, trained = RuntimeSystem.load(SAY_DIR, render=True), TrainedSystem.load(SAY_DIR)
+    assert (runtime.name, runtime.info["corpus"], runtime.info["preset"]) == ("DNN_PH", "builtin", "fast")
+    utt = _utterance()
+    _same(runtime.predict([utt])[0], trained.predict([utt])[0])
+    assert runtime.aam.colour == trained.aam.colour and runtime.aam.image_size_ == trained.aam.image_size_
+
+
 PROGRAMS = {
     "rhubarb": ["-q", "-d", str(SPEECH_WAV.with_suffix(".txt")), str(SPEECH_WAV)],
+    "say": ["say", "hello world", "-o", "OUT/hello.mp4"],
     "lipsync": ["lipsync", str(SPEECH_WAV), "--format", "json", "-o", "OUT/speech.json", "--no-progress"],
     "live": ["lipsync", "--live", "--realtime", str(SPEECH_WAV), "-q"],
 }
