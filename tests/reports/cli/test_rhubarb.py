@@ -1,5 +1,5 @@
-"""``rhubarb`` / ``vsynth rhubarb``: Rhubarb Lip Sync 1.x's command line. The four integrations' exact
-command lines are run against the installed ``rhubarb`` program (a subprocess, as those tools run it) and
+"""``rhubarb`` / ``vsynth rhubarb``: Rhubarb Lip Sync 1.x's command line. The integrations' exact command
+lines (Blender, After Effects, Spine, Godot 3 and 4, Unity, OpenToonz and Tahoma2D) are run against the installed ``rhubarb`` program (a subprocess, as those tools run it) and
 their outputs parsed the way each tool parses them; the output layouts are compared byte for byte with the
 layouts of Rhubarb's documentation."""
 
@@ -134,6 +134,54 @@ def test_godot_plugin_command_line(setup):
     times = [float(t) for t, _ in rows]
     assert times[0] == 0 and times == sorted(times) and rows[-1][1] == "X"
     assert all(re.fullmatch(r"\d+\.\d\d", t) and s in SHAPES for t, s in rows)
+
+
+@pytest.mark.slow
+def test_godot_4_tool_command_line(setup):
+    """The Godot 4 tool: ``AUDIO --output OUT --recognizer pocketSphinx --extendedShapes GHX --exportFormat tsv
+    [--dialogFile F]`` (the input first); it reads the TSV file once the program has ended with status 0."""
+    out = setup["dir"] / "godot4.tsv"
+    r = run(setup, setup["wav"], "--output", out, "--recognizer", "pocketSphinx", "--extendedShapes", "GHX",
+            "--exportFormat", "tsv", "--dialogFile", setup["dialog"])
+    assert r.returncode == 0, r.stderr
+    rows = [line.split("\t") for line in out.read_text().splitlines()]
+    assert rows[0][0] == "0.00" and rows[-1][1] == "X" and {s for _, s in rows} <= set(SHAPES)
+
+
+@pytest.mark.slow
+def test_unity_timeline_command_line(setup):
+    """Unity's Rhubarb Timeline: ``AUDIO [--dialogFile F] --extendedShapes GHX``, TSV read from standard output
+    line by line (on macOS through ``/bin/bash -c``, spaces in paths escaped)."""
+    r = run(setup, setup["wav"], "--dialogFile", setup["dialog"], "--extendedShapes", "GHX")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split("\t") for line in r.stdout.splitlines()]
+    assert len(rows) > 5 and all(len(row) == 2 and row[1] in SHAPES for row in rows)
+    wav = str(setup["wav"]).replace(" ", "\\ ")
+    r = subprocess.run(["/bin/bash", "-c", f" {_program()} {wav} --extendedShapes GHX "], capture_output=True,
+                       text=True, env=setup["env"], timeout=300)
+    assert r.returncode == 0 and r.stdout.splitlines()[0].startswith("0.00\t"), r.stderr
+
+
+@pytest.mark.slow
+def test_opentoonz_and_tahoma2d_command_line(setup):
+    """OpenToonz's and Tahoma2D's lip-sync popup: ``-o DAT -f dat --datUsePrestonBlair [-d F] --datFrameRate N
+    --machineReadable AUDIO``; each event on standard error is read by cutting ``{ `` and `` }`` off and splitting
+    at ``, `` and ``: `` (their parser), and the .dat file by its ``frame shape`` lines."""
+    out = setup["dir"] / "temp.dat"
+    r = run(setup, "-o", out, "-f", "dat", "--datUsePrestonBlair", "-d", setup["dialog"], "--datFrameRate", "24",
+            "--machineReadable", setup["wav"])
+    assert r.returncode == 0, r.stderr
+    progress = []
+    for line in r.stderr.splitlines():
+        fields = [f.replace('"', "") for f in line[2:-2].split(", ")]
+        kind = fields[0].split(": ")[1]
+        if kind == "progress":
+            progress.append(float(fields[1].split(": ")[1]))
+    assert progress[0] == 0.0 and progress[-1] == 1.0
+    rows = [line.split(" ") for line in out.read_text().splitlines()]
+    cues = [(int(f), shape) for f, shape in (row for row in rows if len(row) == 2 and row[0].isdigit())]
+    assert len(cues) > 5 and cues[0][0] == 1
+    assert {shape for _, shape in cues} <= {"AI", "E", "O", "U", "etc", "FV", "L", "MBP", "WQ", "rest"}
 
 
 @pytest.mark.slow
