@@ -17,6 +17,7 @@ one after a kill.
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 
@@ -63,14 +64,18 @@ def claim(out) -> Path:
 
 
 def train(system: str, corpus, preset: str = "fast", out=None, log=print, device: str | None = None,
-          seed: int | None = None, memory=None, resume: bool = False, cache=None, **overrides) -> Path:
+          seed: int | None = None, memory=None, resume: bool = False, cache=None, extend=None,
+          params: dict | None = None, **overrides) -> Path:
     """Fit ``estimator(system, preset)`` on ``corpus``'s training split, the deep mappers stopping early on its
     validation split (on a share of the training split if it has none) and training on ``device``, and
     write the model folder ``out``. ``seed`` sets every ``random_state`` of the estimator (mapper
     initialisation and data order, the DV inventory's k-means); ``memory`` (a ``joblib.Memory``) caches the
     DV labelling and features for other systems that share them; ``resume``: the deep mappers go on from a
     checkpoint of this very training in ``out/checkpoints`` (after a kill); ``cache``
-    (:class:`common.files.Cache`) holds the corpus's AAM and tracks."""
+    (:class:`common.files.Cache`) holds the corpus's AAM and tracks; ``extend(split, X, y) -> (X, y)`` adds
+    training (and validation) data, e.g. :meth:`reports.lipsync.recipe.Recipe.extender`'s, its ``info``
+    recorded in ``system.json`` as ``recipe``; ``params`` are set on the built estimator (``set_params``,
+    e.g. ``{"features__normalise": "running"}``: the presets' overrides reach the mapper only)."""
     from common.corpus.cache import corpus_aam, corpus_data
     from common.validation import fit_validated
 
@@ -81,8 +86,14 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
     audio = not is_pred(system) and uses_audio(spec(system))
     X, y = corpus_data(corpus, "train", aam, log, audio=audio, cache=cache)
     validation = corpus_data(corpus, "val", aam, log, audio=audio, cache=cache) if corpus.split("val") else None
+    if extend is not None:
+        X, y = extend("train", X, y)
+        if validation is not None:
+            validation = extend("val", *validation)
     est = estimator(system, preset, checkpoint_dir=str(out / "checkpoints"), device=device, memory=memory,
                     **overrides)
+    if params:
+        est.set_params(**params)
     if seed is not None:
         est.set_params(**{k: seed for k in est.get_params(deep=True) if k.endswith("random_state")})
     if resume:
@@ -106,6 +117,8 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
             "train_utterances": len(X), "train_seconds": round(seconds, 1), "overrides": overrides, "seed": seed,
             "validation_utterances": 0 if validation is None else len(validation[0]),
             "device": device or "auto",
+            **({"recipe": extend.info} if getattr(extend, "info", None) else {}),
+            **({"params": params} if params else {}),
             **learnt(est)}
     write_folder(out, est, aam, info)
     ck = out / "checkpoints"
@@ -113,6 +126,29 @@ def train(system: str, corpus, preset: str = "fast", out=None, log=print, device
         ck.rmdir()
     log(f"trained in {seconds:.1f} s ({summary(info)}); wrote {out}")
     return out
+
+
+_NUMBERS = re.compile(r"\[(\s*-?\d[\d.eE+-]*(?:,\s*-?\d[\d.eE+-]*)*\s*)\]")
+
+
+def system_json(info: dict) -> str:
+    """``system.json``'s text: ``info`` indented one space a level, each list of numbers on one line (a
+    closure detector's weights would take a line each).
+
+    Examples
+    --------
+    >>> print(system_json({"a": [1, -2.5e-05], "b": [[1, 2], [3]], "c": "x"}), end="")
+    {
+     "a": [1,-2.5e-05],
+     "b": [
+      [1,2],
+      [3]
+     ],
+     "c": "x"
+    }
+    """
+    text = json.dumps(info, indent=1, default=str)
+    return _NUMBERS.sub(lambda m: "[" + ",".join(v.strip() for v in m.group(1).split(",")) + "]", text) + "\n"
 
 
 def write_folder(out, model, aam, info: dict, check=None) -> None:
@@ -126,7 +162,7 @@ def write_folder(out, model, aam, info: dict, check=None) -> None:
         save(model, tmp / "model.npz")
         aam.save(tmp / "aam.npz")
         info["checksums"] = {n: stored_checksum(tmp / n) for n in ("model.npz", "aam.npz")}
-        atomic_write_text(tmp / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+        atomic_write_text(tmp / "system.json", system_json(info))
         if check is not None:
             check(tmp)
         replace_files(tmp, out, FILES, last="system.json")

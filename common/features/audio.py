@@ -47,11 +47,18 @@ class AudioFeatures(AudioColumns, Persistent, TransformerMixin, BaseEstimator):
         The mel bands' range, Hz.
     phones : LinguisticFeatures or None
         Linguistic features to put beside the sound's (fitted on the same utterances), or None.
+    normalise : {"corpus", "running"}
+        ``corpus``: each band standardised with the training recordings' mean and deviation; ``running``: each
+        frame first less the recording's causal running mean (:class:`common.features.mel.RunningMean`, from
+        the training recordings' mean), which takes out a microphone's, a room's and a voice's average
+        spectrum, then standardised the same way.
 
     Attributes
     ----------
     mean_, std_ : float arrays ``(n_mels,)``
         Per-band standardisation, from the training recordings.
+    prior_ : float array ``(n_mels,)`` or None
+        With ``normalise="running"``, the training recordings' mean log-mel frame: the running mean's start.
     n_features_out_ : int
         The sound's numeric columns.
     phones_ : LinguisticFeatures or None
@@ -72,13 +79,14 @@ class AudioFeatures(AudioColumns, Persistent, TransformerMixin, BaseEstimator):
     """
 
     def __init__(self, n_mels: int = 40, left: int = 7, right: int = 7, fmin: float = 60.0, fmax: float = 7600.0,
-                 phones=None):
+                 phones=None, normalise: str = "corpus"):
         self.n_mels = n_mels
         self.left = left
         self.right = right
         self.fmin = fmin
         self.fmax = fmax
         self.phones = phones
+        self.normalise = normalise
 
     def _check_params(self):
         for name in ("n_mels", "left", "right"):
@@ -86,6 +94,8 @@ class AudioFeatures(AudioColumns, Persistent, TransformerMixin, BaseEstimator):
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < (1 if name == "n_mels" else 0):
                 raise VsynthError(f"AudioFeatures: {name} must be a whole number >= {1 if name == 'n_mels' else 0}, "
                                   f"got {v!r}")
+        if self.normalise not in ("corpus", "running"):
+            raise VsynthError(f"AudioFeatures: normalise must be 'corpus' or 'running', got {self.normalise!r}")
         if not 0 <= self.fmin < self.fmax <= RATE / 2:
             raise VsynthError(f"AudioFeatures: need 0 <= fmin < fmax <= {RATE // 2} Hz, got {self.fmin}, {self.fmax}")
 
@@ -112,14 +122,10 @@ class AudioFeatures(AudioColumns, Persistent, TransformerMixin, BaseEstimator):
         X = list(X)
         if not X:
             raise VsynthError("AudioFeatures.fit: no utterances")
-        total, sq, n = np.zeros(self.n_mels), np.zeros(self.n_mels), 0
-        for u in X:
-            f = self.frames(u).astype(np.float64)
-            total += f.sum(0)
-            sq += (f ** 2).sum(0)
-            n += len(f)
-        self.mean_ = (total / n).astype(np.float32)
-        self.std_ = np.sqrt(np.maximum(sq / n - (total / n) ** 2, 1e-8)).astype(np.float32)
+        self.prior_ = None
+        if self.normalise == "running":            # the running mean starts from the recordings' mean
+            self.prior_ = _mean_std([self.frames(u) for u in X])[0]
+        self.mean_, self.std_ = _mean_std([self.normalised(u) for u in X])
         self.n_features_out_ = self.n_mels * (self.left + 1 + self.right)
         if self.phones is not None:
             from sklearn.base import clone
@@ -144,3 +150,12 @@ class AudioFeatures(AudioColumns, Persistent, TransformerMixin, BaseEstimator):
         ph = getattr(self, "phones_", None)
         ling = [] if ph is None else [f"phones{k}" for k in range(ph.n_features_)]
         return np.array(ling + sound, dtype=object)
+
+
+def _mean_std(frames) -> tuple[np.ndarray, np.ndarray]:
+    """Per-band mean and deviation (float32) over every row of a list of ``(n, n_mels)`` arrays."""
+    total, sq, n = 0.0, 0.0, 0
+    for f in frames:
+        f = f.astype(np.float64)
+        total, sq, n = total + f.sum(0), sq + (f ** 2).sum(0), n + len(f)
+    return (total / n).astype(np.float32), np.sqrt(np.maximum(sq / n - (total / n) ** 2, 1e-8)).astype(np.float32)

@@ -172,6 +172,42 @@ def windows(frames: np.ndarray, left: int, right: int) -> np.ndarray:
     return frames[idx].reshape(n, -1)
 
 
+PRIOR_SECONDS, FORGET_SECONDS = 1.0, 10.0
+"""The running mean of ``normalise="running"``: the training recordings' mean counts as this many seconds of
+the recording's own frames at its start, and the mean forgets over this many seconds."""
+
+
+class RunningMean:
+    """The causal per-band mean of a recording's log-mel frames (``normalise="running"``): frame ``j``'s mean
+    is ``m_j = m_{j-1} + (f_j - m_{j-1}) / min(j + 1 + w0, tau)``, from ``m_{-1}`` the training recordings'
+    mean, with ``w0`` :data:`PRIOR_SECONDS` and ``tau`` :data:`FORGET_SECONDS` of frames at ``fps``; a frame's
+    feature is ``f_j - m_j``. Causal, so a stream (:class:`MelStream`) and the whole recording
+    (:meth:`AudioColumns.transform`) give the same numbers: it removes the microphone's, the room's and the
+    voice's average spectrum as it learns it.
+
+    Examples
+    --------
+    >>> rm = RunningMean(np.zeros(2, np.float32), fps=25.0)
+    >>> [rm.step(np.array([1.0, 2.0], np.float32)).astype(float).round(3).tolist() for _ in range(2)]
+    [[0.962, 1.923], [0.926, 1.852]]
+    """
+
+    def __init__(self, prior, fps: float):
+        self.mean = np.asarray(prior, np.float64).copy()
+        self.w0, self.tau = PRIOR_SECONDS * fps, max(FORGET_SECONDS * fps, 1.0)
+        self.j = 0
+
+    def step(self, frame: np.ndarray) -> np.ndarray:
+        """The next frame less the running mean (including it), float32."""
+        self.mean += (frame.astype(np.float64) - self.mean) / min(self.j + 1 + self.w0, self.tau)
+        self.j += 1
+        return (frame.astype(np.float64) - self.mean).astype(np.float32)
+
+    def apply(self, frames: np.ndarray) -> np.ndarray:
+        """Every frame of a recording in turn (:meth:`step`)."""
+        return np.stack([self.step(f) for f in frames]) if len(frames) else frames.astype(np.float32)
+
+
 class MelStream:
     """The streaming twin of :meth:`AudioFeatures.transform <common.features.audio.AudioFeatures.transform>`
     (without phones): samples in, each video frame's standardised window of log-mel features out as soon as
@@ -192,11 +228,14 @@ class MelStream:
     mean, std : float32 arrays ``(n_mels,)``, the fitted standardisation
     left, right : int, frames of context before and after
     fps : float, the video frame rate
+    prior : float32 array ``(n_mels,)``, optional, with it each frame first less its :class:`RunningMean`
     """
 
-    def __init__(self, n_mels: int, fmin: float, fmax: float, mean, std, left: int, right: int, fps: float):
+    def __init__(self, n_mels: int, fmin: float, fmax: float, mean, std, left: int, right: int, fps: float,
+                 prior=None):
         self.n_mels, self.fmin, self.fmax, self.fps = n_mels, fmin, fmax, fps
         self.mean, self.std = np.asarray(mean, np.float32), np.asarray(std, np.float32)
+        self._running = None if prior is None else RunningMean(prior, fps)
         self.left, self.right = int(left), int(right)
         self._filters = mel_filterbank(n_mels, 512, RATE, fmin, fmax).T.astype(np.float32)
         self._buf = np.zeros(0, np.int16)     # samples from absolute index self._base on
@@ -234,7 +273,10 @@ class MelStream:
         self._feat_at.pop(j, None)
 
     def _complete(self, j: int, value: np.ndarray, at: int):
-        self._feat[j] = ((value.astype(np.float32) - self.mean) / self.std).astype(np.float32)
+        value = value.astype(np.float32)
+        if self._running is not None:               # frames complete in order: the running mean is causal
+            value = self._running.step(value)
+        self._feat[j] = ((value - self.mean) / self.std).astype(np.float32)
         self._feat_at[j] = at
         self.n_feat = j + 1
 
@@ -326,6 +368,13 @@ class AudioColumns:
         mel, times = log_mel(audio, self.n_mels, self.fmin, self.fmax)
         return to_video_frames(mel, times, utt.n_frames, utt.fps)
 
+    def normalised(self, utt) -> np.ndarray:
+        """:meth:`frames`, less their :class:`RunningMean` with ``normalise="running"`` (not standardised)."""
+        f = self.frames(utt)
+        if getattr(self, "normalise", "corpus") == "running":
+            f = RunningMean(self.prior_, utt.fps).apply(f)
+        return f
+
     def transform(self, X) -> list[FeatureSequence]:
         """Standardised log-mel windows per video frame, after the linguistic features if ``phones`` was given.
 
@@ -350,7 +399,7 @@ class AudioColumns:
         out = []
         ling = self.phones_.transform(X) if self.phones_ is not None else [None] * len(X)
         for u, lf in zip(X, ling):
-            f = (self.frames(u) - self.mean_) / self.std_
+            f = (self.normalised(u) - self.mean_) / self.std_
             num = windows(f, self.left, self.right)
             if lf is None:
                 out.append(FeatureSequence(np.zeros((len(num), 0), np.int32), np.ascontiguousarray(num, np.float32), 0))
@@ -380,13 +429,17 @@ class AudioColumns:
         _require_fitted(self)
         if self.phones_ is not None:
             raise VsynthError("AudioFeatures with phones cannot stream: a live stream has no transcript")
-        return MelStream(self.n_mels, self.fmin, self.fmax, self.mean_, self.std_, self.left, self.right, fps)
+        running = getattr(self, "normalise", "corpus") == "running"
+        return MelStream(self.n_mels, self.fmin, self.fmax, self.mean_, self.std_, self.left, self.right, fps,
+                         prior=self.prior_ if running else None)
 
     def _get_state(self) -> dict:
-        return {"mean": self.mean_, "std": self.std_, **({"phones": self.phones_} if self.phones_ is not None else {})}
+        return {"mean": self.mean_, "std": self.std_, **({"phones": self.phones_} if self.phones_ is not None else {}),
+                **({"prior": self.prior_} if getattr(self, "prior_", None) is not None else {})}
 
     def _set_state(self, state: dict) -> None:
         self.mean_, self.std_ = np.asarray(state["mean"], np.float32), np.asarray(state["std"], np.float32)
+        self.prior_ = np.asarray(state["prior"], np.float32) if "prior" in state else None
         self.n_features_out_ = self.n_mels * (self.left + 1 + self.right)
         self.phones_ = state.get("phones")
 

@@ -95,33 +95,36 @@ MAX_FALSE_CLOSURES = 0.015
 """The share of speech frames away from any bilabial (more than 40 ms) a chosen threshold may close."""
 
 
-def fit_closures(train, val, analysis: dict, left: int = 7, right: int = 7, C: float = 0.1) -> dict:
-    """A closure detector's state (:class:`common.lipsync.closures.ClosureDetector`): a logistic regression
-    from each 10 ms frame's window of standardised log-mel frames to whether it lies inside an m, b or p,
-    fitted on ``train``; its threshold the lowest of :data:`THRESHOLDS` whose false closures on ``val`` stay
-    within :data:`MAX_FALSE_CLOSURES`.
+def fit_closures(train, val, analysis: dict, left: int = 7, right: int = 7, C: float = 0.1, hidden: int = 0,
+                 epochs: int = 4, seed: int = 0) -> dict:
+    """A closure detector's state (:class:`common.lipsync.closures.ClosureDetector`): from each 10 ms frame's
+    window of standardised log-mel frames to whether it lies inside an m, b or p, fitted on ``train``: a
+    logistic regression (``hidden=0``), or one over ``hidden`` rectified units (trained with torch: Adam, batches
+    of 1024 frames, ``epochs`` passes, the pass kept whose validation hits are most); its threshold the lowest of
+    :data:`THRESHOLDS` whose false closures on ``val`` stay within :data:`MAX_FALSE_CLOSURES`.
 
     Parameters
     ----------
     train, val : lists of ``(samples, phones)``, each recording's 16 kHz samples and its phones ``(label,
         start s, end s)`` (from forced alignment)
-    analysis : dict, ``n_mels``, ``fmin``, ``fmax``, ``mean``, ``std``: the sound model's log-mel analysis
+    analysis : dict, ``n_mels``, ``fmin``, ``fmax``, ``mean``, ``std`` (and ``prior`` for a running mean): the
+        sound model's log-mel analysis
     left, right : int, mel frames of context
-    C : float, the inverse strength of the L2 penalty
+    C : float, the inverse strength of the logistic regression's L2 penalty (``hidden=0``)
+    hidden, epochs, seed : the hidden layer's units, its training passes and the seed of its initialisation
+        and order
 
     Returns
     -------
     dict, the detector's state, with what it was chosen on (``val_hits``, ``val_false``)
     """
-    from sklearn.linear_model import LogisticRegression
-
     from common.lipsync.closures import BILABIALS, ClosureDetector, context, mel_frames
 
     def frames_of(data):
         X, y, times = [], [], []
         for samples, phones in data:
             mel = mel_frames(samples, analysis["n_mels"], analysis["fmin"], analysis["fmax"], analysis["mean"],
-                             analysis["std"])
+                             analysis["std"], analysis.get("prior"))
             t = (np.arange(len(mel)) * 160 + 200) / 16000
             lab = np.zeros(len(t), bool)
             for p, a, b in phones:
@@ -134,13 +137,59 @@ def fit_closures(train, val, analysis: dict, left: int = 7, right: int = 7, C: f
     X, y, _ = frames_of(train)
     if not X or np.concatenate(y).all() or not np.concatenate(y).any():
         raise VsynthError("fitting a closure detector needs recordings with and without bilabials")
-    lr = LogisticRegression(C=C, max_iter=1000).fit(np.concatenate(X), np.concatenate(y))
-    state = dict(analysis, left=left, right=right, coef=lr.coef_[0].tolist(), intercept=float(lr.intercept_[0]),
-                 threshold=0.5)
-    detector = ClosureDetector(**state)
     Xv, _, tv = frames_of(val)
-    probs = [1.0 / (1.0 + np.exp(-(x.astype(np.float64) @ detector.coef + detector.intercept))) for x in Xv]
-    chosen = None
+    if hidden:
+        states = _fit_hidden(np.concatenate(X), np.concatenate(y), hidden, epochs, seed)
+    else:
+        from sklearn.linear_model import LogisticRegression
+
+        lr = LogisticRegression(C=C, max_iter=1000).fit(np.concatenate(X), np.concatenate(y))
+        states = [{"coef": lr.coef_[0].tolist(), "intercept": float(lr.intercept_[0])}]
+    best, best_hits = None, -1.0
+    for fitted in states:
+        state = dict(analysis, left=left, right=right, threshold=0.5, **fitted)
+        chosen = _threshold([ClosureDetector(**state).probability(x) for x in Xv], tv, val)
+        hits = chosen[1] if np.isfinite(chosen[1]) else -0.5          # (none within the limit: the last resort)
+        if hits > best_hits:
+            best, best_hits = (state, chosen), hits
+    state, chosen = best
+    state.update(threshold=chosen[0], val_hits=round(chosen[1], 4), val_false=round(chosen[2], 4))
+    return state
+
+
+def _fit_hidden(X: np.ndarray, y: np.ndarray, hidden: int, epochs: int, seed: int) -> list[dict]:
+    """The states (``hidden``, ``hidden_bias``, ``coef``, ``intercept``) of a one-hidden-layer network after each
+    pass over ``X`` (float32 windows) against ``y`` (bool), binary cross-entropy, Adam at 1e-3."""
+    import torch
+
+    g = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    net = torch.nn.Sequential(torch.nn.Linear(X.shape[1], hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, 1))
+    opt = torch.optim.Adam(net.parameters(), 1e-3, weight_decay=1e-5)
+    Xt, yt = torch.from_numpy(np.ascontiguousarray(X, np.float32)), torch.from_numpy(y.astype(np.float32))
+    out = []
+    for _ in range(epochs):
+        order = torch.randperm(len(Xt), generator=g)
+        for i in range(0, len(Xt), 1024):
+            idx = order[i:i + 1024]
+            loss = torch.nn.functional.binary_cross_entropy_with_logits(net(Xt[idx])[:, 0], yt[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        def plain(t):          # six decimals (a float32's digits at these sizes), short in system.json
+            return t.detach().numpy().astype(np.float64).round(6).tolist()
+        out.append({"hidden": plain(net[0].weight.T), "hidden_bias": plain(net[0].bias),
+                    "coef": plain(net[2].weight[0]), "intercept": float(net[2].bias.item())})
+    return out
+
+
+def _threshold(probs, tv, val) -> tuple[float, float, float]:
+    """``(threshold, hits, false)``: the lowest of :data:`THRESHOLDS` whose frames above it on the validation
+    recordings close at most :data:`MAX_FALSE_CLOSURES` of the speech frames more than 40 ms from an m, b or p,
+    with the share of those phones it closes (20 ms either side) and that false share; the highest threshold
+    and NaNs where none does."""
+    from common.lipsync.closures import BILABIALS
+
     for tau in THRESHOLDS:
         hit = total = false = far = 0
         for p, t, (_, phones) in zip(probs, tv, val):
@@ -156,9 +205,5 @@ def fit_closures(train, val, analysis: dict, left: int = 7, right: int = 7, C: f
             false += int(on[speech & ~near].sum())
             far += int((speech & ~near).sum())
         if false / max(far, 1) <= MAX_FALSE_CLOSURES:
-            chosen = (float(tau), hit / max(total, 1), false / max(far, 1))
-            break
-    if chosen is None:
-        chosen = (float(THRESHOLDS[-1]), float("nan"), float("nan"))
-    state.update(threshold=chosen[0], val_hits=round(chosen[1], 4), val_false=round(chosen[2], 4))
-    return state
+            return float(tau), hit / max(total, 1), false / max(far, 1)
+    return float(THRESHOLDS[-1]), float("nan"), float("nan")

@@ -19,7 +19,9 @@ GRID folder::
 
 which imports the clips (``vsynth corpus import-grid``, into ``--work``, default a folder in the cache;
 ``--imported`` names a corpus imported before), trains each system of :data:`SHIPPED` at the fast preset
-with seed 0 (their AAM the corpus's, built once), and writes each folder: ``model.npz``, the shape-only
+with seed 0 on the clips of :data:`reports.lipsync.recipe.SHIPPED_RECIPE` (the corpus's, perturbed copies
+and the synthetic training voices: flite and espeak-ng must be installed; their AAM the corpus's, built
+once), and writes each folder: ``model.npz``, the shape-only
 ``aam.npz``, ``system.json`` (their checksums, the corpus and its licence, the motion scale measured on
 the corpus's validation split, and the lip-shape classifier fitted on its training split: both
 :mod:`reports.lipsync.calibration`) and ``README.md`` (the credit).
@@ -29,7 +31,6 @@ The folders together must stay under :data:`MAX_BYTES`.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -39,8 +40,9 @@ from common.errors import VsynthError
 from common.files import Cache, as_cache, atomic_write_text
 from reports.lipsync.calibration import closure_detector, fit_lip_shapes, motion_scale
 from reports.lipsync.defaults import MODELS_DIR, SOUND_DIR, TEXT_DIR
+from reports.lipsync.recipe import SHIPPED_RECIPE, Recipe
 from reports.lipsync.system import LipSyncSystem
-from reports.model_folder import TrainedSystem, train, write_folder
+from reports.model_folder import TrainedSystem, system_json, train, write_folder
 
 SYSTEM, TEXT_SYSTEM, PRESET, SEED = "AUDIO_DNN_LA2", "AUDIO_PH_DNN", "fast", 0
 SHIPPED = {SOUND_DIR.name: SYSTEM, TEXT_DIR.name: TEXT_SYSTEM}
@@ -53,8 +55,8 @@ CREDIT = ("GRID audio-visual sentence corpus, speaker s1: M. Cooke, J. Barker, S
 README = """# vsynth's shipped lip-sync model: GRID speaker s1
 
 `{system}` (vsynth's audio-to-motion system, fast preset, seed {seed}), trained on {n_train} clips of GRID
-speaker s1 and the shape part of their active appearance model: lip and jaw points only, no face image,
-no appearance model. {role}
+speaker s1{extra} and the shape part of their active appearance model: lip and jaw points only, no face
+image, no appearance model. {role}
 
 Made from: {credit}
 
@@ -86,8 +88,9 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
                                                           "credit": CREDIT, "aam": "shape part only"},
             "motion_scale": motion_scale(system, corpus, log=log, cache=cache)}
     info["lip_shapes"] = fit_lip_shapes(LipSyncSystem(TrainedSystem(info, system.model, system.aam)), corpus, log=log)
-    if system.needs_audio and not system.needs_phones:
-        info["closures"] = closure_detector(system, corpus, log=log)
+    if system.needs_audio and not system.needs_phones:       # on the clips it was trained on: the recipe's too
+        recipe = Recipe.from_info(system.info.get("recipe"))
+        info["closures"] = closure_detector(system, corpus, log=log, recipe=recipe, cache=cache)
     model = system.model                # where it checkpointed while training is no one else's business
     model.set_params(**{k: None for k in model.get_params(deep=True) if k.endswith("checkpoint_dir")})
 
@@ -100,24 +103,36 @@ def strip(model_dir, out, corpus, log=print, budget: int = MAX_BYTES, cache=None
     write_folder(out, model, system.aam.shape_only(), info, check=small_enough)
     seed = info.get("seed")
     role = ROLES.get(info["system"], "")
+    recipe, n_train = Recipe.from_info(info.get("recipe")), info.get("train_utterances")
+    extra = ""
+    if recipe is not None and (recipe.voices or recipe.copies):
+        n_train = len(corpus.split("train"))
+        extra = (f", with {recipe.copies} perturbed cop{'y' if recipe.copies == 1 else 'ies'} of each (speed, a band, "
+                 "a room, noise) and the same sentences spoken by " + ", ".join(recipe.voices) +
+                 " (espeak-ng's and flite's voices, made here" + (", each perturbed too" if recipe.perturb_voices
+                                                                  else "") +
+                 "), the speaker's tracked motion time-warped onto them: "
+                 f"{info.get('train_utterances')} clips in all (`reports/lipsync/recipe.py`)")
     atomic_write_text(out / "README.md", README.format(system=info["system"], role=role,
                                                        seed="0 (the estimators' default)" if seed is None else seed,
-                                                       n_train=info.get("train_utterances"), credit=CREDIT))
+                                                       n_train=n_train, extra=extra, credit=CREDIT))
     log(f"wrote {out} ({sum(p.stat().st_size for p in out.iterdir() if p.is_file()) / 1e6:.2f} MB)")
     return out
 
 
-def add_closures(folder, corpus, log=print) -> Path:
+def add_closures(folder, corpus, log=print, cache=None) -> Path:
     """Fit the closure detector of the lip-sync folder ``folder`` (a system on the sound alone) on ``corpus``
-    (the one it was trained on: :func:`reports.lipsync.calibration.closure_detector`) and write it into its
-    ``system.json``, the rest of the folder as it was."""
+    (the one it was trained on: :func:`reports.lipsync.calibration.closure_detector`) and its recipe's clips
+    (``cache`` holds their synthesis), and write it into its ``system.json``, the rest of the folder as it
+    was."""
     folder = Path(folder)
     system = LipSyncSystem.load(folder)
     if not (system.needs_audio and not system.needs_phones):
         raise VsynthError(f"{folder}: {system.name} reads phones; a closure detector is for a system on the "
                           "sound alone")
-    info = {**system.info, "closures": closure_detector(system, corpus, log=log)}
-    atomic_write_text(folder / "system.json", json.dumps(info, indent=1, default=str) + "\n")
+    recipe = Recipe.from_info(system.info.get("recipe"))
+    info = {**system.info, "closures": closure_detector(system, corpus, log=log, recipe=recipe, cache=cache)}
+    atomic_write_text(folder / "system.json", system_json(info))
     log(f"wrote {folder / 'system.json'}")
     return folder
 
@@ -132,10 +147,12 @@ def build(grid_src, out=MODELS_DIR, imported=None, work=None, log=print, cache=N
         import_grid(grid_src, corpus_dir)
     done, budget = [], MAX_BYTES
     corpus = load_corpus(corpus_dir)
+    recipe = SHIPPED_RECIPE
     for name, system in SHIPPED.items():
-        model_dir = work / f"{system}-{PRESET}-seed{SEED}"
+        model_dir = work / f"{system}-{PRESET}-seed{SEED}-{recipe.name()}"
         if not (model_dir / "system.json").is_file():       # (an interrupted training goes on from its checkpoint)
-            train(system, corpus, PRESET, model_dir, log=log, seed=SEED, resume=True, cache=cache)
+            train(system, corpus, PRESET, model_dir, log=log, seed=SEED, resume=True, cache=cache,
+                  extend=recipe.extender(cache, log), params=recipe.params())
         folder = strip(model_dir, Path(out) / name, corpus, log, budget, cache)
         budget -= sum(p.stat().st_size for p in folder.iterdir() if p.is_file())
         done.append(folder)
@@ -159,7 +176,7 @@ def main(argv=None) -> int:
         if not args.imported:
             p.error("--add-closures needs --imported CORPUS, the corpus the folder was trained on")
         try:
-            add_closures(args.add_closures, load_corpus(args.imported))
+            add_closures(args.add_closures, load_corpus(args.imported), cache=Cache.from_env())
         except VsynthError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2

@@ -102,14 +102,24 @@ def fit_lip_shapes(system, corpus, split: str = "train", log=print) -> dict:
             "frames": int(sum(len(a) for a in y))}
 
 
-def closure_detector(system, corpus, log=print) -> dict:
+CLOSURE_HIDDEN = 64
+"""The hidden units of the shipped closure detectors (:func:`common.lipsync.learning.fit_closures`): on the
+validation clips of GRID s1 and the training voices, 60% of m, b, p closed by the logistic regression, 94% by
+this (the same 1.5% of false closures; see the lab notebook)."""
+
+
+def closure_detector(system, corpus, log=print, recipe=None, cache=None, hidden: int = CLOSURE_HIDDEN) -> dict:
     """The closure detector of a system on the sound alone (:class:`common.lipsync.closures.ClosureDetector`'s
     state, :func:`common.lipsync.learning.fit_closures`): fitted on ``corpus``'s training recordings against
     the m, b and p of our forced alignment of each to its transcript, its threshold chosen on the validation
-    recordings (the test split is not looked at), on the log-mel analysis of the system's own features."""
+    recordings (the test split is not looked at), on the log-mel analysis of the system's own features;
+    with ``recipe`` (:class:`reports.lipsync.recipe.Recipe`) the recipe's clips of each split too; ``hidden``
+    units in its hidden layer (0: a logistic regression on the frames)."""
     feats = system.model.steps[0][1]
     analysis = {"n_mels": int(feats.n_mels), "fmin": float(feats.fmin), "fmax": float(feats.fmax),
                 "mean": np.asarray(feats.mean_).tolist(), "std": np.asarray(feats.std_).tolist()}
+    if getattr(feats, "normalise", "corpus") == "running":
+        analysis["prior"] = np.asarray(feats.prior_).tolist()
 
     def recordings(split):
         out = []
@@ -121,9 +131,18 @@ def closure_detector(system, corpus, log=print) -> dict:
                 continue
             out.append((samples, [(lab.rstrip("012"), a, b) for a, b, lab, _ in phones]))
         return out
-    log(f"fitting the closure detector on the {corpus.info.name} training recordings ...")
-    train, val = recordings("train"), recordings("val")
-    state = fit_closures(train, val, analysis)
+    def with_recipe(split):
+        own = recordings(split)
+        if recipe is None:
+            return own
+        from reports.lipsync import recipe as rc
+
+        X = [corpus.utterance(uid).with_audio(corpus.audio(uid)) for uid in corpus.split(split)]
+        return own + rc.recordings(recipe, split, X, cache=cache, log=log)
+    extra = " and the recipe's clips" if recipe is not None else ""
+    log(f"fitting the closure detector on the {corpus.info.name} training recordings{extra} ...")
+    train, val = with_recipe("train"), with_recipe("val")
+    state = fit_closures(train, val, analysis, hidden=hidden)
     log(f"  threshold {state['threshold']}: on the validation recordings {100 * state['val_hits']:.1f}% of m, b, p "
         f"closed, {100 * state['val_false']:.1f}% of the speech frames away from them")
     return {**state, "train_utterances": len(train), "val_utterances": len(val)}

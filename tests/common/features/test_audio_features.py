@@ -135,3 +135,39 @@ def test_sound_and_aligned_phones_together(tmp_path):
     assert system.needs_audio and system.needs_phones
     plain = TrainedSystem({"system": "AUDIO_DNN", "fps": 25.0}, estimator("AUDIO_DNN"), None)
     assert plain.needs_audio and not plain.needs_phones
+
+
+def test_running_normalisation_streams_as_offline_and_takes_out_the_channel(tmp_path):
+    """normalise="running": the stream's rows are the offline rows (to the FFT's rounding), however the
+    samples are chunked; and a recording through a fixed filter (a microphone's colour) ends with the features of the
+    plain one, where the corpus standardisation keeps the colour."""
+    from common.persist import load, save
+    from common.speech.perturb import band
+    from common.speech.recognise import utterance_from_phones
+
+    X = _utterances()
+    feats = AudioFeatures(n_mels=20, left=3, right=1, normalise="running").fit(X)
+    assert feats.prior_.shape == (20,)
+    long = np.concatenate([u.audio for u in X] * 3)                     # past the running mean's memory
+    utt = utterance_from_phones([("ah", 0.0, len(long) / RATE)], 25.0, id="long")
+    whole = feats.transform([utt.with_audio(long)])[0].numeric
+    stream, rng = feats.stream(25.0), np.random.default_rng(1)
+    rows, k = [], 0
+    while k < len(long):
+        step = int(rng.integers(1, 4000))
+        rows += [r for _, r in stream.push(long[k:k + step])]
+        k += step
+    rows += [r for _, r in stream.finish(utt.n_frames)]
+    assert np.allclose(np.stack(rows), whole, rtol=0, atol=1e-4)     # the FFT's rounding, one window or many
+    coloured = np.clip(band(long, 300.0, 3400.0, tilt_db_per_octave=-4.0), -32768, 32767).astype(np.int16)
+    late = slice(-50, None)
+    tinted = feats.transform([utt.with_audio(coloured)])[0].numeric[late]
+    fixed = AudioFeatures(n_mels=20, left=3, right=1).fit(X)
+    gap_running = np.abs(tinted - whole[late]).mean()
+    gap_corpus = np.abs(fixed.transform([utt.with_audio(coloured)])[0].numeric[late]
+                        - fixed.transform([utt.with_audio(long)])[0].numeric[late]).mean()
+    assert gap_running < 0.5 * gap_corpus
+    save(feats, tmp_path / "f.npz")
+    assert np.array_equal(load(tmp_path / "f.npz").transform(X[:1])[0].numeric, feats.transform(X[:1])[0].numeric)
+    with pytest.raises(VsynthError, match="normalise must be"):
+        AudioFeatures(normalise="per-band").fit(X)

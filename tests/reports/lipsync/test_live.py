@@ -116,7 +116,8 @@ def test_the_quiet_room_around_the_line_is_rest(system, line):
     room = [f for f in frames if f["time"] < 0.45 or f["time"] >= seconds - 0.5 + 0.28]
     talk = [f for f in frames if 0.6 <= f["time"] < seconds - 0.6]
     assert max(np.median([f["weights"][n] for f in room]) for n in room[0]["weights"]) < 0.1
-    assert np.percentile([f["weights"]["jawOpen"] for f in talk], 95) > 0.25
+    jaw_room, jaw_talk = ([f["weights"]["jawOpen"] for f in fs] for fs in (room, talk))
+    assert np.percentile(jaw_talk, 95) > 0.2 and np.percentile(jaw_talk, 95) > 2 * np.percentile(jaw_room, 95)
     assert all(0.0 <= w <= 1.0 for f in frames for w in f["weights"].values())
 
 

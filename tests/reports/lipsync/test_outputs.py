@@ -34,7 +34,6 @@ def test_cues_follow_the_folders_classifier(small_corpus, small_aam):
     says E wherever it is asked (its intercept), so every cue outside the long pauses and the phones whose shape
     is not in doubt (common.lipsync.shapes.RULES: A on m b p, G on f v, F on w uw ow) is E."""
     from common.lipsync.shapes import RULES
-
     from reports.lipsync.options import Options
     from reports.lipsync.outputs import mouth_cues
     from reports.lipsync.system import LipSyncSystem
@@ -79,7 +78,7 @@ def _cues_of(samples, text, uid="speech"):
 
 
 def test_the_lips_close_on_m_b_p_and_shape_f_v_and_rounding_with_the_dialog(speech, speech_phones):
-    """The committed recording (espeak-ng's voice, which no model trained on) with its transcript: every m, b, p
+    """The committed recording (espeak-ng's en-us voice, not GRID's speaker) with its transcript: every m, b, p
     of espeak's own timing gets an A cue (20 ms either side), every f, v a G, every w, uw, ow an F; no A far
     from the bilabials to speak of; no cue under 30 ms but the last."""
     bench = _bench()
@@ -93,7 +92,8 @@ def test_the_lips_close_on_m_b_p_and_shape_f_v_and_rounding_with_the_dialog(spee
 
 def test_without_the_dialog_the_sound_alone_closes_the_lips(speech, speech_phones):
     """The same recording without its transcript: the shipped sound model's closure detector (learnt from GRID
-    s1, not from this voice) closes the lips on most of its m, b, p, and not all through the speech."""
+    s1 and the recipe's voices, espeak-ng's en-us among them, though not this line) closes the lips on most of
+    its m, b, p, and not all through the speech (the voices no model trains on: bench/unseen_voices.py)."""
     bench = _bench()
     cue_list, duration = _cues_of(speech, None)
     hit, total = bench.hits(cue_list, speech_phones, "A")

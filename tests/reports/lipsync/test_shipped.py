@@ -142,3 +142,19 @@ class _NoAAM:
 
     modelled_ = ()
     landmark_groups_ = {}
+
+
+def test_the_shipped_models_trained_on_the_recipe_and_no_held_out_voice():
+    """Both shipped folders record the recipe they were trained on (reports.lipsync.recipe.SHIPPED_RECIPE: GRID
+    s1, its perturbed copies and the training voices, with the sound's running normalisation), and none of the
+    voices bench/unseen_voices.py measures them on."""
+    from reports.lipsync.recipe import HELD_OUT, SHIPPED_RECIPE, Recipe
+
+    for folder in (SHIPPED_DIR, TEXT_DIR):
+        info = json.loads((folder / "system.json").read_text())
+        recipe = Recipe.from_info(info["recipe"])
+        assert recipe == SHIPPED_RECIPE and not set(recipe.voices) & set(HELD_OUT)
+        assert info["params"] == {"features__normalise": "running"}
+        assert all(v in (folder / "README.md").read_text() for v in recipe.voices)
+    closures = json.loads((SHIPPED_DIR / "system.json").read_text())["closures"]
+    assert len(closures["prior"]) == closures["n_mels"]          # the detector hears as the model does
