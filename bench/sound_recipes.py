@@ -4,7 +4,7 @@ measured by ``bench/unseen_voices.py`` on GRID s1's test clips and on the voices
 
     python bench/sound_recipes.py GRID_CORPUS --reference DNN_PH_DIR --work DIR
                                   [--recipes base,norm,copies,voices,both] [--base SHIPPED_DIR]
-                                  [--system AUDIO_DNN_LA2] [--n 30]
+                                  [--system AUDIO_DNN_LA2] [--n 30] [--seed 0]
 
 Recipes (:class:`reports.lipsync.recipe.Recipe`): ``base`` the corpus's clips alone (the training before
 issue #41; ``--base`` measures a folder trained so, e.g. the shipped one, instead of training it), ``norm``
@@ -12,7 +12,7 @@ the same clips with the sound's running normalisation (``normalise="running"``),
 copies of each clip, ``voices`` the synthetic training voices (:data:`reports.lipsync.recipe.TRAIN_VOICES`)
 time-warped onto the speaker's motion with running normalisation, ``both`` one copy and the voices, each
 voice clip perturbed too, running normalisation (:data:`reports.lipsync.recipe.SHIPPED_RECIPE`). Each is
-trained at the fast preset with seed 0 into ``WORK/RECIPE`` (kept: a second run measures again without
+trained at the fast preset with seed ``--seed`` (0) into ``WORK/RECIPE`` (kept: a second run measures again without
 training), stopping early on the validation split extended the same way, then calibrated as the shipped
 folders are (:func:`reports.lipsync.build.strip`: motion scale, lip shapes, the closure detector on the
 recipe's clips too) into ``WORK/RECIPE-lipsync``, which is measured. The transcript-and-sound model
@@ -48,6 +48,8 @@ def main(argv=None) -> int:
     ap.add_argument("--recipes", default="base,copies,voices,both")
     ap.add_argument("--system", default="AUDIO_DNN_LA2")
     ap.add_argument("--n", default="30")
+    ap.add_argument("--seed", type=int, default=0, help="the training seed (mapper initialisation and data order; the "
+                                                          "recipes' data are drawn from their own seed, 0)")
     ap.add_argument("--base", help="a model folder trained on the base recipe (e.g. the shipped one) to measure "
                                    "as base instead of training it")
     args = ap.parse_args(argv)
@@ -72,7 +74,7 @@ def main(argv=None) -> int:
             if name == "base" and args.base:
                 folder = Path(args.base)
             else:
-                train(args.system, corpus, preset="fast", seed=0, out=folder, cache=cache,
+                train(args.system, corpus, preset="fast", seed=args.seed, out=folder, cache=cache,
                       extend=recipe.extender(cache) if name != "base" else None, params=recipe.params())
         if not (name == "base" and args.base):
             lipsync = work / f"{name}-lipsync"        # calibrated as the shipped folders are: motion scale, shapes,

@@ -3,12 +3,16 @@ and ``vsynth lipsync --live`` (:mod:`reports.lipsync.live`)."""
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 from common.audio import RATE
 from common.errors import VsynthError
 from reports.lipsync.options import FORMATS, Options
+
+CHUNK_MS = (1.0, 1000.0)
+"""The live audio blocks ``--chunk-ms`` may ask for (a microphone delivers 5-100 ms)."""
 
 # The lip-sync implementation is imported by the commands that use it, not here: every command's start-up
 # would pay for the models' libraries (rhubarb's and --help's too).
@@ -55,6 +59,9 @@ def cmd_live(args) -> int:
     if args.audio and (args.audio != ["-"] or args.realtime):
         raise VsynthError("--live reads the microphone, or stdin with '-', or a file at real speed with "
                           "--realtime FILE: one of them")
+    if not (math.isfinite(args.chunk_ms) and CHUNK_MS[0] <= args.chunk_ms <= CHUNK_MS[1]):
+        raise VsynthError(f"--chunk-ms must be from {CHUNK_MS[0]:g} to {CHUNK_MS[1]:g} ms (a microphone's block; "
+                          f"default 20), got {args.chunk_ms:g}")
     opts = Options(fmt="jsonl", shapes=args.extended_shapes).checked()
     threadpool_limits(1)       # one row at a time: BLAS threads would only spin (a quarter more CPU, measured)
     model = defaults.live_model(args.model)
@@ -71,11 +78,14 @@ def cmd_live(args) -> int:
 
         host, port = parse_host_port(args.serve)
         try:
-            server = FrameServer(info, host, port)
+            server = FrameServer(info, host, port, allow=args.allow_host or ())
         except OSError as exc:
             raise VsynthError(f"--serve {args.serve}: cannot listen there ({exc.strerror or exc})") from None
         outputs.append(server.send)
-        log(f"the mouth is drawn at {server.url} (frames as a WebSocket at ws://{host}:{server.port}/stream)")
+        if server.host.strip("[]") not in ("127.0.0.1", "::1", "localhost"):
+            log(f"warning: serving on {server.host}, reachable from other machines: anyone who reaches the port "
+                f"can watch the stream (its Host must still be one of {', '.join(sorted(server.hosts.names))})")
+        log(f"the mouth is drawn at {server.url} (frames as a WebSocket at ws://{server.host}:{server.port}/stream)")
     if args.vmc:
         from reports.lipsync.server import parse_host_port
         from reports.lipsync.vmc import VMCSender
@@ -148,6 +158,9 @@ def add_parsers(sub) -> None:
     live.add_argument("--realtime", metavar="FILE", help="a recording played at real speed as the live input")
     live.add_argument("--serve", metavar="[HOST:]PORT", help="serve a page that draws the mouth and the frames as a "
                                                           "WebSocket (/stream) there (the live extra: websockets)")
+    live.add_argument("--allow-host", action="append", metavar="NAME", help="with --serve: a name more the server "
+                      "answers to (e.g. this machine's name on a LAN; repeat for more); it always answers the address "
+                      "it is bound to, localhost, 127.0.0.1 and [::1] (see reports/hosts.py)")
     live.add_argument("--vmc", metavar="[HOST:]PORT", help="send VMC-protocol blendshape messages (OSC/UDP) there, "
                                                         "e.g. 39539 for VSeeFace")
     live.add_argument("--chunk-ms", type=float, default=20.0, help="audio block, ms (default 20)")

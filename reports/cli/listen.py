@@ -54,7 +54,7 @@ def cmd_listen_serve(args) -> int:
     from reports.listen.server import serve
 
     try:
-        serve(args.study, args.host, args.port, start_rate=args.start_rate)
+        serve(args.study, args.host, args.port, start_rate=args.start_rate, allow=args.allow_host or ())
     except KeyboardInterrupt:
         print("stopped; every answer given so far is in responses.sqlite")
     return 0
@@ -100,7 +100,10 @@ def add_parsers(sub) -> None:
     lv = lsub.add_parser("serve", help="serve a study to participants")
     lv.add_argument("study", type=Path)
     lv.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback only)")
-    lv.add_argument("--port", type=int, default=8000)
+    lv.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free one)")
+    lv.add_argument("--allow-host", action="append", metavar="NAME", help="a name more the study answers to (e.g. "
+                    "this machine's name on a LAN; repeat for more); it always answers the address it is bound to, "
+                    "localhost, 127.0.0.1 and [::1] (see reports/hosts.py)")
     lv.add_argument("--start-rate", type=float, default=10.0, help="new participants per minute per client "
                                                                    "address (default 10)")
     lv.set_defaults(func=cmd_listen_serve)

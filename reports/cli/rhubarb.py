@@ -146,10 +146,20 @@ class Events:
             print(f"[Fatal] {reason}", file=self.stream, flush=True)
 
 
+MAX_DIALOG_BYTES = 1_000_000
+"""A dialog file longer than this is refused before it is read (an hour of speech is about 60 kB of text)."""
+
+
 def _dialog(path) -> str:
     p = Path(path)
+    if p.is_dir():
+        raise VsynthError(f"Error reading file {path}. {path} is a folder: give the dialog's text file.")
     if not p.is_file():
         raise VsynthError(f"Error reading file {path}. File {path} does not exist.")
+    size = p.stat().st_size
+    if size > MAX_DIALOG_BYTES:
+        raise VsynthError(f"Error reading file {path}. It holds {size} bytes; a dialog is the recording's text "
+                          f"(an hour of speech is about 60 kB), at most {MAX_DIALOG_BYTES}.")
     try:
         return p.read_bytes().decode("utf-8")
     except UnicodeDecodeError:

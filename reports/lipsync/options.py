@@ -20,6 +20,9 @@ CUE_FORMATS = ("tsv", "json", "xml", "dat")
 """Rhubarb's own formats (the ones ``rhubarb`` writes)."""
 DAT_FPS = (24.0, 100.0)
 """The .dat frame rates Moho accepts."""
+FPS = (1.0, 1000.0)
+"""The frame rates a per-frame output may ask for (animation uses 12-120; more is refused, not computed: 1e9
+would ask for gigabytes)."""
 VSYNTH_NAMES = {"fmt": "--format", "fps": "--fps", "dat_fps": "--dat-fps", "shapes": "--extended-shapes"}
 
 
@@ -90,8 +93,9 @@ class Options:
         if self.fmt not in FORMATS and self.fmt != "jsonl":
             raise LipSyncError(f"{flag['fmt']} must be one of {', '.join(FORMATS)}, got {self.fmt!r}")
         if self.fps is not None and not (isinstance(self.fps, (int, float)) and math.isfinite(self.fps)
-                                         and self.fps > 0):
-            raise LipSyncError(f"{flag['fps']} must be a positive number, got {self.fps}")
+                                         and FPS[0] <= self.fps <= FPS[1]):
+            raise LipSyncError(f"{flag['fps']} must be a frame rate from {FPS[0]:g} to {FPS[1]:g} (animation uses "
+                               f"12-120), got {self.fps}")
         if self.fmt == "livelinkface" and self.fps is not None and not float(self.fps).is_integer():
             raise LipSyncError(f"{flag['fmt']} livelinkface takes a whole frame rate (30 or 60, as the app records), "
                                f"got {flag['fps']} {self.fps:g}")

@@ -9,9 +9,12 @@
   closing handshake: when the stream ends, each client gets its last frames, then a close frame (1000).
 
 Any number of clients; one that disconnects or falls more than :data:`CLIENT_QUEUE` frames behind is dropped
-and the stream goes on. A browser page may read the stream only if it came from this server: a request
-whose ``Origin`` is another site is refused (403; clients that send no Origin, which are not browsers,
-connect), so no page of another site the user visits can read the microphone's motion.
+and the stream goes on. A browser page may read the stream only if it came from this server: every request
+(the page, the info and the stream) must name the server in its ``Host`` header and, where it has an
+``Origin``, be from the server's own page (:class:`reports.hosts.HostCheck`: the bound address, localhost,
+127.0.0.1, [::1], with 0.0.0.0 the machine's own names, and ``--allow-host``'s), else 403; clients that send
+no Origin, which are not browsers, connect. So no page of another site the user visits, not even one whose
+name is rebound to this machine, can read the microphone's motion.
 """
 
 from __future__ import annotations
@@ -70,18 +73,21 @@ class FrameServer:
     port : int
     """
 
-    def __init__(self, info: dict, host: str = "127.0.0.1", port: int = 0):
+    def __init__(self, info: dict, host: str = "127.0.0.1", port: int = 0, allow=()):
+        from reports.hosts import HostCheck
+
         serve, self._Response, self._Headers, self._Closed = _websockets()
         self.info = info
         self._clients: list[queue.Queue] = []
         self._lock = threading.Lock()
         self._closing = False
         self.dropped = 0
-        sock = socket.create_server((host, port))
-        self.host, self.port = host, sock.getsockname()[1]
-        names = {host, "localhost", "127.0.0.1", "[::1]"}
-        origins = [None] + sorted(f"http://{h}:{self.port}" for h in names)
-        self._server = serve(self._client, sock=sock, origins=origins, process_request=self._http,
+        bare = host.strip("[]")
+        v6 = ":" in bare
+        sock = socket.create_server((bare, port), family=socket.AF_INET6 if v6 else socket.AF_INET)
+        self.host, self.port = f"[{bare}]" if v6 else host, sock.getsockname()[1]
+        self.hosts = HostCheck(host, self.port, allow)
+        self._server = serve(self._client, sock=sock, origins=self.hosts.origins("http"), process_request=self._http,
                              compression=None, server_header=None)
         self._thread = threading.Thread(target=self._server.serve_forever, daemon=True)
         self._thread.start()
@@ -96,8 +102,16 @@ class FrameServer:
             return len(self._clients)
 
     def _http(self, connection, request):
-        """``/`` and ``/info`` answered over plain HTTP; ``/stream`` goes on to the WebSocket handshake."""
+        """A foreign ``Host`` or ``Origin`` refused (403); ``/`` and ``/info`` answered over plain HTTP;
+        ``/stream`` goes on to the WebSocket handshake."""
         path = request.path.split("?", 1)[0]
+        host, origin = request.headers.get("Host"), request.headers.get("Origin")
+        if not self.hosts.host_ok(host) or not self.hosts.origin_ok(origin, "http"):
+            body = (self.hosts.refusal(host) if not self.hosts.host_ok(host)
+                    else f"requests from {origin} are refused: open the page this server serves\n").encode()
+            headers = self._Headers([("Content-Type", "text/plain; charset=utf-8"), ("Content-Length", str(len(body))),
+                                     ("Connection", "close")])
+            return self._Response(403, "Forbidden", headers, body)
         if path == "/stream":
             return None
         if path == "/":

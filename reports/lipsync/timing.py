@@ -31,6 +31,11 @@ from common.speech.recognise import NoSpeechRecognised, recognise_phones, uttera
 from common.speech.timing import align_transcript, utterance_from_alignment
 from common.text.frontend import FrontEnd
 
+MAX_CHARS_PER_SECOND, MAX_CHARS_SLACK = 60, 200
+"""A transcript longer than this many characters per second of its recording (and the slack) is refused
+before it is aligned: fast speech is about 20 characters a second; a longer one cannot fit, and its alignment
+would take minutes and a gigabyte (issue #43: 1 MB of dialog for 3 s ran past 12 minutes)."""
+
 
 class TranscriptMismatch(VsynthError):
     """A transcript that does not fit its recording (it does not align, or holds nothing to speak)."""
@@ -87,6 +92,11 @@ def time_speech(samples, fps: float, text: str | None, where: str, id: str = "au
     id)."""
     uid = id
     if text:
+        seconds = len(samples) / RATE
+        if len(text) > MAX_CHARS_PER_SECOND * seconds + MAX_CHARS_SLACK:
+            raise TranscriptMismatch(f"{where}: the transcript has {len(text)} characters for {seconds:.1f} s of "
+                                     f"sound, more than {MAX_CHARS_PER_SECOND} a second (no one speaks that fast): "
+                                     f"it is not this recording's")
         try:
             phones, words = align_transcript(samples, text, id=uid)
             utt = utterance_from_alignment(phones, words, len(samples) / RATE, fps, uid, text)

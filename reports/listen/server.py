@@ -23,7 +23,10 @@ request body can name another participant):
 
 A database that cannot be written now (another process's lock, a full disk) is a JSON 503 with Retry-After,
 never a hang or an HTML 500. Responses carry a Content-Security-Policy (the page's own inline script and
-style by hash, media from this origin only, no framing), and POSTs from another origin are refused (403).
+style by hash, media from this origin only, no framing). Every request must name the server in its ``Host``
+header (:class:`reports.hosts.HostCheck`: the bound address, localhost, 127.0.0.1, [::1], with 0.0.0.0 the
+machine's own names, and ``--allow-host``'s; a page whose domain is rebound to this machine is refused, 403),
+and a POST whose ``Origin`` is not this server's own page (its scheme, name and port) is refused (403).
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ import threading
 import time
 from importlib import resources
 from pathlib import Path
+
+from common.errors import VsynthError
 
 from .store import AlreadyAnswered, NotYourTrial, Store, StorageError
 from .study import Study
@@ -106,9 +111,14 @@ def create_app(study_dir, start_rate: float = 10.0):
 
     @app.before_request
     def same_origin():
+        hosts = app.config.get("VSYNTH_HOSTS")          # set by serve() once the port is bound
+        if hosts is not None and not hosts.host_ok(request.headers.get("Host")):
+            return error(403, hosts.refusal(request.headers.get("Host")).strip())
         if request.method == "POST":
             origin = request.headers.get("Origin")
-            if origin is not None and origin.split("://", 1)[-1] != request.host:
+            if hosts is not None and not hosts.origin_ok(origin, "http"):
+                return error(403, "requests from another site are refused")
+            if hosts is None and origin is not None and origin.split("://", 1)[-1] != request.host:
                 return error(403, "requests from another site are refused")
         return None
 
@@ -200,12 +210,25 @@ def create_app(study_dir, start_rate: float = 10.0):
 
 
 def serve(study_dir, host: str = "127.0.0.1", port: int = 8000, threads: int = 16, start_rate: float = 10.0,
-          log=print) -> None:
-    from waitress import serve as waitress_serve
+          log=print, allow=()) -> None:
+    """Serve the study on ``host:port`` until interrupted; ``allow``: names more it answers to (``--allow-host``)."""
+    from waitress.server import create_server
+
+    from reports.hosts import HostCheck
 
     app = create_app(study_dir, start_rate)
+    if not 0 <= int(port) <= 65535:
+        raise VsynthError(f"--port {port}: a port is 0-65535 (0: any free one)")
     try:
-        loopback = ipaddress.ip_address(host).is_loopback
+        server = create_server(app, host=host.strip("[]"), port=port, threads=threads, ident="vsynth-listen")
+    except (OSError, ValueError) as exc:         # waitress: ValueError for a name that does not resolve
+        raise VsynthError(f"--host {host} --port {port}: cannot listen there ({getattr(exc, 'strerror', None) or exc});"
+                          " give an address of this machine (127.0.0.1, or 0.0.0.0 for every interface) and a free "
+                          "port") from None
+    port = server.effective_port
+    app.config["VSYNTH_HOSTS"] = HostCheck(host, port, allow)
+    try:
+        loopback = ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         loopback = host == "localhost"
     if not loopback:
@@ -213,8 +236,9 @@ def serve(study_dir, host: str = "127.0.0.1", port: int = 8000, threads: int = 1
     if Study.load(study_dir).codes is None:
         log("warning: this study has no participant codes: anyone who reaches the page can take part (prepare it "
             "with --codes N to admit only code holders)")
-    log(f"study {study_dir}: http://{host}:{port}/  (Ctrl-C stops; answers are kept in responses.sqlite)")
-    waitress_serve(app, host=host, port=port, threads=threads, ident="vsynth-listen", _quiet=True)
+    log(f"study {study_dir}: http://{'[' + host + ']' if ':' in host else host}:{port}/  (Ctrl-C stops; answers "
+        f"are kept in responses.sqlite)")
+    server.run()
 
 
 if __name__ == "__main__":   # python -m reports.listen.server STUDY_DIR PORT [START_RATE] (used by the load test)

@@ -566,3 +566,33 @@ def test_a_locked_database_is_a_quick_503(study):
         lock.execute("ROLLBACK")
         lock.close()
     assert c.post("/api/start").status_code == 200
+
+
+# --- hostile input (issue #43) ----------------------------------------------------------------------------
+
+def test_the_study_refuses_a_rebound_name_and_a_foreign_origin(study):
+    from reports import hosts
+    from reports.listen.server import create_app
+
+    app = create_app(study.root)
+    app.config["VSYNTH_HOSTS"] = hosts.HostCheck("127.0.0.1", 8000)
+    c = app.test_client()
+    ok = {"Host": "127.0.0.1:8000"}
+    assert c.get("/api/study", headers=ok).status_code == 200
+    r = c.get("/api/study", headers={"Host": "evil.example:8000"})
+    assert r.status_code == 403 and "evil.example:8000" in r.json["error"]
+    assert c.post("/api/start", headers={"Host": "evil.example:8000", "Origin": "http://evil.example:8000"}
+                  ).status_code == 403
+    assert c.post("/api/start", headers={**ok, "Origin": "https://127.0.0.1:8000"}).status_code == 403
+    assert c.post("/api/start", headers={**ok, "Origin": "http://127.0.0.1:8000"}).status_code == 200
+
+
+@pytest.mark.parametrize("argv, says", [(["--port", "-1"], "a port is 0-65535"),
+                                        (["--port", "99999"], "a port is 0-65535"),
+                                        (["--host", "nonexistent.invalid"], "cannot listen there")])
+def test_listen_serve_refuses_a_bad_address_in_one_line(study, argv, says, capsys):
+    from reports.cli import main
+
+    code = main(["listen", "serve", str(study.root), *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and says in err and "Traceback" not in err, err
