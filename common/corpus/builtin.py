@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from common.workers import process_pool
 
 from . import articulation, face
 from .store import Corpus, CorpusInfo, CorpusWriter
@@ -183,7 +184,7 @@ def generate(out, n: int = DEFAULT_N, seed: int = 0, jobs: int | None = None, pr
         for c in chunks:
             _work(c)
     else:
-        with ProcessPoolExecutor(jobs) as pool:
+        with process_pool(jobs) as pool:
             for done in pool.map(_work, chunks):
                 if progress:
                     progress(done)

@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from common.workers import process_pool
 
 from ..errors import VsynthError
 from ..labels import atomic_write_text, read_grid_align, utterance_from_times
@@ -152,8 +153,8 @@ def import_clip(src: Path, uid: str, landmarks: np.ndarray, lexicon, max_gap: in
     from common.speech.align import AlignmentError, force_align
     from common.text.durations import KLATT_TABLE
 
-    from ..video import video_info
     from ..audio import read_audio
+    from ..video import video_info
 
     video = src / "video" / f"{uid}.mp4"
     words = read_grid_align(src / "align" / f"{uid}.align")
@@ -307,7 +308,7 @@ def import_grid(src, out, jobs: int = 2, max_gap: int = 5, skip_bad: bool = True
     if jobs == 1:
         results = list(map(_work, chunks))
     else:
-        with ProcessPoolExecutor(jobs) as pool:            # shut down on a worker's error too
+        with process_pool(jobs) as pool:            # shut down on a worker's error too
             results = list(pool.map(_work, chunks))
     for lg, ex in results:
         logs += lg

@@ -57,6 +57,10 @@ def mel_filterbank(n_mels: int, n_fft: int, rate: int = RATE, fmin: float = 60.0
     return fb
 
 
+BLOCK_FRAMES = 2048
+"""Analysis frames :func:`log_mel` computes at a time (20 s of sound: a few megabytes, whatever the length)."""
+
+
 def log_mel(samples: np.ndarray, n_mels: int = 40, fmin: float = 60.0, fmax: float = 7600.0,
             win_ms: float = 25.0, hop_ms: float = 10.0,
             filters: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -90,19 +94,23 @@ def log_mel(samples: np.ndarray, n_mels: int = 40, fmin: float = 60.0, fmax: flo
     >>> mel.shape, mel.dtype.name, [round(float(t), 4) for t in times[:2]], int(mel.mean(0).argmax())
     ((98, 8), 'float32', [0.0125, 0.0225], 2)
     """
-    x = np.asarray(samples, dtype=np.float32) / 32768.0
+    x = np.asarray(samples)                     # scaled a block at a time (a float copy of an hour is 230 MB)
     win, hop = int(round(RATE * win_ms / 1000)), int(round(RATE * hop_ms / 1000))
     n_fft = 1 << (win - 1).bit_length()
     if len(x) < win:
-        x = np.pad(x, (0, win - len(x)))
+        x = np.pad(x.astype(np.float32), (0, win - len(x)))
     n = 1 + (len(x) - win) // hop
-    idx = np.arange(win)[None, :] + hop * np.arange(n)[:, None]
-    frames = x[idx] * np.hanning(win).astype(np.float32)
-    power = np.abs(np.fft.rfft(frames, n_fft, axis=1)) ** 2
     if filters is None:
         filters = mel_filterbank(n_mels, n_fft, RATE, fmin, fmax).T.astype(np.float32)
-    mel = power @ filters
-    return np.log(mel + 1e-6).astype(np.float32), (np.arange(n) * hop + win / 2) / RATE
+    window = np.hanning(win).astype(np.float32)
+    out = np.empty((n, filters.shape[1]), np.float32)
+    for a in range(0, n, BLOCK_FRAMES):          # in blocks: memory flat in the recording's length
+        b = min(a + BLOCK_FRAMES, n)
+        seg = x[a * hop:(b - 1) * hop + win].astype(np.float32) / 32768.0
+        idx = np.arange(win)[None, :] + hop * np.arange(b - a)[:, None]
+        power = np.abs(np.fft.rfft(seg[idx] * window, n_fft, axis=1)) ** 2
+        out[a:b] = np.log(power @ filters + 1e-6)
+    return out, (np.arange(n) * hop + win / 2) / RATE
 
 
 def to_video_frames(values: np.ndarray, times: np.ndarray, n_frames: int, fps: float) -> np.ndarray:
@@ -205,7 +213,10 @@ class RunningMean:
 
     def apply(self, frames: np.ndarray) -> np.ndarray:
         """Every frame of a recording in turn (:meth:`step`)."""
-        return np.stack([self.step(f) for f in frames]) if len(frames) else frames.astype(np.float32)
+        out = np.empty(np.shape(frames), np.float32)
+        for j, f in enumerate(frames):
+            out[j] = self.step(f)
+        return out
 
 
 class MelStream:

@@ -22,6 +22,8 @@ from common.errors import VsynthError
 from common.features.mel import HOP, WIN, RunningMean, log_mel
 
 BILABIALS = ("m", "b", "p")
+BLOCK = 4096
+"""Mel frames whose windows :meth:`ClosureDetector.probabilities` forms at a time (41 s of sound)."""
 MAX_SHARE = 0.15
 """The largest share of a recording's speech a detector may close: where it would close more (a voice far
 from the one it learnt, whose sound it misreads as closures), only the frames it is surest of, that share, are
@@ -102,9 +104,13 @@ class ClosureDetector:
 
     def probabilities(self, samples) -> np.ndarray:
         """The closure probability of each 10 ms mel frame of the samples, ``(n_mel_frames,)``."""
-        x = context(mel_frames(samples, self.n_mels, self.fmin, self.fmax, self.mean, self.std,
-                               self.extra.get("prior")), self.left, self.right)
-        return self.probability(x)
+        mel = mel_frames(samples, self.n_mels, self.fmin, self.fmax, self.mean, self.std, self.extra.get("prior"))
+        out = np.empty(len(mel))
+        for a in range(0, len(mel), BLOCK):          # in blocks, each with its context: memory flat in the length
+            b = min(a + BLOCK, len(mel))
+            lo, hi = max(0, a - self.left), min(len(mel), b + self.right)
+            out[a:b] = self.probability(context(mel[lo:hi], self.left, self.right)[a - lo:a - lo + b - a])
+        return out
 
     def probability(self, x: np.ndarray) -> np.ndarray:
         """The closure probability of windows ``x`` ``(n, n_mels * (left + 1 + right))``."""

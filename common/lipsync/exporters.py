@@ -320,7 +320,7 @@ def export_livelinkface(weights: dict, fps: float) -> str:
     return "\n".join(rows) + "\n"
 
 
-def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndarray:
+def interpolate_frames(values: np.ndarray, fps: float, to_fps: float, rows: tuple | None = None) -> np.ndarray:
     """Per-frame values ``(n, ...)`` at ``fps`` resampled to ``to_fps`` by linear interpolation between the
     two nearest frames (frame k at time k / fps; past the last frame, the last frame), as float32.
 
@@ -330,6 +330,8 @@ def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndar
         At least one frame.
     fps, to_fps : float
         The frame rates of ``values`` and of the result.
+    rows : ``(start, stop)``, optional
+        Only these frames of the result (the same values as the whole one's), for working in blocks.
 
     Returns
     -------
@@ -346,7 +348,8 @@ def interpolate_frames(values: np.ndarray, fps: float, to_fps: float) -> np.ndar
     values = np.asarray(values, dtype=np.float64)
     n = len(values)
     m = max(1, int(round(n * to_fps / fps)))            # the same duration at the new rate
-    t = np.minimum(np.arange(m) * fps / to_fps, n - 1)
+    a, b = (0, m) if rows is None else (max(0, rows[0]), min(m, rows[1]))
+    t = np.minimum(np.arange(a, b) * fps / to_fps, n - 1)
     lo = np.minimum(np.floor(t).astype(int), n - 1)
     hi = np.minimum(lo + 1, n - 1)
     w = (t - lo).reshape(-1, *([1] * (values.ndim - 1)))

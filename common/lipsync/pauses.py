@@ -49,10 +49,15 @@ def pause_segments(samples, where: str) -> list[tuple[str, float, float]]:
     :data:`PAUSE_PEAK_DB` above the threshold), lasting at least :data:`common.lipsync.shapes.REST_PAUSE`, are
     ``sil``, the rest one speech span each (labelled ``ah``: no phones); :class:`common.errors.NoSpeech` if all
     of it is pause. Its causal twin, for a stream, is :class:`PauseStream`."""
-    x = np.asarray(samples, dtype=np.float64)
+    x = np.asarray(samples)
     hop = HOP
     n = max(1, len(x) // hop)
-    energy = 10 * np.log10(np.add.reduceat(x[: n * hop] ** 2, np.arange(0, n * hop, hop)) / hop + 1.0)
+    energy = np.empty(n)
+    step = hop * 4096                                    # 4096 frames at a time: memory flat in the length
+    for a in range(0, n * hop, step):
+        block = x[a:min(a + step, n * hop)].astype(np.float64)
+        energy[a // hop:(a + len(block)) // hop] = np.add.reduceat(block ** 2, np.arange(0, len(block), hop))
+    energy = 10 * np.log10(energy / hop + 1.0)
     energy = np.convolve(energy, np.ones(3) / 3, mode="same")          # 30 ms: no flicker at a threshold
     low, high = np.percentile(energy, [5, 95])
     if high - low < PAUSE_RANGE_DB and high > 20.0:

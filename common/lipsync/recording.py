@@ -55,7 +55,8 @@ def silence(samples) -> str | None:
     """
     if len(samples) < SHORTEST:
         return f"{len(samples) / RATE:.2f} s of audio is too short"
-    peak = int(np.abs(np.asarray(samples).astype(np.int32)).max())
+    x = np.asarray(samples)
+    peak = max(int(x.max()), -int(x.min()))             # (no int32 copy: an hour's would be 230 MB)
     return f"the recording is silent (peak level {peak} of 32767)" if peak < SILENT_PEAK else None
 
 
@@ -92,7 +93,8 @@ def read_speech(path, where=None, quiet_ok: bool = False):
     why = None if quiet_ok else silence(samples)
     if why is not None:
         raise VsynthError(f"{where}: {why}")
-    clipped = float(np.mean(np.abs(samples.astype(np.int32)) >= CLIP_LEVEL)) if len(samples) else 0.0
+    clipped = ((np.count_nonzero(samples >= CLIP_LEVEL) + np.count_nonzero(samples <= -CLIP_LEVEL)) / len(samples)
+               if len(samples) else 0.0)
     if clipped > 0.001:
         notes.append(f"{100 * clipped:.1f}% of the samples are clipped: the mouth may open less than it should")
     return samples, notes

@@ -46,14 +46,8 @@ def cmd_lipsync(args) -> int:
     return 2 if failed else 0
 
 
-def cmd_live(args) -> int:
-    """``vsynth lipsync --live [-]`` / ``--realtime FILE``: frames as JSON lines on stdout (see reports.lipsync.live)."""
-    from threadpoolctl import threadpool_limits
-
-    from reports.lipsync import defaults, sources
-    from reports.lipsync import live as engine
-    from reports.lipsync.system import LipSyncSystem
-
+def _check_live(args) -> None:
+    """``--live``'s arguments, each refused in one line before any work."""
     if args.format not in (None, "jsonl"):
         raise VsynthError(f"--live writes JSON lines (one frame each); --format {args.format} is for batch files")
     if args.audio and (args.audio != ["-"] or args.realtime):
@@ -62,6 +56,17 @@ def cmd_live(args) -> int:
     if not (math.isfinite(args.chunk_ms) and CHUNK_MS[0] <= args.chunk_ms <= CHUNK_MS[1]):
         raise VsynthError(f"--chunk-ms must be from {CHUNK_MS[0]:g} to {CHUNK_MS[1]:g} ms (a microphone's block; "
                           f"default 20), got {args.chunk_ms:g}")
+
+
+def cmd_live(args) -> int:
+    """``vsynth lipsync --live [-]`` / ``--realtime FILE``: frames as JSON lines on stdout (see reports.lipsync.live)."""
+    from threadpoolctl import threadpool_limits
+
+    from reports.lipsync import defaults, sources
+    from reports.lipsync import live as engine
+    from reports.lipsync.system import LipSyncSystem
+
+    _check_live(args)
     opts = Options(fmt="jsonl", shapes=args.extended_shapes).checked()
     threadpool_limits(1)       # one row at a time: BLAS threads would only spin (a quarter more CPU, measured)
     model = defaults.live_model(args.model)

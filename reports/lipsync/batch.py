@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 from tqdm import tqdm
@@ -30,6 +30,7 @@ from common.audio import RATE
 from common.errors import VsynthError
 from common.files import atomic_write_text, claim_output_dir, writable
 from common.lipsync.recording import read_speech, sound_duration
+from common.workers import process_pool
 from reports.lipsync.defaults import Choice, choose
 from reports.lipsync.options import FORMATS, Options
 from reports.lipsync.outputs import output_text
@@ -158,7 +159,7 @@ def run(paths, choice, out, opts: Options, text_dir=None, jobs: int = 1, progres
             results[k] = _safe(t)
             bar.update()
     else:
-        with ProcessPoolExecutor(jobs, initializer=_init, initargs=(choice,)) as pool:
+        with process_pool(jobs, initializer=_init, initargs=(choice,)) as pool:
             futures = {pool.submit(_safe, t): k for k, t in enumerate(tasks)}
             for f in as_completed(futures):
                 results[futures[f]] = f.result()

@@ -19,6 +19,7 @@ import numpy as np
 
 from common.lipsync import exporters
 from common.lipsync.blendshapes import blendshapes
+from common.lipsync.classifier import GEOMETRY
 from common.lipsync.shapes import clip_cues, cues, frame_shapes, rule_shapes
 from reports.lipsync.options import Options
 from reports.lipsync.system import LipSyncSystem
@@ -57,6 +58,24 @@ def _near(mask: np.ndarray, reach: int) -> np.ndarray:
     return dist <= reach
 
 
+FINE_BLOCK = 6000
+"""Frames at :data:`CUE_RATE` whose points and geometry :func:`mouth_cues` makes at a time (a minute)."""
+
+
+def _fine_geometry(system: LipSyncSystem, track):
+    """The geometry and lip shapes of the track interpolated to :data:`CUE_RATE`, :data:`FINE_BLOCK` frames at
+    a time (memory flat in the recording's length: the points of an hour at 100 fps would take 350 MB)."""
+    m = max(1, int(round(len(track) * CUE_RATE / system.fps)))          # interpolate_frames' length
+    parts, shapes = [], []
+    for a in range(0, m, FINE_BLOCK):
+        fine = exporters.interpolate_frames(track, system.fps, CUE_RATE, rows=(a, a + FINE_BLOCK))
+        g = system.geometry(system.points(fine))
+        shapes.append(system.lip_shapes(fine, g))
+        parts.append({k: g[k] for k in GEOMETRY})          # what the shapes are read from (frame_shapes)
+    g = {k: np.concatenate([p[k] for p in parts]) for k in GEOMETRY}
+    return g, (None if shapes[0] is None else np.concatenate([np.asarray(s) for s in shapes]))
+
+
 def mouth_cues(system: LipSyncSystem, track, timed: Timed, opts: Options, sound_seconds: float | None = None):
     """The mouth cues ``(start s, end s, shape)`` of a track as the outputs show it, within the sound's
     duration (default the utterance's): the track interpolated to :data:`CUE_RATE`, each 10 ms frame's shape
@@ -65,13 +84,12 @@ def mouth_cues(system: LipSyncSystem, track, timed: Timed, opts: Options, sound_
     w, uw, ow), which the hold rule keeps (at least 30 ms). Where the timing knows only the pauses (the
     sound alone, no transcript), the frames the system's closure detector hears the lips shut in
     (:meth:`~reports.lipsync.system.LipSyncSystem.closures`) are closed as a bilabial's are."""
-    fine = exporters.interpolate_frames(track, system.fps, CUE_RATE)
-    g = system.geometry(system.points(fine))
-    lips = system.lip_shapes(fine, g)
-    phones = timed.labels_at(CUE_RATE, len(fine))
+    g, lips = _fine_geometry(system, track)
+    n_fine = len(g["opening"])
+    phones = timed.labels_at(CUE_RATE, n_fine)
     audio = getattr(timed.utterance, "audio", None)
     speech = np.array([p not in ("sil", "sp") for p in phones])
-    closed = None if timed.heard or audio is None else system.closures(audio, CUE_RATE, len(fine), speech)
+    closed = None if timed.heard or audio is None else system.closures(audio, CUE_RATE, n_fine, speech)
     if closed is not None:          # no phones, but the lips heard shut: an m, b or p's closure (a stop's silence
         near = _near(speech, int(CLOSURE_REACH * CUE_RATE))     # may read as a pause: those next to speech count)
         phones = ["m" if c and n else p for c, n, p in zip(closed, near, phones)]

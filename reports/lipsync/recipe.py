@@ -20,7 +20,6 @@ from __future__ import annotations
 import hashlib
 import json
 import zlib
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 
@@ -30,6 +29,7 @@ from common.audio import RATE
 from common.errors import VsynthError
 from common.files import as_cache, atomic_path
 from common.speech.perturb import padded, perturbed
+from common.workers import process_pool
 
 VERSION = 1
 """Of the cached synthesis and alignment (raise it when either changes)."""
@@ -209,7 +209,7 @@ def clips(recipe: Recipe, split: str, X: list, cache=None, log=print) -> list[Cl
     if not recipe.voices and not recipe.copies:
         return []
     root, jobs = str(as_cache(cache).root), max(1, int(recipe.jobs))
-    pool = ProcessPoolExecutor(jobs) if jobs > 1 else None
+    pool = process_pool(jobs) if jobs > 1 else None
 
     def each(fn, items):
         return list(pool.map(fn, items, chunksize=8) if pool else map(fn, items))
