@@ -8,9 +8,13 @@
   answers pings and sends its own every 20 s (a client that stops answering is dropped), and closes with the
   closing handshake: when the stream ends, each client gets its last frames, then a close frame (1000).
 
-Any number of clients; one that disconnects or falls more than :data:`CLIENT_QUEUE` frames behind is dropped
-and the stream goes on. A browser page may read the stream only if it came from this server: every request
-(the page, the info and the stream) must name the server in its ``Host`` header and, where it has an
+Up to :data:`MAX_CLIENTS` clients (one more is refused with 503 before the upgrade); one that disconnects,
+falls more than :data:`CLIENT_QUEUE` frames behind, or takes no frame for :data:`CLIENT_LAG_S` while frames
+wait (it stopped reading: its socket is shut) is dropped and the stream goes on; a connection that has not
+finished its handshake after :data:`OPEN_TIMEOUT_S` is closed.
+
+A browser page may read the stream only if it came from this server: every request (the page, the info and
+the stream) must name the server in its ``Host`` header and, where it has an
 ``Origin``, be from the server's own page (:class:`reports.hosts.HostCheck`: the bound address, localhost,
 127.0.0.1, [::1], with 0.0.0.0 the machine's own names, and ``--allow-host``'s), else 403; clients that send
 no Origin, which are not browsers, connect. So no page of another site the user visits, not even one whose
@@ -30,6 +34,13 @@ from common.errors import VsynthError
 
 CLIENT_QUEUE = 250
 """Frames a WebSocket client may fall behind (10 s at 25 fps) before it is dropped."""
+CLIENT_LAG_S = 10.0
+"""Seconds a WebSocket client may go without taking a frame while frames wait for it before it is dropped
+(its connection closed): one that stops reading fills the network's buffers first, and its sends block."""
+MAX_CLIENTS = 64
+"""WebSocket clients at once; one more is refused (503) before the upgrade."""
+OPEN_TIMEOUT_S = 10.0
+"""Seconds a connection has to send its request and finish the handshake (an idle one is closed then)."""
 PAGE = Path(__file__).parent / "live_page.html"
 
 
@@ -79,6 +90,7 @@ class FrameServer:
         serve, self._Response, self._Headers, self._Closed = _websockets()
         self.info = info
         self._clients: list[queue.Queue] = []
+        self._conns: dict = {}                    # queue -> (its connection, when it last took a frame)
         self._lock = threading.Lock()
         self._closing = False
         self.dropped = 0
@@ -88,7 +100,7 @@ class FrameServer:
         self.host, self.port = f"[{bare}]" if v6 else host, sock.getsockname()[1]
         self.hosts = HostCheck(host, self.port, allow)
         self._server = serve(self._client, sock=sock, origins=self.hosts.origins("http"), process_request=self._http,
-                             compression=None, server_header=None)
+                             compression=None, server_header=None, open_timeout=OPEN_TIMEOUT_S)
         self._thread = threading.Thread(target=self._server.serve_forever, daemon=True)
         self._thread.start()
 
@@ -113,6 +125,12 @@ class FrameServer:
                                      ("Connection", "close")])
             return self._Response(403, "Forbidden", headers, body)
         if path == "/stream":
+            if self.n_clients >= MAX_CLIENTS:
+                body = f"{MAX_CLIENTS} clients are watching already; try again later\n".encode()
+                headers = self._Headers([("Content-Type", "text/plain; charset=utf-8"),
+                                         ("Content-Length", str(len(body))), ("Retry-After", "10"),
+                                         ("Connection", "close")])
+                return self._Response(503, "Service Unavailable", headers, body)
             return None
         if path == "/":
             body, kind, code = PAGE.read_bytes(), "text/html; charset=utf-8", 200
@@ -132,6 +150,7 @@ class FrameServer:
                 q.put(None)
             else:
                 self._clients.append(q)
+                self._conns[q] = [connection, time.monotonic()]
         try:
             while True:
                 try:
@@ -145,26 +164,49 @@ class FrameServer:
                 if msg is None:
                     return
                 connection.send(msg)
+                with self._lock:
+                    if q in self._conns:
+                        self._conns[q][1] = time.monotonic()
         except (self._Closed, OSError):                         # the client went: the stream goes on without it
             return
         finally:
             with self._lock:
                 if q in self._clients:
                     self._clients.remove(q)
+                self._conns.pop(q, None)
 
     def send(self, frame: dict):
         """Broadcast one frame to every client (never blocks: a client too far behind is dropped)."""
         msg = json.dumps(frame, separators=(",", ":"))
+        now = time.monotonic()
         with self._lock:
             clients = list(self._clients)
+            stalled = [q for q in clients if q in self._conns and not q.empty()
+                       and now - self._conns[q][1] > CLIENT_LAG_S]
         for q in clients:
+            if q in stalled:
+                self._drop(q, stalled=True)
+                continue
             try:
                 q.put_nowait(msg)
             except queue.Full:
-                with self._lock:
-                    if q in self._clients:
-                        self._clients.remove(q)
-                        self.dropped += 1
+                self._drop(q)
+
+    def _drop(self, q, stalled: bool = False) -> None:
+        """Drop a client too far behind from the broadcast; one whose send is stalled (it stopped reading, the
+        network's buffers are full: no close frame can reach it) has its socket shut, which ends that send;
+        the others get the closing handshake (1000) once their frames are out."""
+        with self._lock:
+            if q not in self._clients:
+                return
+            self._clients.remove(q)
+            self.dropped += 1
+            conn = self._conns.get(q, [None])[0]
+        if stalled and conn is not None:
+            try:
+                conn.socket.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
 
     def close(self, timeout: float = 2.0):
         """Tell the clients the stream has ended (a close frame after their last frames), then stop."""

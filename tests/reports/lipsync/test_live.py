@@ -504,3 +504,58 @@ def test_a_source_that_fails_still_gets_its_frames_out_first(system, speech):
     assert [f["frame"] for f in out] == list(range(25))          # the whole second, to its last frame
 
 
+
+
+@pytest.mark.slow
+def test_a_client_that_stops_reading_is_dropped_after_the_lag_and_the_others_go_on(monkeypatch):
+    """Issue #43: a client that never reads fills the network's buffers, then its sends block; it is dropped
+    once it has taken no frame for CLIENT_LAG_S (here 1 s) and its connection shut, while a reader keeps
+    every frame."""
+    from reports.lipsync import server as live_server
+
+    monkeypatch.setattr(live_server, "CLIENT_LAG_S", 1.0)
+    server = live_server.FrameServer({"system": "x"}, port=0)
+    stuck, reader = _ws_connect(server.port), _ws_connect(server.port)
+    got = []
+    reading = threading.Thread(target=lambda: got.extend(_ws_messages(reader)), daemon=True)
+    reading.start()
+    try:
+        deadline = time.time() + 10
+        while server.n_clients < 2 and time.time() < deadline:
+            time.sleep(0.01)
+        for k in range(400):                                   # 8 s of 20 kB frames at 50 a second
+            server.send({"frame": k, "pad": "x" * 20000})
+            time.sleep(0.02)
+        assert server.dropped == 1 and server.n_clients == 1   # the one that stopped, within the 8 s
+        server.close()
+        reading.join(timeout=20)
+    finally:
+        stuck.close()
+        reader.close()
+    assert [f["frame"] for f in got[1:]] == list(range(400))
+
+
+@pytest.mark.slow
+def test_the_stream_refuses_a_client_over_the_cap_and_closes_an_idle_connection(monkeypatch):
+    from reports.lipsync import server as live_server
+
+    monkeypatch.setattr(live_server, "MAX_CLIENTS", 1)
+    monkeypatch.setattr(live_server, "OPEN_TIMEOUT_S", 1.0)
+    server = live_server.FrameServer({"system": "x"}, port=0)
+    try:
+        first = _ws_connect(server.port)
+        deadline = time.time() + 10
+        while server.n_clients < 1 and time.time() < deadline:
+            time.sleep(0.01)
+        with socket.create_connection(("127.0.0.1", server.port), timeout=10) as s:
+            s.sendall((f"GET /stream HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\nUpgrade: websocket\r\n"
+                       f"Connection: Upgrade\r\nSec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}\r\n"
+                       f"Sec-WebSocket-Version: 13\r\n\r\n").encode())
+            assert b" 503 " in s.recv(200).split(b"\r\n")[0]
+        idle = socket.create_connection(("127.0.0.1", server.port), timeout=10)   # connects, never asks
+        t0 = time.time()
+        assert idle.recv(100) == b"" and time.time() - t0 < 5                    # closed by the server
+        idle.close()
+        first.close()
+    finally:
+        server.close()

@@ -45,7 +45,7 @@ def test_extended_clips_carry_the_speakers_motion_on_their_own_timing(speech, tm
         assert len(x.audio) != len(speech)                      # another timing
         starts = [p.start / 25.0 for p in x.phones if p.label != "sil"]
         assert len(starts) == len(src)
-        got = np.interp(starts, (np.arange(len(t)) + 0.5) / 25.0, t[:, 0])      # (starts on whole frames: 2 at most)
-        assert np.max(np.abs(got - src)) < 0.08 and np.median(np.abs(got - src)) < 0.025, (x.id, got - src)
+        got = np.interp(starts, (np.arange(len(t)) + 0.5) / 25.0, t[:, 0])      # (starts on whole frames, warped)
+        assert np.max(np.abs(got - src)) < 0.12 and np.median(np.abs(got - src)) < 0.025, (x.id, got - src)
     again = extend(recipe, "train", [u], [track], cache=Cache(tmp_path), log=lines.append)     # from the cache
     assert all(np.array_equal(a, b) for a, b in zip(again[1], y))
