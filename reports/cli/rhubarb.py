@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -275,12 +276,31 @@ def _information(args, parser) -> None:
         print("\n" + parser.format_help() + "\n" + (__doc__ or ""))
 
 
+def _check_output(args) -> None:
+    """``-o``'s file, refused before any work if it cannot be written there, naming the user's path."""
+    if not args.output:
+        return
+    out = Path(args.output)
+    why = None
+    if out.is_dir():
+        why = "it is a folder: give the file to write, e.g. FOLDER/cues.tsv"
+    elif not out.resolve().parent.is_dir():
+        why = f"its folder {out.resolve().parent} does not exist"
+    elif not os.access(out.resolve().parent, os.W_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        why = "it cannot be written there (permissions): choose another path"
+    if why:
+        raise VsynthError(f"Error processing file {args.input}. Could not open output file {args.output}: {why}.")
+
+
 def _write(output, text: str) -> None:
-    """The cues to the output file (atomically) or to standard output."""
+    """The cues to the output file (atomically) or to standard output; a failure names ``output``."""
     if output:
         from common.files import atomic_write_text
 
-        atomic_write_text(output, text)
+        try:
+            atomic_write_text(output, text)
+        except OSError as exc:
+            raise VsynthError(f"Could not write output file {output}: {exc.strerror or exc}.") from None
     else:                       # UTF-8 whatever the console's encoding, as Rhubarb writes it
         sys.stdout.flush()
         sys.stdout.buffer.write(text.encode("utf-8"))
@@ -322,9 +342,7 @@ def _main(argv, prog: str, keep_events) -> int:
         _log(args.logFile, "Fatal", "Application terminating with error: Invalid command line.")
         return 1
     try:
-        if args.output and not Path(args.output).resolve().parent.is_dir():
-            raise VsynthError(f"Error processing file {args.input}. Could not open output file {args.output}: its "
-                              f"folder {Path(args.output).resolve().parent} does not exist.")
+        _check_output(args)
         _write(args.output, lip_sync(args, events))
     except BrokenPipeError:
         raise

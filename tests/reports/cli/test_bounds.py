@@ -55,3 +55,22 @@ def test_rhubarb_refuses_a_dialog_too_big_or_a_folder(tmp_path):
     small = tmp_path / "line.txt"
     small.write_text(SPOKEN)
     assert _dialog(small) == SPOKEN
+
+
+def test_rhubarb_names_the_users_output_path_never_its_temporary(tmp_path, capsys, monkeypatch):
+    """`-o DIR` and an output that cannot be written are said against the path the user gave (the issue saw
+    the internal `.x.tsv.*.tmp` named)."""
+    from common import files
+    from reports.cli.rhubarb import main
+
+    assert main(["-q", str(SPEECH_WAV), "-o", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert f"Could not open output file {tmp_path}: it is a folder" in err and ".tmp" not in err, err
+
+    def refuse(path, text, **kw):
+        raise PermissionError(13, "Permission denied", f"{path}.x1y2.tmp")
+    monkeypatch.setattr(files, "atomic_write_text", refuse)
+    out = tmp_path / "cues.tsv"
+    assert main(["-q", str(SPEECH_WAV), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"Could not write output file {out}: Permission denied" in err and ".tmp" not in err, err

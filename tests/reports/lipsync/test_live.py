@@ -559,3 +559,33 @@ def test_the_stream_refuses_a_client_over_the_cap_and_closes_an_idle_connection(
         first.close()
     finally:
         server.close()
+
+
+@pytest.mark.slow
+def test_clients_that_reset_after_the_handshake_leave_no_traceback(capfd):
+    """Issue #43: 59 tracebacks for 60 resets on the hand-written server; none now, and the stream goes on."""
+    import struct
+
+    from reports.lipsync.server import FrameServer
+
+    server = FrameServer({"system": "x"}, port=0)
+    try:
+        for _ in range(20):
+            s = _ws_connect(server.port)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))    # close = RST
+            s.close()
+        for k in range(25):
+            server.send({"frame": k})
+            time.sleep(0.02)
+        reader = _ws_connect(server.port)
+        for _ in range(50):                                     # (it joins the broadcast a moment after its 101)
+            server.send({"frame": 99})
+            time.sleep(0.02)
+        server.close()
+        got = _ws_messages(reader)
+        reader.close()
+    finally:
+        server.close()
+    assert {"frame": 99} in got
+    out, err = capfd.readouterr()
+    assert "Traceback" not in err and "Error" not in err, err
