@@ -36,7 +36,7 @@ CLIENT_QUEUE = 250
 """Frames a WebSocket client may fall behind (10 s at 25 fps) before it is dropped."""
 CLIENT_LAG_S = 10.0
 """Seconds a WebSocket client may go without taking a frame while frames wait for it before it is dropped
-(its connection closed): one that stops reading fills the network's buffers first, and its sends block."""
+(its socket shut): one that stops reading fills the network's buffers first, and its sends block."""
 MAX_CLIENTS = 64
 """WebSocket clients at once; one more is refused (503) before the upgrade."""
 OPEN_TIMEOUT_S = 10.0
@@ -158,6 +158,8 @@ class FrameServer:
                 except queue.Empty:
                     with self._lock:
                         gone = q not in self._clients           # dropped for falling behind
+                        if q in self._conns:                    # caught up: nothing waits for it
+                            self._conns[q][1] = time.monotonic()
                     if gone or self._closing:
                         return                                  # the library closes it (1000)
                     continue

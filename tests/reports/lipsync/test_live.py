@@ -589,3 +589,28 @@ def test_clients_that_reset_after_the_handshake_leave_no_traceback(capfd):
     assert {"frame": 99} in got
     out, err = capfd.readouterr()
     assert "Traceback" not in err and "Error" not in err, err
+
+
+@pytest.mark.slow
+def test_a_reader_after_a_quiet_spell_is_not_taken_for_a_stalled_one(monkeypatch):
+    """No frames for longer than CLIENT_LAG_S is no lag: a reader that has taken all there was stays."""
+    from reports.lipsync import server as live_server
+
+    monkeypatch.setattr(live_server, "CLIENT_LAG_S", 0.5)
+    server = live_server.FrameServer({"system": "x"}, port=0)
+    reader = _ws_connect(server.port)
+    try:
+        deadline = time.time() + 10
+        while server.n_clients < 1 and time.time() < deadline:
+            time.sleep(0.01)
+        time.sleep(1.5)                                        # nothing to send for three lags
+        for k in range(10):
+            server.send({"frame": k})
+            time.sleep(0.02)
+        assert server.dropped == 0 and server.n_clients == 1
+        server.close()
+        got = _ws_messages(reader)
+    finally:
+        reader.close()
+        server.close()
+    assert [f["frame"] for f in got[1:]] == list(range(10))
