@@ -132,13 +132,13 @@ def closure_detector(system, corpus, log=print, recipe=None, cache=None, hidden:
             out.append((samples, [(lab.rstrip("012"), a, b) for a, b, lab, _ in phones]))
         return out
     def with_recipe(split):
-        own = recordings(split)
         if recipe is None:
-            return own
+            return recordings(split)
         from reports.lipsync import recipe as rc
 
         X = [corpus.utterance(uid).with_audio(corpus.audio(uid)) for uid in corpus.split(split)]
-        return own + rc.recordings(recipe, split, X, cache=cache, log=log)
+        # the corpus's own from the alignment the recipe has cached (the same call), not aligned again
+        return rc.speaker_recordings(X, cache) + rc.recordings(recipe, split, X, cache=cache, log=log)
     extra = " and the recipe's clips" if recipe is not None else ""
     log(f"fitting the closure detector on the {corpus.info.name} training recordings{extra} ...")
     train, val = with_recipe("train"), with_recipe("val")

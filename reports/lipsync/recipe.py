@@ -270,6 +270,18 @@ def extend(recipe: Recipe, split: str, X: list, y: list, cache=None, log=print) 
     return outX, outy
 
 
+def speaker_recordings(X: list, cache=None) -> list:
+    """``(samples, phones)`` of the corpus's own recordings ``X`` (utterances with their sound), timed by our
+    alignment as :func:`clips` times them (cached, ``CACHE/voices/corpus``); those it refuses left out."""
+    root = str(as_cache(cache).root)
+    out = []
+    for u in X:
+        got = _speaker((u.id, u.text, u.audio, root))
+        if got is not None:
+            out.append((u.audio, [(lab.rstrip("012"), a, b) for a, b, lab, _ in got[0]]))
+    return out
+
+
 def recordings(recipe: Recipe, split: str, X: list, cache=None, log=print) -> list:
     """``(samples, phones)`` of the recipe's clips (phones ``(label without stress, start, end)``), for the
     closure detector (:func:`common.lipsync.learning.fit_closures`)."""
